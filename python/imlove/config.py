@@ -1,0 +1,113 @@
+"""One configuration for all model sizes and loss weights."""
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from typing import List, Optional
+
+
+@dataclass
+class Config:
+    name: str = "cpu"
+    # --- sizes -------------------------------------------------------------
+    num_points: int = 2048            # N points per cloud
+    channels: int = 128               # C feature channels
+    image_width: int = 192
+    image_height: int = 144
+    feature_stride: int = 8           # 2D feature map = image / 8 (24 x 18)
+    pyramid_bins: List[int] = field(default_factory=lambda: [1, 2, 3, 6])
+    # PointNet++ levels: M_l = ceil(M_{l-1} / ratio_l)  (2048 -> 512 -> 128 -> 32)
+    level_ratios: List[int] = field(default_factory=lambda: [4, 4, 4])
+    knn: List[int] = field(default_factory=lambda: [32, 16, 16])
+    sa_mlps: List[List[int]] = field(default_factory=lambda: [[32, 64], [128, 128], [128, 256]])
+    interp_k: int = 3
+    attn_heads: int = 4
+    freeze_backbone_blocks: int = 5   # stem + first 5 MBConv blocks frozen
+    use_image: bool = True
+    # --- inference rules ---------------------------------------------------
+    frustum_threshold: float = 0.5
+    overlap_threshold: float = 0.5
+    min_points_frustum: int = 128
+    min_points_overlap: int = 64
+    temperature: float = 0.07
+    iterations: int = 3
+    # --- loss --------------------------------------------------------------
+    alpha: float = 1.0                # L_C weight
+    beta: float = 1.0                 # L_T2 weight
+    gamma: float = 1.0                # auxiliary descriptor matching CE (not in the paper)
+    corr_radius: float = 0.1          # positive radius for the auxiliary matching loss
+    train_iterations: int = 2         # iterations unrolled in training (weights shared)
+    # --- optimisation ------------------------------------------------------
+    lr: float = 1e-3
+    backbone_lr: float = 1e-4
+    weight_decay: float = 1e-4
+    batch_size: int = 4
+    epochs: int = 1000                # upper bound; --minutes usually stops earlier
+    seed: int = 0
+    # --- augmentation ------------------------------------------------------
+    aug_rotation_deg: float = 30.0
+    aug_jitter_sigma: float = 0.005
+    aug_jitter_clip: float = 0.02
+    aug_dropout: float = 0.2          # max fraction of points dropped before subsampling
+    aug_color: float = 0.2
+
+    @property
+    def feature_width(self) -> int:
+        return self.image_width // self.feature_stride
+
+    @property
+    def feature_height(self) -> int:
+        return self.image_height // self.feature_stride
+
+    def level_sizes(self, n: Optional[int] = None) -> List[int]:
+        return level_sizes(self.num_points if n is None else n, self.level_ratios)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Config":
+        names = {f.name for f in dataclasses.fields(cls)}
+        return cls(**{k: v for k, v in d.items() if k in names})
+
+    def save(self, path) -> None:
+        with open(path, "w") as f:
+            json.dump(self.to_dict(), f, indent=2)
+
+
+def level_sizes(n: int, ratios) -> List[int]:
+    sizes = []
+    m = n
+    for r in ratios:
+        m = max(1, -(-m // r))  # ceil
+        sizes.append(m)
+    return sizes
+
+
+PRESETS = {
+    # sized for a 2-core CPU
+    "cpu": Config(),
+    # sizes of the paper (GPU)
+    "paper": Config(name="paper", num_points=6000, channels=256, image_width=640, image_height=480,
+                    sa_mlps=[[64, 128], [128, 256], [256, 512]], attn_heads=8,
+                    train_iterations=3, batch_size=8),
+    # tiny config for tests
+    "tiny": Config(name="tiny", num_points=256, channels=32, image_width=64, image_height=48,
+                   sa_mlps=[[16, 32], [32, 32], [32, 64]], knn=[8, 8, 8], attn_heads=2,
+                   min_points_frustum=32, min_points_overlap=16, batch_size=2),
+}
+
+
+def load_config(spec: Optional[str]) -> Config:
+    """`spec` is a preset name (cpu, paper, tiny) or a JSON file (a full or partial
+    Config; key "base" names the preset it starts from)."""
+    if spec is None:
+        return dataclasses.replace(PRESETS["cpu"])
+    if spec in PRESETS:
+        return dataclasses.replace(PRESETS[spec])
+    with open(spec) as f:
+        d = json.load(f)
+    base = PRESETS[d.pop("base", "cpu")].to_dict()
+    base.update(d)
+    return Config.from_dict(base)
