@@ -1,0 +1,139 @@
+"""Triplet dataset (format written by `imlove make-triplets`), augmentation, sampling."""
+from __future__ import annotations
+
+import json
+import os
+from typing import Dict, List, Optional
+
+import numpy as np
+from PIL import Image
+
+from .config import Config
+from .geometry import inv_T, random_rotation, transform_np
+from .indices import build_indices, sample_input
+from .model import IMAGENET_MEAN, IMAGENET_STD
+from .ply import read_ply
+
+
+def load_image(path, width, height):
+    """RGB uint8 [height,width,3]: PIL bilinear (triangle filter) resize to exactly width x height."""
+    im = Image.open(path).convert("RGB")
+    full = im.size
+    if im.size != (width, height):
+        im = im.resize((width, height), Image.BILINEAR)
+    return np.asarray(im, np.uint8), full
+
+
+def normalise_image(rgb_u8):
+    """uint8 HWC RGB -> float32 [1,3,H,W]: (x/255 - mean) / std."""
+    x = rgb_u8.astype(np.float32) / 255.0
+    x = (x - np.array(IMAGENET_MEAN, np.float32)) / np.array(IMAGENET_STD, np.float32)
+    return np.ascontiguousarray(x.transpose(2, 0, 1)[None])
+
+
+def read_T(path):
+    return np.loadtxt(path, dtype=np.float64).reshape(4, 4)
+
+
+class Triplet:
+    """Raw arrays of one triplet folder (cached)."""
+
+    def __init__(self, folder: str, cfg: Config):
+        self.folder = folder
+        self.name = os.path.basename(folder.rstrip("/"))
+        self.P, _ = read_ply(os.path.join(folder, "P.ply"))
+        self.Q, _ = read_ply(os.path.join(folder, "Q.ply"))
+        self.T = read_T(os.path.join(folder, "gt.txt"))
+        self.P_frustum = np.load(os.path.join(folder, "P_frustum.npy")).astype(np.int64)
+        self.P_overlap = np.load(os.path.join(folder, "P_overlap.npy")).astype(np.int64)
+        self.Q_frustum = np.load(os.path.join(folder, "Q_frustum.npy")).astype(np.int64)
+        self.Q_overlap = np.load(os.path.join(folder, "Q_overlap.npy")).astype(np.int64)
+        self.image, full = load_image(os.path.join(folder, "I.png"), cfg.image_width, cfg.image_height)
+        self.full_size = full
+        pi_path = os.path.join(folder, "PI.npy")
+        self.PI = np.load(pi_path).astype(np.float32) if os.path.exists(pi_path) else np.zeros((0, 3), np.float32)
+        pix_path = os.path.join(folder, "PI_pixels.npy")
+        self.PI_pixels = np.load(pix_path).astype(np.float32) if os.path.exists(pix_path) else np.zeros((0, 2), np.float32)
+        meta_path = os.path.join(folder, "meta.json")
+        self.meta = json.load(open(meta_path)) if os.path.exists(meta_path) else {}
+
+
+def list_triplets(root: str) -> List[str]:
+    man = json.load(open(os.path.join(root, "manifest.json")))
+    return [os.path.join(root, n) for n in man["triplets"]]
+
+
+def pi_cells(pixels, full_size, cfg: Config):
+    """Flat index (row * w + col) of each P_I pixel on the 1/8 feature map (nearest cell)."""
+    W0, H0 = full_size
+    w, h = cfg.feature_width, cfg.feature_height
+    col = np.clip(np.floor(pixels[:, 0] * (w / W0)), 0, w - 1).astype(np.int64)
+    row = np.clip(np.floor(pixels[:, 1] * (h / H0)), 0, h - 1).astype(np.int64)
+    return row * w + col
+
+
+def _subsample(rng, n_have, n, dropout):
+    keep = np.arange(n_have)
+    if dropout > 0 and n_have > 0:
+        frac = rng.uniform(0, dropout)
+        keep = keep[rng.random(n_have) >= frac]
+        if len(keep) == 0:
+            keep = np.arange(n_have)
+    return rng.choice(keep, n, replace=len(keep) < n)
+
+
+def color_jitter(rng, img_u8, a):
+    x = img_u8.astype(np.float32) / 255.0
+    x = x * rng.uniform(1 - a, 1 + a)                                  # brightness
+    m = x.mean()
+    x = (x - m) * rng.uniform(1 - a, 1 + a) + m                        # contrast
+    g = x.mean(axis=2, keepdims=True)
+    x = (x - g) * rng.uniform(1 - a, 1 + a) + g                        # saturation
+    return (np.clip(x, 0, 1) * 255.0 + 0.5).astype(np.uint8)
+
+
+def make_sample(t: Triplet, cfg: Config, rng: Optional[np.random.Generator], train: bool) -> Dict:
+    """One training / validation sample: P, Q, P_I sampled to N with all index tensors."""
+    N = cfg.num_points
+    if train:
+        ip = _subsample(rng, len(t.P), N, cfg.aug_dropout)
+        iq = _subsample(rng, len(t.Q), N, cfg.aug_dropout)
+    else:
+        ip = sample_input(t.P, N)
+        iq = sample_input(t.Q, N)
+    P = t.P[ip].astype(np.float64)
+    Q = t.Q[iq].astype(np.float64)
+    T = t.T.copy()
+    img = t.image
+    if train:
+        Ra = random_rotation(rng, cfg.aug_rotation_deg)
+        A = np.eye(4)
+        A[:3, :3] = Ra
+        if rng.random() < 0.5:   # rotate P: P' = A P, T' = T A^-1
+            P = transform_np(A, P)
+            T = T @ inv_T(A)
+        else:                    # rotate Q: Q' = A Q, T' = A T
+            Q = transform_np(A, Q)
+            T = A @ T
+        for X in (P, Q):
+            X += np.clip(rng.normal(scale=cfg.aug_jitter_sigma, size=X.shape), -cfg.aug_jitter_clip, cfg.aug_jitter_clip)
+        if cfg.aug_color > 0:
+            img = color_jitter(rng, img, cfg.aug_color)
+    P = P.astype(np.float32)
+    Q = Q.astype(np.float32)
+    s = {
+        "name": t.name, "P": P, "Q": Q, "T": T,
+        "P_frustum": t.P_frustum[ip], "P_overlap": t.P_overlap[ip],
+        "Q_frustum": t.Q_frustum[iq], "Q_overlap": t.Q_overlap[iq],
+        "image": normalise_image(img)[0],
+        "idx_P": build_indices(P, cfg.level_ratios, cfg.knn, cfg.interp_k),
+        "idx_Q": build_indices(Q, cfg.level_ratios, cfg.knn, cfg.interp_k),
+    }
+    if train and cfg.use_image and len(t.PI) > 0:
+        r = rng if rng is not None else np.random.default_rng(0)
+        ii = r.choice(len(t.PI), N, replace=len(t.PI) < N)
+        PI = t.PI[ii]
+        s["PI"] = PI
+        s["PI_cells"] = pi_cells(t.PI_pixels[ii], t.full_size, cfg)
+        s["idx_PI"] = build_indices(PI, cfg.level_ratios, cfg.knn, cfg.interp_k)
+    return s

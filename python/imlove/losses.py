@@ -1,0 +1,151 @@
+"""Training forward pass and loss: L = L_F + alpha L_C + beta L_T2 (+ gamma L_corr, ours)."""
+from __future__ import annotations
+
+from typing import Dict, List
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from .geometry import inv_T, kabsch_torch, select
+from .indices import index_names
+
+
+def _stack_idx(samples, key, names):
+    return [torch.from_numpy(np.stack([s[key][n] for s in samples])) for n in names]
+
+
+def _cat_idx(groups):
+    return [torch.cat(parts, 0) for parts in zip(*groups)]
+
+
+def _apply(T, x):
+    return x @ T[:3, :3].T + T[:3, 3]
+
+
+def forward_loss(net, samples: List[Dict]) -> Dict[str, torch.Tensor]:
+    cfg = net.cfg
+    B = len(samples)
+    names = index_names(len(cfg.level_ratios))
+    use_img = cfg.use_image
+    P = torch.from_numpy(np.stack([s["P"] for s in samples]))
+    Q = torch.from_numpy(np.stack([s["Q"] for s in samples]))
+    iP, iQ = _stack_idx(samples, "idx_P", names), _stack_idx(samples, "idx_Q", names)
+    has_pi = use_img and all("PI" in s for s in samples)
+    clouds = [P, Q]
+    idxs = [iP, iQ]
+    if has_pi:
+        clouds.append(torch.from_numpy(np.stack([s["PI"] for s in samples])))
+        idxs.append(_stack_idx(samples, "idx_PI", names))
+    feats = net.point_encoder(torch.cat(clouds, 0), *_cat_idx(idxs))
+    fP, fQ = feats[:B], feats[B:2 * B]
+    stats = {}
+    L_F = torch.zeros(())
+    if use_img:
+        img = torch.from_numpy(np.stack([s["image"] for s in samples]))
+        f2d, f3d = net.image_encoder(img)
+        if has_pi:
+            fPI = feats[2 * B:]
+            C = fPI.shape[-1]
+            target = net.mimic_bn(fPI.reshape(-1, C)).reshape(B, -1, C).detach()
+            cells = torch.from_numpy(np.stack([s["PI_cells"] for s in samples]))
+            m = f3d.flatten(2).transpose(1, 2)                       # [B,hw,C]
+            pred = torch.gather(m, 1, cells.unsqueeze(-1).expand(-1, -1, C))
+            L_F = ((pred - target) ** 2).mean()
+        f2d2, f3d2 = torch.cat([f2d, f2d]), torch.cat([f3d, f3d])
+        fused0, flog0 = net.fusion(torch.cat([fP, fQ]), f2d2, f3d2)
+    else:
+        f2d = f3d = f2d2 = f3d2 = None
+        fused0, flog0 = net.fusion(torch.cat([fP, fQ]))
+    fusedP, fusedQ, logP, logQ = fused0[:B], fused0[B:], flog0[:B], flog0[B:]
+
+    dirs = []
+    for b, s in enumerate(samples):
+        T = torch.from_numpy(s["T"])
+        Ti = torch.from_numpy(inv_T(s["T"]))
+        dirs.append({"src": P[b], "tgt": Q[b], "idx": "idx_P", "Tgt": T, "fs": fusedP[b], "ls": logP[b],
+                     "ft": fusedQ[b], "lt": logQ[b], "fr_s": s["P_frustum"], "fr_t": s["Q_frustum"],
+                     "ov_s": s["P_overlap"], "ov_t": s["Q_overlap"], "b": b})
+        dirs.append({"src": Q[b], "tgt": P[b], "idx": "idx_Q", "Tgt": Ti, "fs": fusedQ[b], "ls": logQ[b],
+                     "ft": fusedP[b], "lt": logP[b], "fr_s": s["Q_frustum"], "fr_t": s["P_frustum"],
+                     "ov_s": s["Q_overlap"], "ov_t": s["P_overlap"], "b": b})
+    for d in dirs:
+        d["cur"] = d["src"]
+        d["T"] = torch.eye(4, dtype=torch.float64)
+        d["loss"] = []
+        d["pose"] = None
+        fr_t = torch.from_numpy(d["fr_t"])
+        d["ce_fr_t"] = F.cross_entropy(d["lt"], fr_t)
+        d["S_t"] = select(torch.softmax(d["lt"].detach(), -1)[:, 1].numpy(), cfg.frustum_threshold,
+                          cfg.min_points_frustum)
+    n_it = max(1, cfg.train_iterations)
+    for it in range(n_it):
+        if it > 0:
+            pts = torch.stack([d["cur"] for d in dirs])
+            idx = [torch.from_numpy(np.stack([samples[d["b"]][d["idx"]][n] for d in dirs])) for n in names]
+            fe = net.point_encoder(pts, *idx)
+            if use_img:
+                sel = torch.tensor([d["b"] for d in dirs])
+                fu, fl = net.fusion(fe, f2d[sel], f3d[sel])
+            else:
+                fu, fl = net.fusion(fe)
+            for j, d in enumerate(dirs):
+                d["fs"], d["ls"] = fu[j], fl[j]
+        for d in dirs:
+            fr_s = torch.from_numpy(d["fr_s"])
+            ce_fr_s = F.cross_entropy(d["ls"], fr_s)
+            S_s = select(torch.softmax(d["ls"].detach(), -1)[:, 1].numpy(), cfg.frustum_threshold,
+                         cfg.min_points_frustum)
+            S_t = d["S_t"]
+            ols, olt, ds, dt = net.overlap(d["fs"][S_s][None], d["ft"][S_t][None])
+            ols, olt, ds, dt = ols[0], olt[0], ds[0], dt[0]
+            ov_s = torch.from_numpy(d["ov_s"][S_s])
+            ov_t = torch.from_numpy(d["ov_t"][S_t])
+            ce_ov = F.cross_entropy(ols, ov_s) + F.cross_entropy(olt, ov_t)
+            ps = torch.softmax(ols, -1)[:, 1]
+            pt = torch.softmax(olt, -1)[:, 1]
+            ls = select(ps.detach().numpy(), cfg.overlap_threshold, cfg.min_points_overlap)
+            lt = select(pt.detach().numpy(), cfg.overlap_threshold, cfg.min_points_overlap)
+            tgt_pts = d["tgt"][S_t[lt]].double()
+            logit = (ds[ls] @ dt[lt].T) / cfg.temperature
+            loga = torch.log_softmax(logit, dim=1)
+            target = torch.exp(loga).double() @ tgt_pts
+            # auxiliary matching loss: nearest target point of the GT position (within corr_radius)
+            with torch.no_grad():
+                gt_pos = _apply(d["Tgt"], d["src"][S_s[ls]].double())
+                dist = torch.cdist(gt_pos, tgt_pts)
+                dmin, jmin = dist.min(dim=1)
+                valid = dmin < cfg.corr_radius
+            if valid.any():
+                L_corr = -loga[valid, jmin[valid]].mean()
+            else:
+                L_corr = torch.zeros(())
+            src_pts = d["cur"][S_s[ls]].double()
+            R, t = kabsch_torch(src_pts, target, ps[ls])
+            Tstep = torch.eye(4, dtype=torch.float64)
+            Tstep = torch.cat([torch.cat([R, t[:, None]], 1), Tstep[3:]], 0)
+            Tnew = Tstep @ d["T"].detach()
+            m = torch.from_numpy(d["ov_s"]).bool()
+            if m.sum() < 3:
+                m = torch.ones_like(m)
+            x = d["src"][m].double()
+            pose = torch.linalg.norm(_apply(Tnew, x) - _apply(d["Tgt"], x), dim=1).mean()
+            l_it = cfg.alpha * (ce_fr_s + ce_ov) + cfg.beta * pose + cfg.gamma * L_corr
+            d["loss"].append(l_it)
+            d["pose"] = pose.detach()
+            d["T"] = Tnew.detach()
+            d["cur"] = _apply(Tnew.detach(), d["src"].double()).float()
+            d.setdefault("parts", []).append([float(ce_fr_s), float(ce_ov), float(pose), float(L_corr)])
+    per_sample = []
+    for b in range(B):
+        a, c = dirs[2 * b], dirs[2 * b + 1]
+        best = a if float(a["pose"]) <= float(c["pose"]) else c
+        per_sample.append(cfg.alpha * best["ce_fr_t"] + torch.stack(best["loss"]).mean())
+        stats.setdefault("pose_last", []).append(float(best["pose"]))
+        parts = np.array(best["parts"]).mean(0)
+        for k, v in zip(("ce_frustum_src", "ce_overlap", "pose", "corr"), parts):
+            stats.setdefault(k, []).append(float(v))
+    loss = L_F + torch.stack(per_sample).mean()
+    out = {"loss": loss, "L_F": float(L_F)}
+    out.update({k: float(np.mean(v)) for k, v in stats.items()})
+    return out

@@ -1,0 +1,233 @@
+"""python -m imlove.train --config CONFIG --data DIR [--data DIR2 ...] --val DIR --out RUN_DIR
+                          [--minutes M] [--resume] [--no-image] [--threads T]"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import random
+import sys
+import time
+from datetime import datetime, timezone
+
+import numpy as np
+import torch
+
+from .config import load_config
+from .data import Triplet, list_triplets, make_sample
+from .geometry import registration_metrics
+from .infer import register
+from .losses import forward_loss
+from .model import ImLoveNet
+
+
+def _pr(pred, gt):
+    pred, gt = np.asarray(pred, bool), np.asarray(gt, bool)
+    tp = float((pred & gt).sum())
+    return tp, float(pred.sum()), float(gt.sum())
+
+
+def evaluate(net, val_samples):
+    net.eval()
+    Ts, Gs = [], []
+    fr = np.zeros(3)
+    ov = np.zeros(3)
+    dirs = {"p_to_q": 0, "q_to_p": 0}
+    for s in val_samples:
+        r = register(net, s["P"], s["Q"], s["idx_P"], s["idx_Q"], s["image"][None] if net.cfg.use_image else None,
+                     details=True)
+        Ts.append(r["T"])
+        Gs.append(s["T"])
+        dirs[r["direction"]] += 1
+        fr += _pr(r["frustum_prob_p"] > net.cfg.frustum_threshold, s["P_frustum"])
+        fr += _pr(r["frustum_prob_q"] > net.cfg.frustum_threshold, s["Q_frustum"])
+        it0 = r["directions"]["p_to_q"]["iterations"][0]
+        for key, lab, stage1 in (("overlap_prob_src", s["P_overlap"], it0["stage1_src"]),
+                                 ("overlap_prob_tgt", s["Q_overlap"], it0["stage1_tgt"])):
+            pred = np.zeros(len(lab), bool)
+            pred[stage1[it0[key] > net.cfg.overlap_threshold]] = True
+            ov += _pr(pred, lab)
+    m = registration_metrics(Ts, Gs)
+    m["frustum_precision"] = fr[0] / max(fr[1], 1)
+    m["frustum_recall"] = fr[0] / max(fr[2], 1)
+    m["overlap_precision"] = ov[0] / max(ov[1], 1)
+    m["overlap_recall"] = ov[0] / max(ov[2], 1)
+    m["chosen_directions"] = dirs
+    net.train()
+    return m
+
+
+def identity_metrics(val_samples):
+    m = registration_metrics([np.eye(4)] * len(val_samples), [s["T"] for s in val_samples])
+    # "predict everything in the frustum / overlap" baseline
+    fr = np.zeros(3)
+    ov = np.zeros(3)
+    for s in val_samples:
+        for k in ("P_frustum", "Q_frustum"):
+            fr += _pr(np.ones(len(s[k]), bool), s[k])
+        for k in ("P_overlap", "Q_overlap"):
+            ov += _pr(np.ones(len(s[k]), bool), s[k])
+    m["frustum_precision"] = fr[0] / max(fr[1], 1)
+    m["frustum_recall"] = 1.0
+    m["overlap_precision"] = ov[0] / max(ov[1], 1)
+    m["overlap_recall"] = 1.0
+    return m
+
+
+def fmt(m):
+    return (f"RRE {m['mie_rot_deg']:.2f}deg RTE {m['mie_trans_m']:.3f}m recall {m['registration_recall']:.3f} "
+            f"frP {m['frustum_precision']:.3f} frR {m['frustum_recall']:.3f} "
+            f"ovP {m['overlap_precision']:.3f} ovR {m['overlap_recall']:.3f}")
+
+
+def load_sets(dirs, cfg, limit=None):
+    out = []
+    for d in dirs:
+        folders = list_triplets(d)
+        if limit:
+            folders = folders[:limit]
+        for f in folders:
+            t = Triplet(f, cfg)
+            if len(t.PI) > 20000:  # keep memory small: P_I is only sampled to N points
+                sel = np.random.default_rng(0).choice(len(t.PI), 20000, replace=False)
+                t.PI, t.PI_pixels = t.PI[sel], t.PI_pixels[sel]
+            out.append(t)
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m imlove.train")
+    ap.add_argument("--config", default="cpu", help="preset (cpu, paper, tiny) or JSON file")
+    ap.add_argument("--data", action="append", required=True)
+    ap.add_argument("--val", action="append", required=True)
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--minutes", type=float, default=None, help="wall-clock training budget")
+    ap.add_argument("--max-steps", type=int, default=None)
+    ap.add_argument("--resume", action="store_true")
+    ap.add_argument("--no-image", action="store_true", help="ablation B: no image branch")
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--val-every", type=int, default=1, help="validate every K epochs")
+    ap.add_argument("--limit", type=int, default=None, help="use only the first K triplets per set")
+    ap.add_argument("--quiet", action="store_true")
+    args = ap.parse_args(argv)
+
+    torch.set_num_threads(args.threads)
+    cfg = load_config(args.config)
+    if args.no_image:
+        cfg.use_image = False
+        if not cfg.name.endswith("-b"):
+            cfg.name += "-b"
+    os.makedirs(args.out, exist_ok=True)
+    random.seed(cfg.seed)
+    np.random.seed(cfg.seed)
+    torch.manual_seed(cfg.seed)
+    rng = np.random.default_rng(cfg.seed)
+
+    t0 = time.time()
+    train_set = load_sets(args.data, cfg, args.limit)
+    val_set = load_sets(args.val, cfg, args.limit)
+    val_samples = [make_sample(t, cfg, None, train=False) for t in val_set]
+    print(f"loaded {len(train_set)} training / {len(val_set)} validation triplets in {time.time() - t0:.1f}s",
+          flush=True)
+
+    net = ImLoveNet(cfg)
+    opt = torch.optim.AdamW(net.param_groups(cfg), weight_decay=cfg.weight_decay)
+    base_lrs = [g["lr"] for g in opt.param_groups]
+    state = {"epoch": 0, "step": 0, "elapsed_s": 0.0, "history": [], "best": None}
+    last_path = os.path.join(args.out, "last.pt")
+    if args.resume and os.path.exists(last_path):
+        ck = torch.load(last_path, weights_only=False)
+        net.load_state_dict(ck["model"])
+        opt.load_state_dict(ck["optim"])
+        state = ck["state"]
+        rng = np.random.default_rng(cfg.seed + 1000 * state["epoch"])
+        torch.manual_seed(cfg.seed + state["epoch"])
+        print(f"resumed from epoch {state['epoch']} step {state['step']}", flush=True)
+    ident = identity_metrics(val_samples)
+    print("identity:", fmt(ident), flush=True)
+    cfg.save(os.path.join(args.out, "config.json"))
+    budget = None if args.minutes is None else args.minutes * 60.0
+    session_start = time.time() - state["elapsed_s"]
+
+    def save(tag_best=False, final=False, val=None):
+        ck = {"model": net.state_dict(), "optim": opt.state_dict(), "state": state, "config": cfg.to_dict()}
+        torch.save(ck, last_path + ".tmp")
+        os.replace(last_path + ".tmp", last_path)
+        if tag_best:
+            torch.save({"model": net.state_dict(), "config": cfg.to_dict(), "state": state},
+                       os.path.join(args.out, "best.pt"))
+        metrics = {
+            "command": "python -m imlove.train " + " ".join(argv if argv is not None else sys.argv[1:]),
+            "config": cfg.to_dict(), "train_data": args.data, "val_data": args.val,
+            "train_triplets": len(train_set), "val_triplets": len(val_set),
+            "machine": {"platform": platform.platform(), "processor": platform.processor(),
+                        "torch_threads": args.threads, "cpu_count": os.cpu_count(),
+                        "cuda": torch.cuda.is_available()},
+            "finished_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "elapsed_s": state["elapsed_s"], "epochs": state["epoch"], "steps": state["step"],
+            "identity": ident, "best": state["best"], "last": val, "history": state["history"],
+            "final": final,
+        }
+        with open(os.path.join(args.out, "metrics.json"), "w") as f:
+            json.dump(metrics, f, indent=2)
+
+    net.train()
+    done = False
+    while state["epoch"] < cfg.epochs and not done:
+        order = rng.permutation(len(train_set))
+        nb = len(order) // cfg.batch_size if len(order) >= cfg.batch_size else 1
+        ep_t = time.time()
+        run = {}
+        for bi in range(nb):
+            batch = [make_sample(train_set[i], cfg, rng, train=True)
+                     for i in order[bi * cfg.batch_size:(bi + 1) * cfg.batch_size]]
+            if budget is not None:
+                frac = min(1.0, (time.time() - session_start) / budget)
+                for g, lr in zip(opt.param_groups, base_lrs):
+                    g["lr"] = lr * max(0.05, 0.5 * (1 + math.cos(math.pi * frac)))
+            out = forward_loss(net, batch)
+            loss = out["loss"]
+            opt.zero_grad()
+            if torch.isfinite(loss):
+                loss.backward()
+                gn = torch.nn.utils.clip_grad_norm_([p for g in opt.param_groups for p in g["params"]], 5.0)
+                if torch.isfinite(gn):
+                    opt.step()
+            state["step"] += 1
+            for k, v in out.items():
+                run.setdefault(k, []).append(float(v))
+            if not args.quiet and (bi % 5 == 0 or bi == nb - 1):
+                el = time.time() - ep_t
+                print(f"\repoch {state['epoch'] + 1} [{bi + 1}/{nb}] {el / (bi + 1):.1f}s/step "
+                      + " ".join(f"{k} {np.mean(v[-20:]):.3f}" for k, v in run.items()), end="", flush=True)
+            state["elapsed_s"] = time.time() - session_start
+            if args.max_steps is not None and state["step"] >= args.max_steps:
+                done = True
+            if budget is not None and state["elapsed_s"] > budget:
+                done = True
+            if done:
+                break
+        state["epoch"] += 1
+        print(flush=True)
+        train_summary = {k: float(np.mean(v)) for k, v in run.items()}
+        val = None
+        if state["epoch"] % args.val_every == 0 or done:
+            val = evaluate(net, val_samples)
+            print(f"epoch {state['epoch']} val: {fmt(val)}  ({state['elapsed_s'] / 60:.1f} min)", flush=True)
+        state["history"].append({"epoch": state["epoch"], "step": state["step"], "elapsed_s": state["elapsed_s"],
+                                 "train": train_summary, "val": val})
+        is_best = False
+        if val is not None:
+            key = (val["registration_recall"], -val["mie_rot_deg"])
+            b = state["best"]
+            if b is None or key > (b["registration_recall"], -b["mie_rot_deg"]):
+                state["best"] = dict(val, epoch=state["epoch"])
+                is_best = True
+        save(tag_best=is_best, final=done or state["epoch"] >= cfg.epochs, val=val)
+    print("done", flush=True)
+
+
+if __name__ == "__main__":
+    main()
