@@ -23,8 +23,15 @@ def _apply(T, x):
     return x @ T[:3, :3].T + T[:3, 3]
 
 
-def forward_loss(net, samples: List[Dict]) -> Dict[str, torch.Tensor]:
+def _cap(idx, m, rng):
+    if m and len(idx) > m:
+        return np.sort(rng.choice(idx, m, replace=False))
+    return idx
+
+
+def forward_loss(net, samples: List[Dict], rng=None) -> Dict[str, torch.Tensor]:
     cfg = net.cfg
+    rng = rng if rng is not None else np.random.default_rng()
     B = len(samples)
     names = index_names(len(cfg.level_ratios))
     use_img = cfg.use_image
@@ -76,8 +83,8 @@ def forward_loss(net, samples: List[Dict]) -> Dict[str, torch.Tensor]:
         d["pose"] = None
         fr_t = torch.from_numpy(d["fr_t"])
         d["ce_fr_t"] = F.cross_entropy(d["lt"], fr_t)
-        d["S_t"] = select(torch.softmax(d["lt"].detach(), -1)[:, 1].numpy(), cfg.frustum_threshold,
-                          cfg.min_points_frustum)
+        d["S_t"] = _cap(select(torch.softmax(d["lt"].detach(), -1)[:, 1].numpy(), cfg.frustum_threshold,
+                               cfg.min_points_frustum), cfg.train_max_stage1, rng)
     n_it = max(1, cfg.train_iterations)
     for it in range(n_it):
         if it > 0:
@@ -94,25 +101,26 @@ def forward_loss(net, samples: List[Dict]) -> Dict[str, torch.Tensor]:
         for d in dirs:
             fr_s = torch.from_numpy(d["fr_s"])
             ce_fr_s = F.cross_entropy(d["ls"], fr_s)
-            S_s = select(torch.softmax(d["ls"].detach(), -1)[:, 1].numpy(), cfg.frustum_threshold,
-                         cfg.min_points_frustum)
+            S_s = _cap(select(torch.softmax(d["ls"].detach(), -1)[:, 1].numpy(), cfg.frustum_threshold,
+                              cfg.min_points_frustum), cfg.train_max_stage1, rng)
             S_t = d["S_t"]
-            ols, olt, ds, dt = net.overlap(d["fs"][S_s][None], d["ft"][S_t][None])
+            S_s_t, S_t_t = torch.from_numpy(S_s), torch.from_numpy(S_t)
+            ols, olt, ds, dt = net.overlap(d["fs"][S_s_t][None], d["ft"][S_t_t][None])
             ols, olt, ds, dt = ols[0], olt[0], ds[0], dt[0]
             ov_s = torch.from_numpy(d["ov_s"][S_s])
             ov_t = torch.from_numpy(d["ov_t"][S_t])
             ce_ov = F.cross_entropy(ols, ov_s) + F.cross_entropy(olt, ov_t)
             ps = torch.softmax(ols, -1)[:, 1]
             pt = torch.softmax(olt, -1)[:, 1]
-            ls = select(ps.detach().numpy(), cfg.overlap_threshold, cfg.min_points_overlap)
-            lt = select(pt.detach().numpy(), cfg.overlap_threshold, cfg.min_points_overlap)
-            tgt_pts = d["tgt"][S_t[lt]].double()
+            ls = torch.from_numpy(select(ps.detach().numpy(), cfg.overlap_threshold, cfg.min_points_overlap))
+            lt = torch.from_numpy(select(pt.detach().numpy(), cfg.overlap_threshold, cfg.min_points_overlap))
+            tgt_pts = d["tgt"][S_t_t[lt]].double()
             logit = (ds[ls] @ dt[lt].T) / cfg.temperature
             loga = torch.log_softmax(logit, dim=1)
             target = torch.exp(loga).double() @ tgt_pts
             # auxiliary matching loss: nearest target point of the GT position (within corr_radius)
             with torch.no_grad():
-                gt_pos = _apply(d["Tgt"], d["src"][S_s[ls]].double())
+                gt_pos = _apply(d["Tgt"], d["src"][S_s_t[ls]].double())
                 dist = torch.cdist(gt_pos, tgt_pts)
                 dmin, jmin = dist.min(dim=1)
                 valid = dmin < cfg.corr_radius
@@ -120,7 +128,7 @@ def forward_loss(net, samples: List[Dict]) -> Dict[str, torch.Tensor]:
                 L_corr = -loga[valid, jmin[valid]].mean()
             else:
                 L_corr = torch.zeros(())
-            src_pts = d["cur"][S_s[ls]].double()
+            src_pts = d["cur"][S_s_t[ls]].double()
             R, t = kabsch_torch(src_pts, target, ps[ls])
             Tstep = torch.eye(4, dtype=torch.float64)
             Tstep = torch.cat([torch.cat([R, t[:, None]], 1), Tstep[3:]], 0)
@@ -135,7 +143,8 @@ def forward_loss(net, samples: List[Dict]) -> Dict[str, torch.Tensor]:
             d["pose"] = pose.detach()
             d["T"] = Tnew.detach()
             d["cur"] = _apply(Tnew.detach(), d["src"].double()).float()
-            d.setdefault("parts", []).append([float(ce_fr_s), float(ce_ov), float(pose), float(L_corr)])
+            d.setdefault("parts", []).append([float(ce_fr_s.detach()), float(ce_ov.detach()), float(pose.detach()),
+                                              float(L_corr.detach())])
     per_sample = []
     for b in range(B):
         a, c = dirs[2 * b], dirs[2 * b + 1]

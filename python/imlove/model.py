@@ -237,8 +237,9 @@ def head(c: int, out: int) -> nn.Sequential:
 class Fusion(nn.Module):
     """point_features [B,N,C] (+ f2d, f3d_mimic [B,C,h,w]) -> fused [B,N,C], frustum_logits [B,N,2].
 
-    With use_image=False (ablation B) the two image attentions are replaced by
-    self-attention over the points, and the graph has no image inputs.
+    With use_image=False (ablation B) the graph has no image inputs: the keys/values of
+    the two attentions are the cloud's own global (max-pooled) feature instead of the
+    image maps, i.e. f' = f + MLP(cat[f, att(f, g, g)]) with g = max_n f [1,1,C].
     """
 
     def __init__(self, cfg: Config):
@@ -263,8 +264,8 @@ class Fusion(nn.Module):
             f1 = self.b1(f, y2)
             fused = self.b2(f1, y3)
         else:
-            f1 = self.b1(f, f)
-            fused = self.b2(f1, f1)
+            f1 = self.b1(f, f.max(dim=1, keepdim=True)[0])
+            fused = self.b2(f1, f1.max(dim=1, keepdim=True)[0])
         return fused, self.frustum(fused)
 
 
@@ -274,16 +275,13 @@ class OverlapModule(nn.Module):
     def __init__(self, cfg: Config):
         super().__init__()
         c = cfg.channels
-        self.self_block = FusionBlock(c, cfg.attn_heads)
         self.cross = FusionBlock(c, cfg.attn_heads)
         self.overlap = head(c, 2)
         self.desc = nn.Sequential(nn.Linear(c, c), nn.ReLU(), nn.Linear(c, c))
 
     def forward(self, fused_p, fused_q):
-        p = self.self_block(fused_p, fused_p)
-        q = self.self_block(fused_q, fused_q)
-        p2 = self.cross(p, q)
-        q2 = self.cross(q, p)
+        p2 = self.cross(fused_p, fused_q)
+        q2 = self.cross(fused_q, fused_p)
         dp = F.normalize(self.desc(p2), dim=-1, eps=1e-6)
         dq = F.normalize(self.desc(q2), dim=-1, eps=1e-6)
         return self.overlap(p2), self.overlap(q2), dp, dq

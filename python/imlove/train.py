@@ -187,7 +187,7 @@ def main(argv=None):
                 frac = min(1.0, (time.time() - session_start) / budget)
                 for g, lr in zip(opt.param_groups, base_lrs):
                     g["lr"] = lr * max(0.05, 0.5 * (1 + math.cos(math.pi * frac)))
-            out = forward_loss(net, batch)
+            out = forward_loss(net, batch, rng)
             loss = out["loss"]
             opt.zero_grad()
             if torch.isfinite(loss):

@@ -1,0 +1,64 @@
+"""Exported ONNX graphs vs the PyTorch modules (max abs diff <= 1e-4), and the inference path."""
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+from imlove.config import PRESETS
+from imlove.export import build_manifest, check_onnx, export_graphs, graph_specs
+from imlove.indices import build_indices
+from imlove.infer import register
+from imlove.model import ImLoveNet
+
+
+def _net(use_image, seed=0):
+    torch.manual_seed(seed)
+    cfg = dataclasses.replace(PRESETS["tiny"], use_image=use_image)
+    net = ImLoveNet(cfg).eval()
+    # make batch norms non-trivial so the check is meaningful
+    with torch.no_grad():
+        for m in net.modules():
+            if isinstance(m, torch.nn.BatchNorm2d) and m.weight.requires_grad:
+                m.running_mean.uniform_(-0.2, 0.2)
+                m.running_var.uniform_(0.5, 2.0)
+    return net
+
+
+@pytest.mark.parametrize("use_image", [True, False])
+def test_onnx_matches_torch(tmp_path, use_image):
+    net = _net(use_image)
+    specs = export_graphs(net, str(tmp_path))
+    names = set(specs)
+    assert names == ({"image_encoder", "point_encoder", "fusion", "overlap"} if use_image
+                     else {"point_encoder", "fusion", "overlap"})
+    diffs = check_onnx(net, str(tmp_path), n_values=(None, 300))  # two different point counts (dynamic dims)
+    assert len(diffs) == sum(len(s[2]) for s in specs.values())
+    for k, d in diffs.items():
+        assert d <= 1e-4, (k, d)
+    man = build_manifest(net.cfg, specs, str(tmp_path), "t")
+    assert man["uses_image"] == use_image and man["inference"]["iterations"] == 3
+
+
+def test_paper_config_shapes():
+    cfg = PRESETS["paper"]
+    s = graph_specs(cfg)
+    assert s["image_encoder"][1][0][2] == [1, 3, 480, 640]
+    assert s["image_encoder"][2][0][2] == [1, 256, 60, 80]
+    assert cfg.level_sizes() == [1500, 375, 94]
+
+
+def test_register_identity_and_determinism():
+    net = _net(True)
+    rng = np.random.default_rng(0)
+    P = rng.normal(size=(256, 3)).astype(np.float32)
+    idx = build_indices(P, net.cfg.level_ratios, net.cfg.knn)
+    img = rng.normal(size=(1, 3, net.cfg.image_height, net.cfg.image_width)).astype(np.float32)
+    r1 = register(net, P, P, idx, idx, img)
+    r2 = register(net, P, P, idx, idx, img)
+    assert np.array_equal(r1["T"], r2["T"])
+    T = r1["T"]
+    assert np.allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-9)
+    assert np.isclose(np.linalg.det(T[:3, :3]), 1.0)
+    assert r1["direction"] in ("p_to_q", "q_to_p")
+    assert len(r1["directions"]["p_to_q"]["iterations"]) == 3

@@ -1,0 +1,87 @@
+"""Tiny training run on synthetic triplets made by the Rust CLI (`imlove synth` + `imlove make-triplets`).
+
+The binary is taken from $IMLOVE_BIN or <repo>/target/release/imlove; without it the test is skipped.
+"""
+import dataclasses
+import json
+import os
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+import torch
+
+from imlove.config import PRESETS
+
+REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+
+
+def _bin():
+    b = os.environ.get("IMLOVE_BIN") or os.path.join(REPO, "target", "release", "imlove")
+    return b if os.path.isfile(b) and os.access(b, os.X_OK) else None
+
+
+@pytest.fixture(scope="module")
+def triplets(tmp_path_factory):
+    b = _bin()
+    if b is None:
+        pytest.skip("Rust binary not found (set IMLOVE_BIN or build target/release/imlove); "
+                    "no synthetic triplets to train on")
+    root = tmp_path_factory.mktemp("synth")
+    seq, out = root / "seq", root / "triplets"
+    subprocess.run([b, "synth", "--out", str(seq), "--seed", "3", "--frames", "40"], check=True,
+                   capture_output=True)
+    subprocess.run([b, "make-triplets", "--root", str(seq), "--out", str(out), "--gap", "10", "--stride", "5"],
+                   check=True, capture_output=True)
+    assert json.load(open(out / "manifest.json"))["format"] == "imlove-triplets"
+    return str(out)
+
+
+def test_loss_falls_on_synthetic_triplets(triplets):
+    from imlove.data import Triplet, list_triplets, make_sample
+    from imlove.losses import forward_loss
+    from imlove.model import ImLoveNet
+
+    torch.manual_seed(0)
+    cfg = dataclasses.replace(PRESETS["tiny"], aug_rotation_deg=0.0)
+    ts = [Triplet(f, cfg) for f in list_triplets(triplets)[:2]]
+    rng = np.random.default_rng(0)
+    batch = [make_sample(t, cfg, rng, train=True) for t in ts]
+    net = ImLoveNet(cfg).train()
+    opt = torch.optim.Adam(net.param_groups(cfg))
+    losses = []
+    for _ in range(25):
+        out = forward_loss(net, batch)
+        opt.zero_grad()
+        out["loss"].backward()
+        opt.step()
+        losses.append(float(out["loss"]))
+    assert np.isfinite(losses).all()
+    assert np.mean(losses[-5:]) < 0.8 * np.mean(losses[:5]), losses
+
+
+def test_train_cli_resume_and_export(triplets, tmp_path):
+    from imlove import export, train
+
+    run = str(tmp_path / "run")
+    train.main(["--config", "tiny", "--data", triplets, "--val", triplets, "--out", run, "--max-steps", "2",
+                "--limit", "4", "--quiet"])
+    m = json.load(open(os.path.join(run, "metrics.json")))
+    assert m["steps"] == 2 and "registration_recall" in m["last"] and "identity" in m
+    train.main(["--config", "tiny", "--data", triplets, "--val", triplets, "--out", run, "--max-steps", "3",
+                "--limit", "4", "--resume", "--quiet"])
+    assert json.load(open(os.path.join(run, "metrics.json")))["steps"] == 3
+    out = str(tmp_path / "model")
+    first = list_first(triplets)
+    export.main(["--checkpoint", os.path.join(run, "last.pt"), "--out", out, "--metrics",
+                 os.path.join(run, "metrics.json"), "--parity-fixture", first, "--fixture-out", str(tmp_path / "fx")])
+    man = json.load(open(os.path.join(out, "manifest.json")))
+    assert set(man["graphs"]) == {"image_encoder", "point_encoder", "fusion", "overlap"}
+    assert os.path.exists(tmp_path / "fx" / "fixture.json")
+    shutil.rmtree(run)
+
+
+def list_first(root):
+    from imlove.data import list_triplets
+    return list_triplets(root)[0]
