@@ -1,0 +1,178 @@
+//! `imlove make-triplets`: the paper's (P, I, Q) protocol over an RGB-D sequence.
+
+use std::path::PathBuf;
+use std::sync::Mutex;
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use rayon::prelude::*;
+
+use super::Log;
+use crate::data::triplets::{build, plan, Manifest, Protocol, Skipped, FORMAT, FORMAT_VERSION};
+use crate::geometry::Intrinsics;
+use crate::io::sequence::{parse_intrinsics, Layout, OpenOptions, Sequence};
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Sequence folder (7-Scenes / 3DMatch / BundleFusion per-frame layout, TUM, or synth output).
+    #[arg(long)]
+    pub root: PathBuf,
+    /// Output dataset folder (one sub-folder per triplet and a manifest.json).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Layout of the sequence (default: detected).
+    #[arg(long, value_enum)]
+    pub layout: Option<Layout>,
+    /// Frames between P and Q.
+    #[arg(long, default_value_t = 100)]
+    pub gap: usize,
+    /// Frames between consecutive triplets.
+    #[arg(long, default_value_t = 1)]
+    pub stride: usize,
+    /// Frames from P to the image I (default: gap / 2).
+    #[arg(long)]
+    pub image_offset: Option<usize>,
+    /// Inclusive frame range, e.g. 250..749; P, I and Q all lie inside it.
+    #[arg(long, value_parser = parse_range)]
+    pub frames: Option<(usize, usize)>,
+    /// Voxel size in metres for the stored clouds.
+    #[arg(long, default_value_t = 0.025)]
+    pub voxel: f32,
+    #[arg(long, default_value_t = 0.1)]
+    pub min_depth: f32,
+    #[arg(long, default_value_t = 4.0)]
+    pub max_depth: f32,
+    /// Overlap radius in metres (PREDATOR's overlap ratio uses 0.05).
+    #[arg(long, default_value_t = 0.05)]
+    pub overlap_radius: f32,
+    /// How far behind I's depth a point may be and still count as seen (metres).
+    #[arg(long, default_value_t = 0.1)]
+    pub depth_tolerance: f32,
+    /// Intrinsics fx,fy,cx,cy,width,height, a file holding them, or tum-fr1|tum-fr2|tum-fr3.
+    #[arg(long)]
+    pub intrinsics: Option<String>,
+    /// Raw depth units per metre (default: 1000, TUM 5000, BundleFusion's m_depthShift).
+    #[arg(long)]
+    pub depth_scale: Option<f32>,
+    /// Skip triplets whose frames are missing or bad, and list them at the end.
+    #[arg(long)]
+    pub skip_bad: bool,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+}
+
+fn parse_range(s: &str) -> Result<(usize, usize), String> {
+    let (a, b) = s.split_once("..").ok_or("expected FIRST..LAST, e.g. 250..749")?;
+    let a: usize = a.trim().parse().map_err(|_| format!("'{a}' is not a frame number"))?;
+    let b: usize = b.trim().parse().map_err(|_| format!("'{b}' is not a frame number"))?;
+    if b < a {
+        return Err(format!("empty range {a}..{b}"));
+    }
+    Ok((a, b))
+}
+
+/// The `--intrinsics` value: a preset, inline numbers, or a file with the numbers.
+pub fn resolve_intrinsics(s: &str) -> anyhow::Result<Intrinsics> {
+    // The TUM presets, from the TUM RGB-D benchmark's calibration page (ROS default camera).
+    let preset = match s {
+        "tum-fr1" => Some("517.3,516.5,318.6,255.3,640,480"),
+        "tum-fr2" => Some("520.9,521.0,325.1,249.7,640,480"),
+        "tum-fr3" => Some("535.4,539.2,320.1,247.6,640,480"),
+        _ => None,
+    };
+    if let Some(p) = preset {
+        return Ok(parse_intrinsics(p).expect("valid preset"));
+    }
+    if std::path::Path::new(s).is_file() {
+        let text = std::fs::read_to_string(s).with_context(|| format!("reading intrinsics file {s}"))?;
+        let joined = text.split(|c: char| c == ',' || c.is_whitespace()).filter(|t| !t.is_empty()).collect::<Vec<_>>().join(",");
+        return parse_intrinsics(&joined).map_err(|e| anyhow::anyhow!("{s}: {e}"));
+    }
+    parse_intrinsics(s).map_err(|e| anyhow::anyhow!("--intrinsics: {e}"))
+}
+
+pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
+    let started = Instant::now();
+    let intrinsics = a.intrinsics.as_deref().map(resolve_intrinsics).transpose()?;
+    let opts = OpenOptions { layout: a.layout, intrinsics, depth_scale: a.depth_scale };
+    let seq = Sequence::open(&a.root, &opts)?;
+    let protocol = Protocol {
+        gap: a.gap,
+        stride: a.stride,
+        image_offset: a.image_offset.unwrap_or(a.gap / 2),
+        first: a.frames.map(|r| r.0),
+        last: a.frames.map(|r| r.1),
+        min_depth: a.min_depth,
+        max_depth: a.max_depth,
+        voxel_size: a.voxel,
+        overlap_radius: a.overlap_radius,
+        frustum_depth_tolerance: a.depth_tolerance,
+    };
+    protocol.validate().map_err(|e| anyhow::anyhow!("invalid protocol: {e}"))?;
+    let planned = plan(&seq, &protocol);
+    if planned.is_empty() {
+        bail!(
+            "{}: no triplet fits: frames {}..{} with gap {}",
+            a.root.display(),
+            protocol.first.unwrap_or(seq.frames[0].id),
+            protocol.last.unwrap_or(seq.frames[seq.frames.len() - 1].id),
+            protocol.gap
+        );
+    }
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    log.info(format!("{} triplets from {} ({:?} layout) into {}", planned.len(), a.root.display(), seq.layout, a.out.display()));
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(a.jobs.unwrap_or(0)).build()?;
+    let bar = log.progress(planned.len() as u64, "triplets");
+    let skipped = Mutex::new(Vec::new());
+    let results: Vec<Option<String>> = pool.install(|| {
+        planned
+            .par_iter()
+            .map(|&f| {
+                let r = build(&seq, &protocol, f).and_then(|t| t.write(&a.out));
+                bar.inc(1);
+                match r {
+                    Ok(_) => Ok(Some(f.name())),
+                    Err(e) if a.skip_bad => {
+                        skipped.lock().unwrap().push(Skipped { name: f.name(), reason: e.to_string() });
+                        Ok(None)
+                    }
+                    Err(e) => Err(e),
+                }
+            })
+            .collect::<crate::Result<Vec<_>>>()
+    })?;
+    bar.finish_and_clear();
+    let mut skipped = skipped.into_inner().unwrap();
+    skipped.sort_by(|x, y| x.name.cmp(&y.name));
+    let triplets: Vec<String> = results.into_iter().flatten().collect();
+    if triplets.is_empty() {
+        bail!("{}: every triplet failed; first: {}", a.root.display(), skipped.first().map_or("", |s| s.reason.as_str()));
+    }
+    let manifest = Manifest {
+        format: FORMAT.into(),
+        version: FORMAT_VERSION,
+        created_by: format!("imlove {}", env!("CARGO_PKG_VERSION")),
+        source: a.root.display().to_string(),
+        layout: seq.layout,
+        protocol,
+        color_intrinsics: seq.color_intrinsics,
+        depth_intrinsics: seq.depth_intrinsics,
+        triplets,
+        skipped: skipped.clone(),
+    };
+    manifest.write(&a.out)?;
+    log.info(format!(
+        "wrote {} triplets in {:.1} s to {}",
+        manifest.triplets.len(),
+        started.elapsed().as_secs_f64(),
+        a.out.display()
+    ));
+    if !skipped.is_empty() {
+        log.info(format!("skipped {} triplets:", skipped.len()));
+        for s in &skipped {
+            log.info(format!("  {}: {}", s.name, s.reason));
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,62 @@
+//! The command line: argument definitions and one module per subcommand.
+
+mod make_triplets;
+mod synth;
+
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+
+/// Register low-overlap point clouds with the help of a misaligned image (ImLoveNet).
+#[derive(Parser, Debug)]
+#[command(name = "imlove", version, about)]
+pub struct Cli {
+    /// No logs or progress bars on stderr.
+    #[arg(short, long, global = true)]
+    pub quiet: bool,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Build (P, I, Q) training/evaluation triplets from an RGB-D sequence.
+    MakeTriplets(make_triplets::Args),
+    /// Render a synthetic RGB-D sequence of a procedural room.
+    Synth(synth::Args),
+}
+
+/// Runs the parsed command line.
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    let log = Log { quiet: cli.quiet };
+    match cli.command {
+        Command::MakeTriplets(a) => make_triplets::run(a, &log),
+        Command::Synth(a) => synth::run(a, &log),
+    }
+}
+
+/// Logging and progress on stderr, silenced by `--quiet`.
+pub struct Log {
+    pub quiet: bool,
+}
+
+impl Log {
+    pub fn info(&self, msg: impl AsRef<str>) {
+        if !self.quiet {
+            eprintln!("{}", msg.as_ref());
+        }
+    }
+
+    pub fn progress(&self, len: u64, what: &str) -> ProgressBar {
+        if self.quiet {
+            return ProgressBar::hidden();
+        }
+        let bar = ProgressBar::new(len);
+        bar.set_style(
+            ProgressStyle::with_template("{msg:>12} [{bar:30}] {pos}/{len} ({elapsed}, eta {eta})")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
+        bar.set_message(what.to_string());
+        bar
+    }
+}

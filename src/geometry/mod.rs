@@ -1,0 +1,12 @@
+//! Shared geometry: point clouds, rigid transforms, the pinhole camera, sampling and neighbours.
+//! One implementation of each piece of math, used by data building, the pipeline and evaluation.
+
+pub mod camera;
+pub mod cloud;
+pub mod neighbours;
+pub mod sampling;
+pub mod se3;
+
+pub use camera::Intrinsics;
+pub use cloud::PointCloud;
+pub use se3::Rigid;

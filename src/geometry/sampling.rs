@@ -1,0 +1,125 @@
+//! Point sampling: voxel-grid averaging and farthest point sampling (FPS).
+//!
+//! FPS follows the rule shared with the Python package (`imlove.indices`): start at index 0,
+//! keep each point's smallest squared f32 distance to the chosen set, pick the largest next,
+//! ties to the lowest index.
+
+use std::collections::HashMap;
+
+use crate::geometry::cloud::PointCloud;
+
+/// Averages the points (and colours) falling in each cube of side `voxel`. Voxels appear in the
+/// order of their first point, so the result is deterministic. `voxel <= 0` returns a copy.
+pub fn voxel_downsample(cloud: &PointCloud, voxel: f32) -> PointCloud {
+    if voxel <= 0.0 || cloud.is_empty() {
+        return cloud.clone();
+    }
+    let inv = 1.0 / voxel as f64;
+    let mut slot: HashMap<(i64, i64, i64), usize> = HashMap::with_capacity(cloud.len() / 4 + 1);
+    let mut sums: Vec<([f64; 3], [u32; 3], u32)> = Vec::new();
+    for (i, p) in cloud.points.iter().enumerate() {
+        let key = (
+            (p[0] as f64 * inv).floor() as i64,
+            (p[1] as f64 * inv).floor() as i64,
+            (p[2] as f64 * inv).floor() as i64,
+        );
+        let s = *slot.entry(key).or_insert_with(|| {
+            sums.push(([0.0; 3], [0; 3], 0));
+            sums.len() - 1
+        });
+        let e = &mut sums[s];
+        for k in 0..3 {
+            e.0[k] += p[k] as f64;
+        }
+        if let Some(c) = &cloud.colors {
+            for k in 0..3 {
+                e.1[k] += c[i][k] as u32;
+            }
+        }
+        e.2 += 1;
+    }
+    let points = sums
+        .iter()
+        .map(|(s, _, n)| {
+            let n = *n as f64;
+            [(s[0] / n) as f32, (s[1] / n) as f32, (s[2] / n) as f32]
+        })
+        .collect();
+    let colors = cloud.colors.as_ref().map(|_| {
+        sums.iter()
+            .map(|(_, c, n)| [(c[0] / n) as u8, (c[1] / n) as u8, (c[2] / n) as u8])
+            .collect()
+    });
+    PointCloud { points, colors }
+}
+
+/// Squared Euclidean distance in f32, summed in x, y, z order (the shared rule).
+#[inline]
+pub fn dist_sq(a: &[f32; 3], b: &[f32; 3]) -> f32 {
+    let dx = a[0] - b[0];
+    let dy = a[1] - b[1];
+    let dz = a[2] - b[2];
+    dx * dx + dy * dy + dz * dz
+}
+
+/// Indices of `m` points chosen by farthest point sampling (all indices, in order, when
+/// `m >= points.len()`).
+pub fn farthest_point_sampling(points: &[[f32; 3]], m: usize) -> Vec<usize> {
+    let n = points.len();
+    if m >= n {
+        return (0..n).collect();
+    }
+    let mut chosen = Vec::with_capacity(m);
+    if m == 0 {
+        return chosen;
+    }
+    let mut best = vec![f32::INFINITY; n];
+    let mut current = 0usize;
+    for _ in 0..m {
+        chosen.push(current);
+        let c = points[current];
+        let mut next = 0usize;
+        let mut next_d = -1.0f32;
+        for (i, p) in points.iter().enumerate() {
+            let d = dist_sq(p, &c);
+            if d < best[i] {
+                best[i] = d;
+            }
+            if best[i] > next_d {
+                next_d = best[i];
+                next = i;
+            }
+        }
+        current = next;
+    }
+    chosen
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn voxel_grid_averages_points_and_colours() {
+        let cloud = PointCloud::with_colors(
+            vec![[0.01, 0.01, 0.01], [0.03, 0.03, 0.03], [1.0, 1.0, 1.0]],
+            vec![[0, 0, 0], [100, 200, 50], [9, 9, 9]],
+        );
+        let v = voxel_downsample(&cloud, 0.1);
+        assert_eq!(v.len(), 2);
+        assert!((v.points[0][0] - 0.02).abs() < 1e-6);
+        assert_eq!(v.colors.unwrap()[0], [50, 100, 25]);
+    }
+
+    #[test]
+    fn fps_matches_a_brute_force_reference() {
+        // Points on a line with a tie: from 0, the farthest is 4 (x=4); then both 1 and 3 ... 2 is
+        // farthest from {0,4}; then ties between 1 and 3 go to the lower index.
+        let pts: Vec<[f32; 3]> = (0..5).map(|i| [i as f32, 0.0, 0.0]).collect();
+        assert_eq!(farthest_point_sampling(&pts, 4), vec![0, 4, 2, 1]);
+        assert_eq!(farthest_point_sampling(&pts, 9), vec![0, 1, 2, 3, 4]);
+        // Identical points: all distances 0, ties to the lowest index after the start.
+        let same = vec![[1.0f32, 1.0, 1.0]; 4];
+        assert_eq!(farthest_point_sampling(&same, 3), vec![0, 0, 0]);
+    }
+}
