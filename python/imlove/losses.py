@@ -155,6 +155,6 @@ def forward_loss(net, samples: List[Dict], rng=None) -> Dict[str, torch.Tensor]:
         for k, v in zip(("ce_frustum_src", "ce_overlap", "pose", "corr"), parts):
             stats.setdefault(k, []).append(float(v))
     loss = L_F + torch.stack(per_sample).mean()
-    out = {"loss": loss, "L_F": float(L_F)}
+    out = {"loss": loss, "L_F": float(L_F.detach())}
     out.update({k: float(np.mean(v)) for k, v in stats.items()})
     return out

@@ -109,6 +109,8 @@ def main(argv=None):
     ap.add_argument("--no-image", action="store_true", help="ablation B: no image branch")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--val-every", type=int, default=1, help="validate every K epochs")
+    ap.add_argument("--steps-per-epoch", type=int, default=None,
+                    help="steps per epoch (default: one pass over the training triplets)")
     ap.add_argument("--limit", type=int, default=None, help="use only the first K triplets per set")
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)
@@ -178,6 +180,9 @@ def main(argv=None):
     while state["epoch"] < cfg.epochs and not done:
         order = rng.permutation(len(train_set))
         nb = len(order) // cfg.batch_size if len(order) >= cfg.batch_size else 1
+        if args.steps_per_epoch:
+            nb = args.steps_per_epoch
+            order = np.concatenate([order] * (-(-nb * cfg.batch_size // len(order))))[:nb * cfg.batch_size]
         ep_t = time.time()
         run = {}
         for bi in range(nb):

@@ -1,0 +1,128 @@
+"""Write models/<name>/README.md (model card) from the training's own metrics JSON.
+
+  python -m imlove.card --model models/imlove-kitchen --metrics RUN/metrics.json \
+      [--compare NAME=RUN_B/metrics.json] [--train-command "..."] [--export-command "..."] [--notes FILE]
+
+Every number in the card is read from the metrics / manifest files; none is typed in.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+
+PAPER = {"frustum_precision": 0.94, "overlap_precision": 0.81}  # ImLoveNet paper, BundleFusion
+
+ROWS = [
+    ("registration_recall", "Registration recall (RRE < 15 deg and RTE < 0.3 m)", "pct"),
+    ("mie_rot_deg", "MIE(R): mean angle of inv(T_gt)·T (deg)", "f2"),
+    ("mie_trans_m", "MIE(t): mean |t - t_gt| (m)", "f3"),
+    ("median_rre_deg", "median rotation error (deg)", "f2"),
+    ("median_rte_m", "median translation error (m)", "f3"),
+    ("rmse_rot_deg", "RMSE Euler xyz (deg)", "f2"),
+    ("mae_rot_deg", "MAE Euler xyz (deg)", "f2"),
+    ("rmse_trans_m", "RMSE translation (m)", "f3"),
+    ("mae_trans_m", "MAE translation (m)", "f3"),
+    ("frustum_precision", "Frustum precision", "pct"),
+    ("frustum_recall", "Frustum recall", "pct"),
+    ("overlap_precision", "Overlap precision", "pct"),
+    ("overlap_recall", "Overlap recall", "pct"),
+]
+
+
+def _f(v, kind):
+    if v is None:
+        return "–"
+    if kind == "pct":
+        return f"{100 * v:.1f}%"
+    return f"{v:.{int(kind[1])}f}"
+
+
+def _split(dirs):
+    out = []
+    for d in dirs or []:
+        try:
+            man = json.load(open(os.path.join(d, "manifest.json")))
+        except OSError:
+            out.append(f"`{d}` (manifest not readable)")
+            continue
+        frames = [int(x) for n in man.get("triplets", []) for x in n.split("_") if x.isdigit()]
+        rng = f"frames {min(frames)}–{max(frames)}" if frames else "frames ?"
+        pr = man.get("protocol", man)
+        out.append(f"`{d}`: {len(man.get('triplets', []))} triplets, {rng}, gap {pr.get('gap')}, "
+                   f"stride {pr.get('stride')}, layout {man.get('layout')}")
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m imlove.card")
+    ap.add_argument("--model", required=True)
+    ap.add_argument("--metrics", required=True)
+    ap.add_argument("--compare", action="append", default=[], help="NAME=metrics.json of another run")
+    ap.add_argument("--train-command", default=None)
+    ap.add_argument("--export-command", default=None)
+    ap.add_argument("--notes", default=None, help="markdown file appended verbatim (no metrics in it)")
+    args = ap.parse_args(argv)
+
+    m = json.load(open(args.metrics))
+    man = json.load(open(os.path.join(args.model, "manifest.json")))
+    name = man["model"]
+    best, ident = m["best"], m["identity"]
+    others = []
+    for c in args.compare:
+        k, p = c.split("=", 1)
+        others.append((k, json.load(open(p))))
+    mach = m.get("machine", {})
+    L = [f"# {name}", ""]
+    L += [f"ImLoveNet (Chen et al., SIGGRAPH 2022) {'with' if man['uses_image'] else 'WITHOUT'} the image branch, "
+          f"trained with the `imlove` PyTorch package and exported to ONNX (opset {man['opset']}) for the Rust CLI. "
+          f"Graph interfaces, index rules and inference rules: `manifest.json`.", ""]
+    L += ["## Training", ""]
+    L += ["Command:", "", "```", args.train_command or m["command"], "```", ""]
+    if args.export_command:
+        L += ["Export:", "", "```", args.export_command, "```", ""]
+    L += ["Data:", ""]
+    L += [f"- train: {s}" for s in _split(m.get("train_data"))]
+    L += [f"- validation: {s}" for s in _split(m.get("val_data"))]
+    L += ["", f"- time: {m['elapsed_s'] / 60:.1f} min wall clock, {m['epochs']} epochs, {m['steps']} steps of "
+              f"batch {m['config']['batch_size']} (finished {m['finished_utc']})",
+          f"- machine: {mach.get('cpu_count')}-core CPU ({mach.get('platform')}), no GPU (cuda available: "
+          f"{mach.get('cuda')}), {mach.get('torch_threads')} torch thread(s)",
+          f"- exported checkpoint: epoch {best.get('epoch')} (best validation registration recall, then lowest "
+          f"MIE(R))",
+          f"- config: N={m['config']['num_points']}, C={m['config']['channels']}, image "
+          f"{m['config']['image_width']}x{m['config']['image_height']}, levels "
+          f"{man['points']['level_sizes_for_num_points']}, k={m['config']['knn']}, "
+          f"{m['config']['train_iterations']} unrolled iterations in training, {m['config']['iterations']} at inference",
+          ""]
+    L += ["## Validation metrics", "",
+          f"Measured by `imlove.train` on the {m['val_triplets']} validation triplets with the inference path of "
+          f"`imlove.infer.register` (same rules as the Rust CLI), copied from `metrics.json`.", ""]
+    hdr = ["metric", f"**{name}**"] + [k for k, _ in others] + ["identity / all-points baseline",
+                                                                  "paper (BundleFusion)"]
+    L += ["| " + " | ".join(hdr) + " |", "|" + "---|" * len(hdr)]
+    for key, label, kind in ROWS:
+        row = [label, _f(best.get(key), kind)]
+        row += [_f(o["best"].get(key) if o.get("best") else None, kind) for _, o in others]
+        row += [_f(ident.get(key), kind), _f(PAPER.get(key), kind) if key in PAPER else "–"]
+        L += ["| " + " | ".join(row) + " |"]
+    L += ["", "Identity baseline: T = I for the registration metrics; for frustum / overlap, "
+              "\"every point predicted positive\" (precision = label ratio, recall = 100%).", ""]
+    worse = [lab for key, lab, kind in ROWS[:9] if best.get(key) is not None and
+             ((key == "registration_recall" and best[key] < ident[key]) or
+              (key != "registration_recall" and best[key] > ident[key]))]
+    if worse:
+        L += ["**Not better than identity on:** " + "; ".join(worse), ""]
+    else:
+        L += ["All registration metrics are better than the identity baseline.", ""]
+    L += ["Per-epoch validation history: `history` in the training `metrics.json` (not committed; summary in "
+          "`manifest.json` → `training`).", ""]
+    if args.notes:
+        L += [open(args.notes).read().rstrip(), ""]
+    with open(os.path.join(args.model, "README.md"), "w") as f:
+        f.write("\n".join(L))
+    print(f"wrote {os.path.join(args.model, 'README.md')}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Train ImLoveNet (full) and the image-less ablation B on 7-Scenes redkitchen triplets, in parallel,
+# one torch thread each (2-core CPU), then export both to models/ and write the model cards.
+# Usage: scripts/train_kitchen.sh [FULL_MINUTES] [B_MINUTES]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PY=${PY:-.venv/bin/python}
+FULL_MIN=${1:-40}
+B_MIN=${2:-25}
+DATA=(--data data/redkitchen-train)
+for d in data/synth-*; do
+  [ -f "$d/manifest.json" ] && DATA+=(--data "$d")
+done
+mkdir -p runs
+export PYTHONPATH=python
+nohup $PY -m imlove.train --config cpu "${DATA[@]}" --val data/redkitchen-val --out runs/kitchen-full \
+  --minutes "$FULL_MIN" --threads 1 > runs/kitchen-full.log 2>&1 &
+P1=$!
+nohup $PY -m imlove.train --config cpu --no-image "${DATA[@]}" --val data/redkitchen-val --out runs/kitchen-b \
+  --minutes "$B_MIN" --threads 1 > runs/kitchen-b.log 2>&1 &
+P2=$!
+echo "training pids $P1 $P2 (logs runs/kitchen-full.log runs/kitchen-b.log)"
+wait $P1 $P2
+$PY -m imlove.export --checkpoint runs/kitchen-full/best.pt --out models/imlove-kitchen \
+  --metrics runs/kitchen-full/metrics.json --threads 2
+$PY -m imlove.export --checkpoint runs/kitchen-b/best.pt --out models/imlove-kitchen-b \
+  --metrics runs/kitchen-b/metrics.json --threads 2

@@ -1,0 +1,55 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The real data folder (`../shared/data` beside the repo, or `IMLOVE_SHARED_DATA`). Tests that
+/// use it are named `real_data_*` and fail with this message when it is absent.
+pub fn shared_data() -> PathBuf {
+    let p = std::env::var_os("IMLOVE_SHARED_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data"));
+    assert!(
+        p.join("7scenes-redkitchen").is_dir(),
+        "real-data test needs the shared data at {} (set IMLOVE_SHARED_DATA; see README 'Data')",
+        p.display()
+    );
+    p
+}
+
+pub fn redkitchen() -> PathBuf {
+    shared_data().join("7scenes-redkitchen")
+}
+
+pub fn tum_desk() -> PathBuf {
+    shared_data().join("tum-fr1-desk-9")
+}
+
+/// Runs the `imlove` binary built for these tests.
+pub fn imlove(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_imlove")).args(args).output().expect("run imlove")
+}
+
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Asserts a failed run: non-zero exit and a single `error:` line on stderr mentioning `needle`.
+pub fn assert_one_line_error(o: &Output, needle: &str) {
+    let err = stderr(o);
+    assert!(!o.status.success(), "expected failure, stderr: {err}");
+    let lines: Vec<&str> = err.lines().filter(|l| l.starts_with("error:")).collect();
+    assert_eq!(lines.len(), 1, "expected one error line, got: {err}");
+    assert!(lines[0].contains(needle), "error line should mention '{needle}': {}", lines[0]);
+    assert!(!err.contains("panicked"), "panic: {err}");
+}
+
+/// A small synthetic sequence rendered into `dir` (41 frames, 160x120, 1 degree per frame).
+pub fn small_synth(dir: &Path, seed: u64) {
+    let o = imlove(&[
+        "-q", "synth", "--out", dir.to_str().unwrap(), "--seed", &seed.to_string(), "--frames", "41",
+        "--width", "160", "--height", "120", "--deg-per-frame", "1.0",
+    ]);
+    assert!(o.status.success(), "synth failed: {}", stderr(&o));
+}
