@@ -202,7 +202,7 @@ def main(argv=None):
                     opt.step()
             state["step"] += 1
             for k, v in out.items():
-                run.setdefault(k, []).append(float(v))
+                run.setdefault(k, []).append(float(v.detach()) if torch.is_tensor(v) else float(v))
             if not args.quiet and (bi % 5 == 0 or bi == nb - 1):
                 el = time.time() - ep_t
                 print(f"\repoch {state['epoch'] + 1} [{bi + 1}/{nb}] {el / (bi + 1):.1f}s/step "
