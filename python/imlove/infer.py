@@ -55,11 +55,11 @@ class TorchRunner:
     @torch.no_grad()
     def fuse(self, feats, f2d, f3d):
         fused, logits = self.net.fusion(feats, f2d, f3d) if self.cfg.use_image else self.net.fusion(feats)
-        return fused, logits[0].numpy()
+        return fused.numpy(), logits[0].numpy()
 
     @torch.no_grad()
     def overlap(self, fp, fq):
-        lp, lq, dp, dq = self.net.overlap(fp, fq)
+        lp, lq, dp, dq = self.net.overlap(_t(fp), _t(fq))
         return lp[0].numpy(), lq[0].numpy(), dp[0].numpy(), dq[0].numpy()
 
 
@@ -127,3 +127,42 @@ def register(net, P: np.ndarray, Q: np.ndarray, idx_P: Dict[str, np.ndarray], id
     out["frustum_prob_p"] = prob1_np(enc["p"][1])
     out["frustum_prob_q"] = prob1_np(enc["q"][1])
     return out
+
+
+class OnnxRunner:
+    """Same interface as TorchRunner, backed by the exported graphs (onnxruntime)."""
+
+    def __init__(self, model_dir: str, threads: int = 1):
+        import json
+        import os
+        import onnxruntime as ort
+        man = json.load(open(os.path.join(model_dir, "manifest.json")))
+        self.cfg = Config.from_dict(man["config"])
+        so = ort.SessionOptions()
+        so.intra_op_num_threads = threads
+        so.inter_op_num_threads = 1
+        self.s = {k: ort.InferenceSession(os.path.join(model_dir, g["file"]), so, providers=["CPUExecutionProvider"])
+                  for k, g in man["graphs"].items()}
+
+    def image(self, image):
+        if not self.cfg.use_image or image is None:
+            return None, None
+        return tuple(self.s["image_encoder"].run(["f2d", "f3d_mimic"], {"image": np.ascontiguousarray(image, np.float32)}))
+
+    def encode(self, pts, idx):
+        feeds = {"points": np.ascontiguousarray(pts, np.float32)[None]}
+        for n in index_names(len(self.cfg.level_ratios)):
+            feeds[n] = np.ascontiguousarray(idx[n], np.int64)[None]
+        return self.s["point_encoder"].run(["features"], feeds)[0]
+
+    def fuse(self, feats, f2d, f3d):
+        feeds = {"point_features": np.asarray(feats, np.float32)}
+        if self.cfg.use_image:
+            feeds.update({"f2d": f2d, "f3d_mimic": f3d})
+        fused, logits = self.s["fusion"].run(["fused", "frustum_logits"], feeds)
+        return fused, logits[0]
+
+    def overlap(self, fp, fq):
+        out = self.s["overlap"].run(["overlap_logits_p", "overlap_logits_q", "desc_p", "desc_q"],
+                                    {"fused_p": np.ascontiguousarray(fp), "fused_q": np.ascontiguousarray(fq)})
+        return tuple(o[0] for o in out)

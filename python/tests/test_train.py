@@ -30,10 +30,10 @@ def triplets(tmp_path_factory):
                     "no synthetic triplets to train on")
     root = tmp_path_factory.mktemp("synth")
     seq, out = root / "seq", root / "triplets"
-    subprocess.run([b, "synth", "--out", str(seq), "--seed", "3", "--frames", "40"], check=True,
-                   capture_output=True)
-    subprocess.run([b, "make-triplets", "--root", str(seq), "--out", str(out), "--gap", "10", "--stride", "5"],
-                   check=True, capture_output=True)
+    subprocess.run([b, "-q", "synth", "--out", str(seq), "--seed", "3", "--frames", "30", "--width", "160",
+                    "--height", "120", "--deg-per-frame", "1.0"], check=True, capture_output=True)
+    subprocess.run([b, "-q", "make-triplets", "--root", str(seq), "--out", str(out), "--gap", "10", "--stride", "5",
+                    "--jobs", "1"], check=True, capture_output=True)
     assert json.load(open(out / "manifest.json"))["format"] == "imlove-triplets"
     return str(out)
 

@@ -1,0 +1,68 @@
+"""Evaluate a checkpoint (PyTorch) or an exported model folder (onnxruntime) on a triplet set.
+
+  python -m imlove.evaluate --model models/imlove-kitchen --data data/redkitchen-test --out metrics_test.json
+  python -m imlove.evaluate --checkpoint runs/x/best.pt --data DIR --out JSON
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+import torch
+
+from .data import Triplet, list_triplets, make_sample
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m imlove.evaluate")
+    g = ap.add_mutually_exclusive_group(required=True)
+    g.add_argument("--model", help="exported model folder (runs the ONNX graphs)")
+    g.add_argument("--checkpoint")
+    ap.add_argument("--data", action="append", required=True)
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--threads", type=int, default=1)
+    args = ap.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    from . import train
+    from .infer import OnnxRunner, TorchRunner
+    if args.model:
+        runner = OnnxRunner(args.model, args.threads)
+    else:
+        from .export import load_net
+        runner = TorchRunner(load_net(args.checkpoint)[0])
+    cfg = runner.cfg
+    t0 = time.time()
+    samples = [make_sample(Triplet(f, cfg), cfg, None, train=False) for d in args.data for f in list_triplets(d)]
+
+    class _Net:  # train.evaluate expects an object with .cfg / .eval() / .train()
+        def __init__(self):
+            self.cfg = cfg
+
+        def eval(self):
+            return self
+
+        def train(self):
+            return self
+
+    import imlove.infer as infer_mod
+    orig = infer_mod.register
+
+    def reg(net, *a, **k):
+        return orig(net, *a, runner=runner, **k)
+
+    train.register = reg
+    m = train.evaluate(_Net(), samples)
+    train.register = orig
+    out = {"source": args.model or args.checkpoint, "backend": "onnxruntime" if args.model else "torch",
+           "data": args.data, "n": len(samples), "metrics": m, "identity": train.identity_metrics(samples),
+           "seconds": time.time() - t0}
+    with open(args.out, "w") as f:
+        json.dump(out, f, indent=2)
+    print(train.fmt(m))
+    print("identity:", train.fmt(out["identity"]))
+
+
+if __name__ == "__main__":
+    main()
