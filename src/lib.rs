@@ -9,5 +9,7 @@ pub mod data;
 pub mod error;
 pub mod geometry;
 pub mod io;
+pub mod model;
+pub mod pipeline;
 
 pub use error::{Error, Result};

@@ -1,6 +1,9 @@
 //! The command line: argument definitions and one module per subcommand.
 
+mod doctor;
+pub mod inputs;
 mod make_triplets;
+pub mod register;
 mod synth;
 
 use clap::{Parser, Subcommand};
@@ -21,8 +24,12 @@ pub struct Cli {
 pub enum Command {
     /// Build (P, I, Q) training/evaluation triplets from an RGB-D sequence.
     MakeTriplets(make_triplets::Args),
+    /// Estimate T (T·P ≈ Q) for two clouds and an image taken between them.
+    Register(register::Args),
     /// Render a synthetic RGB-D sequence of a procedural room.
     Synth(synth::Args),
+    /// Show which ONNX Runtime and model would be used, and check they load.
+    Doctor(doctor::Args),
 }
 
 /// Runs the parsed command line.
@@ -30,7 +37,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     let log = Log { quiet: cli.quiet };
     match cli.command {
         Command::MakeTriplets(a) => make_triplets::run(a, &log),
+        Command::Register(a) => register::run(a, &log),
         Command::Synth(a) => synth::run(a, &log),
+        Command::Doctor(a) => doctor::run(a),
     }
 }
 

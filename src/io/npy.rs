@@ -1,5 +1,5 @@
-//! Minimal NumPy `.npy` (format 1.0) reading and writing for little-endian `u8` and `f32`
-//! arrays, C order: the label and P_I files of the triplet format.
+//! Minimal NumPy `.npy` reading and writing of little-endian `u8`, `f32`, `i64` and `f64`
+//! arrays in C order: the label and P_I files of the triplet format, and parity fixtures.
 
 use std::path::Path;
 
@@ -32,6 +32,28 @@ impl NpyElement for f32 {
     }
     fn read_le(b: &[u8]) -> Self {
         f32::from_le_bytes([b[0], b[1], b[2], b[3]])
+    }
+}
+
+impl NpyElement for i64 {
+    const DESCR: &'static str = "<i8";
+    const SIZE: usize = 8;
+    fn write_le(self, out: &mut Vec<u8>) {
+        out.extend_from_slice(&self.to_le_bytes())
+    }
+    fn read_le(b: &[u8]) -> Self {
+        i64::from_le_bytes(b[..8].try_into().unwrap())
+    }
+}
+
+impl NpyElement for f64 {
+    const DESCR: &'static str = "<f8";
+    const SIZE: usize = 8;
+    fn write_le(self, out: &mut Vec<u8>) {
+        out.extend_from_slice(&self.to_le_bytes())
+    }
+    fn read_le(b: &[u8]) -> Self {
+        f64::from_le_bytes(b[..8].try_into().unwrap())
     }
 }
 

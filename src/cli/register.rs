@@ -1,0 +1,243 @@
+//! `imlove register P.ply Q.ply image`: T with T·P ≈ Q on stdout (4 lines of 4 numbers).
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context;
+use serde_json::json;
+
+use super::inputs::load_cloud;
+use super::Log;
+use crate::geometry::icp::{point_to_plane, IcpOptions};
+use crate::geometry::sampling::voxel_downsample;
+use crate::geometry::se3::RigidExt;
+use crate::geometry::PointCloud;
+use crate::io::image::read_rgb;
+use crate::io::matrix::format_rigid_short;
+use crate::io::ply::write_ply_with_scalars;
+use crate::model::Graphs;
+use crate::pipeline::prepare::{image_tensor, resize_image, sample_cloud};
+use crate::pipeline::register::{register, Registration};
+
+/// The model used when `--model` is not given.
+pub const DEFAULT_MODEL: &str = "imlove-kitchen";
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Refine {
+    None,
+    Icp,
+}
+
+#[derive(clap::Args, Debug, Clone)]
+pub struct Args {
+    /// Source cloud P (PLY).
+    pub p: PathBuf,
+    /// Target cloud Q (PLY).
+    pub q: PathBuf,
+    /// An image taken between P and Q (any format the image crate reads).
+    pub image: PathBuf,
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Voxel size (metres) the clouds are averaged on before sampling (the training's 0.025).
+    #[arg(long, default_value_t = 0.025)]
+    pub voxel: f32,
+    /// Refine the network's estimate on the clouds.
+    #[arg(long, value_enum, default_value_t = Refine::None)]
+    pub refine: Refine,
+    /// Voxel size (metres) of the clouds ICP runs on (0 = every point).
+    #[arg(long, default_value_t = 0.01)]
+    pub icp_voxel: f32,
+    /// Print a JSON report on stdout instead of the 4x4.
+    #[arg(long)]
+    pub json: bool,
+    /// Write P transformed and Q together, coloured by predicted overlap (PLY).
+    #[arg(long)]
+    pub output: Option<PathBuf>,
+    /// Write per-point frustum and overlap probabilities of P and Q (PLY) into this folder.
+    #[arg(long)]
+    pub masks: Option<PathBuf>,
+}
+
+#[derive(clap::Args, Debug, Clone)]
+pub struct ModelArgs {
+    /// Model folder (default: $IMLOVE_MODEL, else models/imlove-kitchen of the repo).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// ONNX Runtime intra-op threads.
+    #[arg(long, default_value_t = 2)]
+    pub threads: usize,
+}
+
+impl ModelArgs {
+    pub fn dir(&self) -> PathBuf {
+        self.model.clone().unwrap_or_else(default_model_dir)
+    }
+
+    pub fn load(&self) -> anyhow::Result<Graphs> {
+        Ok(Graphs::load(&self.dir(), self.threads)?)
+    }
+}
+
+/// `$IMLOVE_MODEL`, else `models/imlove-kitchen` beside the binary's repo, else in the working
+/// directory.
+pub fn default_model_dir() -> PathBuf {
+    if let Some(p) = std::env::var_os("IMLOVE_MODEL") {
+        return PathBuf::from(p);
+    }
+    if let Ok(exe) = std::env::current_exe() {
+        for a in exe.ancestors().skip(1).take(4) {
+            let m = a.join("models").join(DEFAULT_MODEL);
+            if m.join("manifest.json").is_file() {
+                return m;
+            }
+        }
+    }
+    PathBuf::from("models").join(DEFAULT_MODEL)
+}
+
+/// Everything `register` computes for one pair (shared with `eval`).
+pub struct PairResult {
+    pub registration: Registration,
+    pub transform: crate::geometry::Rigid,
+    pub refined: Option<crate::geometry::icp::IcpResult>,
+    pub p_points: Vec<[f32; 3]>,
+    pub q_points: Vec<[f32; 3]>,
+    pub seconds_total: f64,
+    pub seconds_prepare: f64,
+    pub seconds_icp: f64,
+}
+
+/// Registers one pair from already loaded inputs.
+pub fn register_pair(
+    graphs: &mut Graphs,
+    p: &PointCloud,
+    q: &PointCloud,
+    image: Option<&image::RgbImage>,
+    voxel: f32,
+    refine: Refine,
+    icp_voxel: f32,
+) -> anyhow::Result<PairResult> {
+    let t0 = Instant::now();
+    let n = graphs.manifest.points.num_points;
+    let (sp, sq) = (sample_cloud(p, voxel, n), sample_cloud(q, voxel, n));
+    let tensor = match (&graphs.manifest.image, image) {
+        (Some(spec), Some(img)) if graphs.manifest.uses_image => Some(image_tensor(&resize_image(img, spec), spec)),
+        _ => None,
+    };
+    let seconds_prepare = t0.elapsed().as_secs_f64();
+    let registration = register(graphs, &sp.points, &sq.points, tensor.as_deref(), None)?;
+    let t1 = Instant::now();
+    let (transform, refined) = match refine {
+        Refine::None => (registration.transform, None),
+        Refine::Icp => {
+            let (ps, qs) = (voxel_downsample(p, icp_voxel), voxel_downsample(q, icp_voxel));
+            let r = point_to_plane(&ps.points, &qs.points, &registration.transform, &IcpOptions::default());
+            (r.transform, Some(r))
+        }
+    };
+    let seconds_icp = t1.elapsed().as_secs_f64();
+    Ok(PairResult {
+        transform,
+        refined,
+        p_points: sp.points,
+        q_points: sq.points,
+        seconds_total: t0.elapsed().as_secs_f64(),
+        seconds_prepare,
+        seconds_icp,
+        registration,
+    })
+}
+
+/// The `--json` report.
+pub fn report_json(r: &PairResult) -> serde_json::Value {
+    let reg = &r.registration;
+    let m = r.transform.to_rows();
+    json!({
+        "T": m,
+        "R": [[m[0][0], m[0][1], m[0][2]], [m[1][0], m[1][1], m[1][2]], [m[2][0], m[2][1], m[2][2]]],
+        "t": [m[0][3], m[1][3], m[2][3]],
+        "network_T": reg.transform.to_rows(),
+        "direction": reg.chosen,
+        "estimated_overlap": {"p": reg.estimated_overlap.0, "q": reg.estimated_overlap.1},
+        "confidence": reg.confidence,
+        "directions": reg.directions,
+        "refine": r.refined.as_ref().map(|x| json!({"method": "icp", "fitness": x.fitness, "rmse": x.rmse})),
+        "timings_s": {"total": r.seconds_total, "prepare": r.seconds_prepare, "network": &reg.timings, "icp": r.seconds_icp},
+    })
+}
+
+fn write_outputs(a: &Args, r: &PairResult) -> anyhow::Result<()> {
+    let reg = &r.registration;
+    if let Some(out) = &a.output {
+        let moved = r.transform.apply_all(&r.p_points);
+        let mut pts = moved;
+        pts.extend_from_slice(&r.q_points);
+        let mut colors = Vec::with_capacity(pts.len());
+        let mut overlap = Vec::with_capacity(pts.len());
+        for (k, pr) in reg.overlap_prob_p.iter().chain(&reg.overlap_prob_q).enumerate() {
+            let from_p = k < r.p_points.len();
+            let v = (*pr as f32).clamp(0.0, 1.0);
+            // P in blue, Q in yellow; predicted overlap points brighten to red.
+            let base = if from_p { [40.0, 90.0, 230.0] } else { [230.0, 200.0, 40.0] };
+            colors.push([0, 1, 2].map(|c| (base[c] * (1.0 - v) + [255.0, 30.0, 30.0][c] * v) as u8));
+            overlap.push(v);
+        }
+        let source: Vec<f32> = (0..pts.len()).map(|k| if k < r.p_points.len() { 0.0 } else { 1.0 }).collect();
+        let cloud = PointCloud::with_colors(pts, colors);
+        write_ply_with_scalars(out, &cloud, &[("overlap", &overlap), ("from_q", &source)])?;
+    }
+    if let Some(dir) = &a.masks {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        for (name, pts, fr, ov) in [
+            ("P_masks.ply", &r.p_points, &reg.frustum_prob_p, &reg.overlap_prob_p),
+            ("Q_masks.ply", &r.q_points, &reg.frustum_prob_q, &reg.overlap_prob_q),
+        ] {
+            let f: Vec<f32> = fr.iter().map(|&x| x as f32).collect();
+            let o: Vec<f32> = ov.iter().map(|&x| x as f32).collect();
+            write_ply_with_scalars(&dir.join(name), &PointCloud::new(pts.clone()), &[("frustum", &f), ("overlap", &o)])?;
+        }
+    }
+    Ok(())
+}
+
+pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
+    let p = load_cloud(&a.p, log)?;
+    let q = load_cloud(&a.q, log)?;
+    let img = read_rgb(&a.image)?;
+    let mut graphs = a.model.load()?;
+    log.info(format!("model {} ({}), P {} points, Q {} points", graphs.manifest.model, graphs.manifest.dir.display(), p.len(), q.len()));
+    let r = register_pair(&mut graphs, &p, &q, Some(&img), a.voxel, a.refine, a.icp_voxel)?;
+    write_outputs(&a, &r)?;
+    let reg = &r.registration;
+    log.info(format!(
+        "direction {:?}, estimated overlap P {:.2} Q {:.2}, confidence {:.2}, {:.0} ms",
+        reg.chosen,
+        reg.estimated_overlap.0,
+        reg.estimated_overlap.1,
+        reg.confidence,
+        r.seconds_total * 1e3
+    ));
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&report_json(&r))?);
+    } else {
+        print!("{}", format_rigid_short(&r.transform));
+    }
+    Ok(())
+}
+
+/// Used by `doctor`: is `dir` a loadable model?
+pub fn describe_model(dir: &Path) -> String {
+    match crate::model::Manifest::read(dir) {
+        Ok(m) => format!(
+            "{} v{} ({}): N {}, C {}, image {}, {} iterations",
+            m.model,
+            m.version,
+            dir.display(),
+            m.points.num_points,
+            m.points.channels,
+            m.image.as_ref().map_or("none".into(), |i| format!("{}x{}", i.width, i.height)),
+            m.inference.iterations
+        ),
+        Err(e) => format!("not usable: {e}"),
+    }
+}

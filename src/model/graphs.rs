@@ -1,0 +1,181 @@
+//! Sessions for a model's graphs and typed calls into them. Tensors cross as plain row-major
+//! `Vec`s; shapes follow the manifest (`[1, N, C]` features, `[1, N, 2]` logits).
+
+use std::path::Path;
+
+use ort::session::builder::GraphOptimizationLevel;
+use ort::session::Session;
+use ort::value::{DynValue, Tensor};
+
+use super::manifest::Manifest;
+use super::runtime::runtime;
+use super::ModelError;
+
+/// Per-point features, row-major `n x c`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Features {
+    pub data: Vec<f32>,
+    pub n: usize,
+    pub c: usize,
+}
+
+impl Features {
+    pub fn row(&self, i: usize) -> &[f32] {
+        &self.data[i * self.c..(i + 1) * self.c]
+    }
+
+    /// The rows at `idx`, in that order.
+    pub fn select(&self, idx: &[usize]) -> Features {
+        let mut data = Vec::with_capacity(idx.len() * self.c);
+        for &i in idx {
+            data.extend_from_slice(self.row(i));
+        }
+        Features { data, n: idx.len(), c: self.c }
+    }
+}
+
+/// The image encoder's two maps, `[1, C, h, w]` each.
+#[derive(Debug, Clone)]
+pub struct ImageFeatures {
+    pub f2d: Vec<f32>,
+    pub f3d_mimic: Vec<f32>,
+    pub shape: [usize; 4],
+}
+
+/// Outputs of the overlap graph for the stage-1 points of both clouds.
+#[derive(Debug, Clone)]
+pub struct OverlapOutput {
+    pub logits_p: Vec<[f32; 2]>,
+    pub logits_q: Vec<[f32; 2]>,
+    pub desc_p: Features,
+    pub desc_q: Features,
+}
+
+/// A model's loaded graphs.
+pub struct Graphs {
+    pub manifest: Manifest,
+    image: Option<Session>,
+    points: Session,
+    fusion: Session,
+    overlap: Session,
+}
+
+fn open(path: &Path, threads: usize) -> Result<Session, ModelError> {
+    let rt = runtime()?;
+    let gerr = |d: String| ModelError::Graph { path: path.display().to_string(), detail: d };
+    Session::builder(&rt.environment)
+        .map_err(|e| gerr(e.to_string()))?
+        .with_optimization_level(GraphOptimizationLevel::Level3)
+        .map_err(|e| gerr(e.to_string()))?
+        .with_intra_threads(threads.max(1))
+        .map_err(|e| gerr(e.to_string()))?
+        .commit_from_file(path)
+        .map_err(|e| gerr(format!("not a loadable ONNX graph ({e})")))
+}
+
+type Feed = Vec<(String, DynValue)>;
+
+fn f32_tensor(name: &str, shape: Vec<usize>, data: Vec<f32>) -> Result<(String, DynValue), ModelError> {
+    let t = Tensor::from_array((shape, data))
+        .map_err(|e| ModelError::Run { graph: name.into(), detail: e.to_string() })?;
+    Ok((name.to_string(), t.into_dyn()))
+}
+
+fn i64_tensor(name: &str, shape: Vec<usize>, data: Vec<i64>) -> Result<(String, DynValue), ModelError> {
+    let t = Tensor::from_array((shape, data))
+        .map_err(|e| ModelError::Run { graph: name.into(), detail: e.to_string() })?;
+    Ok((name.to_string(), t.into_dyn()))
+}
+
+/// Runs `session` and returns the named f32 outputs as (shape, data).
+fn run(session: &mut Session, graph: &str, feed: Feed, outputs: &[&str]) -> Result<Vec<(Vec<usize>, Vec<f32>)>, ModelError> {
+    let rerr = |d: String| ModelError::Run { graph: graph.into(), detail: d };
+    let out = session.run(feed).map_err(|e| rerr(e.to_string()))?;
+    outputs
+        .iter()
+        .map(|name| {
+            let v = out.get(*name).ok_or_else(|| rerr(format!("no output '{name}'")))?;
+            let (shape, data) = v.try_extract_tensor::<f32>().map_err(|e| rerr(e.to_string()))?;
+            Ok((shape.iter().map(|&d| d as usize).collect(), data.to_vec()))
+        })
+        .collect()
+}
+
+fn logits(data: &[f32]) -> Vec<[f32; 2]> {
+    data.chunks_exact(2).map(|c| [c[0], c[1]]).collect()
+}
+
+impl Graphs {
+    /// Reads the manifest in `dir` and opens its graphs with `threads` intra-op threads each.
+    pub fn load(dir: &Path, threads: usize) -> Result<Graphs, ModelError> {
+        let manifest = Manifest::read(dir)?;
+        let path = |n: &str| manifest.graph_path(n).expect("checked by Manifest::read");
+        let image = if manifest.uses_image { Some(open(&path("image_encoder"), threads)?) } else { None };
+        Ok(Graphs {
+            points: open(&path("point_encoder"), threads)?,
+            fusion: open(&path("fusion"), threads)?,
+            overlap: open(&path("overlap"), threads)?,
+            image,
+            manifest,
+        })
+    }
+
+    /// `image`: the normalised `[1, 3, H, W]` tensor. `None` for an image-less model.
+    pub fn image_features(&mut self, image: &[f32]) -> Result<Option<ImageFeatures>, ModelError> {
+        let Some(session) = self.image.as_mut() else { return Ok(None) };
+        let spec = self.manifest.image.as_ref().expect("checked");
+        let (h, w) = (spec.height as usize, spec.width as usize);
+        let feed = vec![f32_tensor("image", vec![1, 3, h, w], image.to_vec())?];
+        let mut out = run(session, "image_encoder", feed, &["f2d", "f3d_mimic"])?;
+        let (shape, f3d) = out.pop().unwrap();
+        let (_, f2d) = out.pop().unwrap();
+        let shape = [shape[0], shape[1], shape[2], shape[3]];
+        Ok(Some(ImageFeatures { f2d, f3d_mimic: f3d, shape }))
+    }
+
+    /// Per-point features of `points` with their index tensors (name, shape, data).
+    pub fn encode(&mut self, points: &[[f32; 3]], indices: &[(String, Vec<usize>, Vec<i64>)]) -> Result<Features, ModelError> {
+        let n = points.len();
+        let mut feed = vec![f32_tensor("points", vec![1, n, 3], points.iter().flatten().copied().collect())?];
+        for (name, shape, data) in indices {
+            let mut s = vec![1];
+            s.extend_from_slice(shape);
+            feed.push(i64_tensor(name, s, data.clone())?);
+        }
+        let (shape, data) = run(&mut self.points, "point_encoder", feed, &["features"])?.pop().unwrap();
+        Ok(Features { data, n, c: shape[2] })
+    }
+
+    /// Image fusion and the stage-1 (frustum) head: (fused features, frustum logits).
+    pub fn fuse(&mut self, features: &Features, image: Option<&ImageFeatures>) -> Result<(Features, Vec<[f32; 2]>), ModelError> {
+        let mut feed = vec![f32_tensor("point_features", vec![1, features.n, features.c], features.data.clone())?];
+        if self.manifest.uses_image {
+            let img = image.ok_or_else(|| ModelError::Run { graph: "fusion".into(), detail: "model needs an image".into() })?;
+            feed.push(f32_tensor("f2d", img.shape.to_vec(), img.f2d.clone())?);
+            feed.push(f32_tensor("f3d_mimic", img.shape.to_vec(), img.f3d_mimic.clone())?);
+        }
+        let mut out = run(&mut self.fusion, "fusion", feed, &["fused", "frustum_logits"])?;
+        let (_, l) = out.pop().unwrap();
+        let (shape, f) = out.pop().unwrap();
+        Ok((Features { data: f, n: features.n, c: shape[2] }, logits(&l)))
+    }
+
+    /// The second fusion (P with Q) and the stage-2 head on the stage-1 points of both clouds.
+    pub fn overlap(&mut self, fused_p: &Features, fused_q: &Features) -> Result<OverlapOutput, ModelError> {
+        let feed = vec![
+            f32_tensor("fused_p", vec![1, fused_p.n, fused_p.c], fused_p.data.clone())?,
+            f32_tensor("fused_q", vec![1, fused_q.n, fused_q.c], fused_q.data.clone())?,
+        ];
+        let mut out = run(&mut self.overlap, "overlap", feed, &["overlap_logits_p", "overlap_logits_q", "desc_p", "desc_q"])?;
+        let (sq, dq) = out.pop().unwrap();
+        let (sp, dp) = out.pop().unwrap();
+        let (_, lq) = out.pop().unwrap();
+        let (_, lp) = out.pop().unwrap();
+        Ok(OverlapOutput {
+            logits_p: logits(&lp),
+            logits_q: logits(&lq),
+            desc_p: Features { data: dp, n: sp[1], c: sp[2] },
+            desc_q: Features { data: dq, n: sq[1], c: sq[2] },
+        })
+    }
+}

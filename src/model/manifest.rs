@@ -1,0 +1,154 @@
+//! `models/<name>/manifest.json`: the graphs, their tensors, the image and point sizes, the
+//! index rules' parameters and the inference constants, written by `python -m imlove.export`.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+use sha2::{Digest, Sha256};
+
+use super::ModelError;
+
+/// The manifest format this binary reads.
+pub const FORMAT: &str = "imlove-model";
+pub const SUPPORTED_VERSION: u32 = 1;
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct Manifest {
+    pub format: String,
+    pub version: u32,
+    pub model: String,
+    pub uses_image: bool,
+    pub graphs: BTreeMap<String, GraphSpec>,
+    pub image: Option<ImageSpec>,
+    pub points: PointSpec,
+    pub inference: InferenceSpec,
+    #[serde(default)]
+    pub training: Option<serde_json::Value>,
+    /// The folder the manifest was read from.
+    #[serde(skip)]
+    pub dir: PathBuf,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct GraphSpec {
+    pub file: String,
+    pub sha256: Option<String>,
+    pub inputs: Vec<TensorSpec>,
+    pub outputs: Vec<TensorSpec>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct TensorSpec {
+    pub name: String,
+    pub dtype: String,
+    pub shape: Vec<serde_json::Value>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct ImageSpec {
+    pub width: u32,
+    pub height: u32,
+    pub mean: [f32; 3],
+    pub std: [f32; 3],
+}
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct PointSpec {
+    pub num_points: usize,
+    pub channels: usize,
+    pub level_ratios: Vec<usize>,
+    pub knn: Vec<usize>,
+    pub interp_k: usize,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct StageSpec {
+    pub threshold: f64,
+    pub min_points: usize,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct InferenceSpec {
+    pub stage1: StageSpec,
+    pub stage2: StageSpec,
+    pub temperature: f64,
+    pub iterations: usize,
+}
+
+/// The graphs every model has; `image_encoder` too when `uses_image`.
+pub const GRAPHS: [&str; 3] = ["point_encoder", "fusion", "overlap"];
+
+impl Manifest {
+    /// Reads and checks `dir/manifest.json`: format and version, the graphs listed and present,
+    /// their checksums, and sizes that fit together.
+    pub fn read(dir: &Path) -> Result<Manifest, ModelError> {
+        if !dir.is_dir() {
+            return Err(ModelError::ModelMissing(dir.display().to_string()));
+        }
+        let path = dir.join("manifest.json");
+        let err = |detail: String| ModelError::Manifest { path: path.display().to_string(), detail };
+        let text = std::fs::read_to_string(&path).map_err(|e| err(format!("cannot read ({e})")))?;
+        let head: serde_json::Value = serde_json::from_str(&text).map_err(|e| err(format!("not JSON ({e})")))?;
+        let version = head.get("version").and_then(|v| v.as_u64());
+        if head.get("format").and_then(|v| v.as_str()) != Some(FORMAT) {
+            return Err(err(format!("not an {FORMAT} manifest")));
+        }
+        if version != Some(SUPPORTED_VERSION as u64) {
+            return Err(err(format!(
+                "manifest version {} is not the {SUPPORTED_VERSION} this imlove {} reads: re-export the model with this \
+                 version's python package, or use the matching imlove release",
+                version.map_or("?".into(), |v| v.to_string()),
+                env!("CARGO_PKG_VERSION")
+            )));
+        }
+        let mut m: Manifest = serde_json::from_value(head).map_err(|e| err(format!("missing or malformed field ({e})")))?;
+        m.dir = dir.to_path_buf();
+        let mut needed: Vec<&str> = GRAPHS.to_vec();
+        if m.uses_image {
+            needed.push("image_encoder");
+            if m.image.is_none() {
+                return Err(err("uses_image is true but there is no 'image' section".into()));
+            }
+        }
+        for g in needed {
+            let spec = m.graphs.get(g).ok_or_else(|| err(format!("graph '{g}' is not listed")))?;
+            let file = dir.join(&spec.file);
+            let bytes = std::fs::read(&file)
+                .map_err(|e| ModelError::Graph { path: file.display().to_string(), detail: format!("cannot read ({e})") })?;
+            if let Some(want) = &spec.sha256 {
+                let got = format!("{:x}", Sha256::digest(&bytes));
+                if &got != want {
+                    return Err(ModelError::Graph {
+                        path: file.display().to_string(),
+                        detail: "checksum differs from the manifest (corrupt or replaced file)".into(),
+                    });
+                }
+            }
+        }
+        let p = &m.points;
+        if p.level_ratios.is_empty() || p.level_ratios.len() != p.knn.len() || p.num_points < 16 || p.interp_k == 0 {
+            return Err(err("points: level_ratios and knn must be non-empty and of equal length, num_points >= 16".into()));
+        }
+        if m.inference.iterations == 0 || !(m.inference.temperature > 0.0) {
+            return Err(err("inference: iterations must be >= 1 and temperature > 0".into()));
+        }
+        Ok(m)
+    }
+
+    pub fn graph_path(&self, name: &str) -> Option<PathBuf> {
+        self.graphs.get(name).map(|g| self.dir.join(&g.file))
+    }
+
+    /// Index tensor names in the point encoder's input order (after `points`).
+    pub fn index_names(&self) -> Vec<String> {
+        let l = self.points.level_ratios.len();
+        let mut names = Vec::new();
+        for i in 1..=l {
+            names.push(format!("fps{i}"));
+            names.push(format!("group{i}"));
+        }
+        names.extend((1..=l).map(|i| format!("interp{i}")));
+        names
+    }
+}

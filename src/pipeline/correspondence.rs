@@ -1,0 +1,49 @@
+//! Soft correspondences between the predicted overlap points: each source point's target is
+//! the softmax(similarity / temperature)-weighted mean of the target points.
+
+use crate::model::graphs::Features;
+
+/// For each row of `desc_src`: Σ_j softmax_j(d_i · d_j / τ) tgt_j over the rows of `desc_tgt`
+/// (f64, max-subtracted for stability).
+pub fn soft_targets(desc_src: &Features, desc_tgt: &Features, tgt: &[[f64; 3]], temperature: f64) -> Vec<[f64; 3]> {
+    assert_eq!(desc_tgt.n, tgt.len());
+    let mut out = Vec::with_capacity(desc_src.n);
+    let mut sim = vec![0f64; desc_tgt.n];
+    for i in 0..desc_src.n {
+        let a = desc_src.row(i);
+        for (j, s) in sim.iter_mut().enumerate() {
+            let b = desc_tgt.row(j);
+            *s = a.iter().zip(b).map(|(x, y)| *x as f64 * *y as f64).sum::<f64>() / temperature;
+        }
+        let max = sim.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let mut total = 0.0;
+        let mut acc = [0f64; 3];
+        for (j, s) in sim.iter().enumerate() {
+            let e = (s - max).exp();
+            total += e;
+            for k in 0..3 {
+                acc[k] += e * tgt[j][k];
+            }
+        }
+        out.push([acc[0] / total, acc[1] / total, acc[2] / total]);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sharp_similarities_pick_the_matching_point() {
+        let d = |rows: &[[f32; 2]]| Features { data: rows.iter().flatten().copied().collect(), n: rows.len(), c: 2 };
+        let src = d(&[[1.0, 0.0], [0.0, 1.0]]);
+        let tgt = d(&[[0.0, 1.0], [1.0, 0.0]]);
+        let pts = [[0.0, 0.0, 5.0], [1.0, 2.0, 3.0]];
+        let t = soft_targets(&src, &tgt, &pts, 0.01);
+        assert!((t[0][0] - 1.0).abs() < 1e-9 && (t[1][2] - 5.0).abs() < 1e-9);
+        // A flat softmax averages.
+        let t = soft_targets(&src, &tgt, &pts, 1e9);
+        assert!((t[0][1] - 1.0).abs() < 1e-6);
+    }
+}

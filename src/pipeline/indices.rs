@@ -1,0 +1,42 @@
+//! The PointNet++ index tensors the point encoder takes, computed natively with the rules the
+//! Python package shares (`imlove.indices`): per level l, `fps{l}` (FPS of level l-1),
+//! `group{l}` (k nearest of level l-1 around each level-l point) and `interp{l}` (3 nearest
+//! level-l points of each level l-1 point).
+
+use crate::geometry::neighbours::NeighbourIndex;
+use crate::geometry::sampling::farthest_point_sampling;
+use crate::model::manifest::PointSpec;
+
+/// One index tensor: name, shape without the batch axis, row-major data.
+pub type IndexTensor = (String, Vec<usize>, Vec<i64>);
+
+fn knn_tensor(name: String, queries: &[[f32; 3]], sources: &[[f32; 3]], k: usize) -> IndexTensor {
+    let index = NeighbourIndex::new(sources);
+    let k = k.min(sources.len());
+    let mut data = Vec::with_capacity(queries.len() * k);
+    for q in queries {
+        data.extend(index.knn(q, k).into_iter().map(|i| i as i64));
+    }
+    (name, vec![queries.len(), k], data)
+}
+
+/// All index tensors of one cloud, in the point encoder's input order (fps1, group1, ...,
+/// interp1, ...). Indices depend only on distances, so a rigidly moved cloud keeps them.
+pub fn pointnet_indices(points: &[[f32; 3]], spec: &PointSpec) -> Vec<IndexTensor> {
+    let mut levels: Vec<Vec<[f32; 3]>> = vec![points.to_vec()];
+    let mut sampling = Vec::new();
+    let mut m = points.len();
+    for (l, (&ratio, &k)) in spec.level_ratios.iter().zip(&spec.knn).enumerate() {
+        m = m.div_ceil(ratio.max(1)).max(1);
+        let prev = &levels[l];
+        let fps = farthest_point_sampling(prev, m);
+        let cur: Vec<[f32; 3]> = fps.iter().map(|&i| prev[i]).collect();
+        sampling.push((format!("fps{}", l + 1), vec![fps.len()], fps.iter().map(|&i| i as i64).collect()));
+        sampling.push(knn_tensor(format!("group{}", l + 1), &cur, prev, k));
+        levels.push(cur);
+    }
+    for l in 1..levels.len() {
+        sampling.push(knn_tensor(format!("interp{l}"), &levels[l - 1], &levels[l], spec.interp_k));
+    }
+    sampling
+}

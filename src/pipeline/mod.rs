@@ -1,0 +1,11 @@
+//! Inference: from two clouds and an image to T. Input preparation, the PointNet++ index
+//! tensors, the two-stage selection (frustum, then overlap), soft correspondences, and the
+//! iterative, two-direction registration loop over the model's graphs.
+
+pub mod correspondence;
+pub mod indices;
+pub mod prepare;
+pub mod register;
+pub mod stages;
+
+pub use register::{register, Registration};

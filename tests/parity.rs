@@ -1,0 +1,136 @@
+//! Parity between the PyTorch model (its outputs recorded by `python -m imlove.export
+//! --parity-fixture` into `models/<name>/parity/`) and the exported ONNX graphs run from Rust:
+//! the index tensors, the input sampling, a graph's outputs, and the whole registration.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use imlove::geometry::se3::isotropic_errors;
+use imlove::io::npy;
+use imlove::io::ply::read_ply;
+use imlove::model::Graphs;
+use imlove::pipeline::indices::{pointnet_indices, IndexTensor};
+use imlove::pipeline::prepare::{image_tensor, resize_image, sample_cloud};
+use imlove::pipeline::register::{register, Direction};
+use nalgebra::Matrix4;
+
+fn model_dir() -> PathBuf {
+    std::env::var_os("IMLOVE_PARITY_MODEL")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("models/imlove-kitchen"))
+}
+
+fn fixture() -> PathBuf {
+    let d = model_dir().join("parity");
+    assert!(d.join("fixture.json").is_file(), "no parity fixture at {} (scripts/parity_fixture.sh makes it)", d.display());
+    d
+}
+
+fn f32s(name: &str) -> (Vec<f32>, Vec<usize>) {
+    npy::read::<f32>(&fixture().join(name)).unwrap()
+}
+
+fn i64s(name: &str) -> (Vec<i64>, Vec<usize>) {
+    npy::read::<i64>(&fixture().join(name)).unwrap()
+}
+
+fn points(name: &str) -> Vec<[f32; 3]> {
+    f32s(name).0.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
+}
+
+fn rigid(name: &str) -> imlove::geometry::Rigid {
+    let (d, _) = npy::read::<f64>(&fixture().join(name)).unwrap();
+    imlove::geometry::se3::rigid_from_matrix(&Matrix4::from_row_slice(&d), 1e-6).unwrap()
+}
+
+fn fixture_indices(cloud: &str, names: &[String]) -> Vec<IndexTensor> {
+    names
+        .iter()
+        .map(|n| {
+            let (d, s) = i64s(&format!("{cloud}_{n}.npy"));
+            (n.clone(), s, d)
+        })
+        .collect()
+}
+
+#[test]
+fn index_tensors_and_sampling_match_python() {
+    let graphs = Graphs::load(&model_dir(), 1).unwrap();
+    let names = graphs.manifest.index_names();
+    for c in ["P", "Q"] {
+        let ours = pointnet_indices(&points(&format!("{c}.npy")), &graphs.manifest.points);
+        let theirs = fixture_indices(c, &names);
+        for (a, b) in ours.iter().zip(&theirs) {
+            assert_eq!(a.0, b.0);
+            assert_eq!(a.1, b.1, "{c} {} shape", a.0);
+            let diff = a.2.iter().zip(&b.2).filter(|(x, y)| x != y).count();
+            assert_eq!(diff, 0, "{c} {}: {diff} indices differ", a.0);
+        }
+        // Input sampling from the triplet's file: FPS to N, same order.
+        let cloud = read_ply(&fixture().join(format!("{c}.ply"))).unwrap();
+        let s = sample_cloud(&cloud, 0.0, graphs.manifest.points.num_points);
+        let (want, _) = i64s(&format!("{c}_sample_idx.npy"));
+        assert_eq!(s.indices.iter().map(|&i| i as i64).collect::<Vec<_>>(), want, "{c} sampling");
+    }
+}
+
+#[test]
+fn image_resize_is_close_to_pil() {
+    let graphs = Graphs::load(&model_dir(), 1).unwrap();
+    let Some(spec) = graphs.manifest.image.clone() else { return };
+    let img = imlove::io::image::read_rgb(&fixture().join("I.png")).unwrap();
+    let ours = resize_image(&img, &spec);
+    let (theirs, shape) = npy::read::<u8>(&fixture().join("image_u8.npy")).unwrap();
+    assert_eq!(shape, vec![spec.height as usize, spec.width as usize, 3]);
+    let diffs: Vec<i32> = ours.as_raw().iter().zip(&theirs).map(|(a, b)| (*a as i32 - *b as i32).abs()).collect();
+    let mean = diffs.iter().sum::<i32>() as f64 / diffs.len() as f64;
+    assert!(mean < 1.0, "mean |difference| {mean} grey levels");
+    // The normalisation of the same 8-bit image is exact.
+    let u8img = image::RgbImage::from_raw(spec.width, spec.height, theirs).unwrap();
+    let t = image_tensor(&u8img, &spec);
+    let (want, _) = f32s("image.npy");
+    let worst = t.iter().zip(&want).map(|(a, b)| (a - b).abs()).fold(0f32, f32::max);
+    assert!(worst < 1e-5, "normalisation differs by {worst}");
+}
+
+#[test]
+fn graph_outputs_match_pytorch_within_1e4() {
+    let mut graphs = Graphs::load(&model_dir(), 1).unwrap();
+    let names = graphs.manifest.index_names();
+    let image = graphs.manifest.uses_image.then(|| f32s("image.npy").0);
+    let img = image.as_ref().map(|x| graphs.image_features(x).unwrap().unwrap());
+    for c in ["P", "Q"] {
+        let f = graphs.encode(&points(&format!("{c}.npy")), &fixture_indices(c, &names)).unwrap();
+        let (_, logits) = graphs.fuse(&f, img.as_ref()).unwrap();
+        let (want, _) = f32s(&format!("fusion.frustum_logits_{c}.npy"));
+        let got: Vec<f32> = logits.iter().flatten().copied().collect();
+        let worst = got.iter().zip(&want).map(|(a, b)| (a - b).abs()).fold(0f32, f32::max);
+        assert!(worst <= 1e-4, "{c} frustum logits differ by {worst}");
+    }
+}
+
+#[test]
+fn full_registration_matches_pytorch_within_1e3() {
+    let mut graphs = Graphs::load(&model_dir(), 1).unwrap();
+    let names = graphs.manifest.index_names();
+    let image = graphs.manifest.uses_image.then(|| f32s("image.npy").0);
+    let idx = Some((fixture_indices("P", &names), fixture_indices("Q", &names)));
+    let r = register(&mut graphs, &points("P.npy"), &points("Q.npy"), image.as_deref(), idx).unwrap();
+    for d in &r.directions {
+        let dname = match d.direction {
+            Direction::PToQ => "p_to_q",
+            Direction::QToP => "q_to_p",
+        };
+        for (k, it) in d.iterations.iter().enumerate() {
+            let want = rigid(&format!("infer.{dname}.it{}.T.npy", k + 1));
+            let got = imlove::geometry::se3::rigid_from_matrix(&Matrix4::from_row_slice(&it.total.concat()), 1e-6).unwrap();
+            let (dr, dt) = isotropic_errors(&got, &want);
+            assert!(dr < 1e-3 && dt < 1e-3, "{dname} iteration {}: {dr:.2e} deg, {dt:.2e} m", k + 1);
+            let (s2, _) = i64s(&format!("infer.{dname}.it{}.stage2_src.npy", k + 1));
+            assert_eq!(it.stage2_src_idx.iter().map(|&i| i as i64).collect::<Vec<_>>(), s2, "{dname} it{} stage 2", k + 1);
+        }
+    }
+    let (dr, dt) = isotropic_errors(&r.transform, &rigid("infer.T.npy"));
+    assert!(dr < 1e-3 && dt < 1e-3, "final T: {dr:.2e} deg, {dt:.2e} m");
+}
