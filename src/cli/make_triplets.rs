@@ -62,7 +62,7 @@ pub struct Args {
     pub jobs: Option<usize>,
 }
 
-fn parse_range(s: &str) -> Result<(usize, usize), String> {
+pub fn parse_range(s: &str) -> Result<(usize, usize), String> {
     let (a, b) = s.split_once("..").ok_or("expected FIRST..LAST, e.g. 250..749")?;
     let a: usize = a.trim().parse().map_err(|_| format!("'{a}' is not a frame number"))?;
     let b: usize = b.trim().parse().map_err(|_| format!("'{b}' is not a frame number"))?;

@@ -1,6 +1,7 @@
 //! The command line: argument definitions and one module per subcommand.
 
 mod doctor;
+mod eval;
 pub mod inputs;
 mod make_triplets;
 pub mod register;
@@ -26,6 +27,8 @@ pub enum Command {
     MakeTriplets(make_triplets::Args),
     /// Estimate T (T·P ≈ Q) for two clouds and an image taken between them.
     Register(register::Args),
+    /// Evaluate a method on a dataset (OMNet metrics, registration recall), or compare results.
+    Eval(eval::Args),
     /// Render a synthetic RGB-D sequence of a procedural room.
     Synth(synth::Args),
     /// Show which ONNX Runtime and model would be used, and check they load.
@@ -38,6 +41,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::MakeTriplets(a) => make_triplets::run(a, &log),
         Command::Register(a) => register::run(a, &log),
+        Command::Eval(a) => eval::run(a, &log),
         Command::Synth(a) => synth::run(a, &log),
         Command::Doctor(a) => doctor::run(a),
     }

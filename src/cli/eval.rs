@@ -1,0 +1,248 @@
+//! `imlove eval`: register every pair of a dataset with a method, record each pair as it
+//! finishes (JSONL), and summarise; or `--compare` several record folders in one table.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use serde_json::json;
+
+use super::make_triplets::{parse_range, resolve_intrinsics};
+use super::register::{register_pair, ModelArgs, Refine};
+use super::Log;
+use crate::data::triplets::Protocol;
+use crate::eval::datasets::{reduce_overlap, Dataset, DatasetKind, ImagePosition, Split};
+use crate::eval::metrics::{pair_errors, Recall};
+use crate::eval::records::{done_names, read_records, summarise_by_overlap, summarise_records, table, PairRecord, RecordFile};
+use crate::geometry::se3::RigidExt;
+use crate::geometry::Rigid;
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// The network (the model of --model).
+    Imlove,
+    /// T = identity: the floor every method must beat.
+    Identity,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The pairs to evaluate.
+    #[arg(long, value_enum, required_unless_present = "compare")]
+    pub dataset: Option<DatasetKind>,
+    /// Dataset folder.
+    #[arg(long, required_unless_present = "compare")]
+    pub root: Option<PathBuf>,
+    /// BundleFusion split (sequences sorted by name: 0-3 train, 4 val, 5-6 test).
+    #[arg(long, value_enum)]
+    pub split: Option<Split>,
+    /// Sequences: frame range FIRST..LAST all triplet frames lie in.
+    #[arg(long, value_parser = parse_range)]
+    pub frames: Option<(usize, usize)>,
+    /// Sequences: frames between P and Q.
+    #[arg(long, default_value_t = 100)]
+    pub gap: usize,
+    /// Sequences: frames between consecutive triplets.
+    #[arg(long, default_value_t = 10)]
+    pub stride: usize,
+    /// Sequences: frames from P to the image (default gap/2), or `random`.
+    #[arg(long)]
+    pub image_offset: Option<String>,
+    /// Sequences: intrinsics (TUM), as for make-triplets.
+    #[arg(long)]
+    pub intrinsics: Option<String>,
+    /// Overlap sweep: remove random overlap points until P and Q have this overlap ratio.
+    #[arg(long)]
+    pub overlap_target: Option<f64>,
+    #[arg(long, value_enum, default_value_t = Method::Imlove)]
+    pub method: Method,
+    /// Name of the method in records and tables (default: the method and model).
+    #[arg(long)]
+    pub label: Option<String>,
+    #[command(flatten)]
+    pub model: ModelArgs,
+    #[arg(long, default_value_t = 0.025)]
+    pub voxel: f32,
+    #[arg(long, value_enum, default_value_t = Refine::None)]
+    pub refine: Refine,
+    #[arg(long, default_value_t = 0.01)]
+    pub icp_voxel: f32,
+    /// Folder for pairs.jsonl and summary.json (without it, records go to stdout).
+    #[arg(long)]
+    pub output: Option<PathBuf>,
+    /// Skip pairs already recorded in --output.
+    #[arg(long)]
+    pub resume: bool,
+    /// Evaluate at most this many pairs.
+    #[arg(long)]
+    pub limit: Option<usize>,
+    /// Registration recall thresholds.
+    #[arg(long, default_value_t = 15.0)]
+    pub rre: f64,
+    #[arg(long, default_value_t = 0.3)]
+    pub rte: f64,
+    /// Compare record folders (each with pairs.jsonl) in one table instead of evaluating.
+    #[arg(long, num_args = 1..)]
+    pub compare: Vec<PathBuf>,
+}
+
+pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
+    let recall = Recall { rre_deg: a.rre, rte_m: a.rte };
+    if !a.compare.is_empty() {
+        return compare(&a, &recall);
+    }
+    let (kind, root) = (a.dataset.unwrap(), a.root.clone().unwrap());
+    let image_position = match a.image_offset.as_deref() {
+        None => ImagePosition::Offset(a.gap / 2),
+        Some("random") => ImagePosition::Random,
+        Some(s) => ImagePosition::Offset(s.parse().with_context(|| format!("--image-offset '{s}' is not a number or 'random'"))?),
+    };
+    let protocol = Protocol {
+        gap: a.gap,
+        stride: a.stride,
+        image_offset: match image_position {
+            ImagePosition::Offset(o) => o,
+            ImagePosition::Random => a.gap / 2,
+        },
+        first: a.frames.map(|r| r.0),
+        last: a.frames.map(|r| r.1),
+        ..Protocol::default()
+    };
+    protocol.validate().map_err(|e| anyhow::anyhow!("invalid protocol: {e}"))?;
+    let intrinsics = a.intrinsics.as_deref().map(resolve_intrinsics).transpose()?;
+    let dataset = Dataset::open(kind, &root, &protocol, image_position, a.split, intrinsics)?;
+    let mut graphs = match a.method {
+        Method::Imlove => Some(a.model.load()?),
+        Method::Identity => None,
+    };
+    let label = a.label.clone().unwrap_or_else(|| match (&graphs, a.method) {
+        (Some(g), _) => format!("{}{}", g.manifest.model, if a.refine == Refine::Icp { "+icp" } else { "" }),
+        _ => "identity".into(),
+    });
+    let (mut file, mut records) = match &a.output {
+        Some(dir) => {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+            let (f, done) = RecordFile::open(&dir.join("pairs.jsonl"), a.resume)?;
+            (Some(f), done)
+        }
+        None => (None, Vec::new()),
+    };
+    if a.resume && a.output.is_none() {
+        bail!("--resume needs --output (the folder whose pairs.jsonl lists the pairs done)");
+    }
+    let done = done_names(&records);
+    let todo: Vec<usize> = (0..dataset.len()).filter(|&i| !done.contains(dataset.name(i))).take(a.limit.unwrap_or(usize::MAX)).collect();
+    log.info(format!("{label}: {} pairs ({} already done) from {}", todo.len(), done.len(), root.display()));
+    let bar = log.progress(todo.len() as u64, "pairs");
+    for i in todo {
+        let name = dataset.name(i).to_string();
+        let t0 = Instant::now();
+        let mut rec = PairRecord {
+            name: name.clone(),
+            method: label.clone(),
+            transform: None,
+            errors: None,
+            error: None,
+            seconds: 0.0,
+            overlap: None,
+            estimated_overlap: None,
+            confidence: None,
+        };
+        let outcome = (|| -> anyhow::Result<(Rigid, Rigid, Option<(f64, f64)>)> {
+            let mut pair = dataset.load(i)?;
+            if let Some(target) = a.overlap_target {
+                reduce_overlap(&mut pair, target, i as u64).map_err(|e| anyhow::anyhow!("{e}"))?;
+            }
+            rec.overlap = Some(pair.overlap);
+            let est = match graphs.as_mut() {
+                Some(g) => {
+                    let r = register_pair(g, &pair.p, &pair.q, Some(&pair.image), a.voxel, a.refine, a.icp_voxel)?;
+                    let ov = r.registration.estimated_overlap.0;
+                    (r.transform, Some((ov, r.registration.confidence)))
+                }
+                None => (Rigid::identity(), None),
+            };
+            Ok((est.0, pair.gt, est.1))
+        })();
+        rec.seconds = t0.elapsed().as_secs_f64();
+        match outcome {
+            Ok((est, gt, extra)) => {
+                rec.transform = Some(est.to_rows());
+                rec.errors = Some(pair_errors(&est, &gt));
+                if let Some((o, c)) = extra {
+                    rec.estimated_overlap = Some(o);
+                    rec.confidence = Some(c);
+                }
+            }
+            Err(e) => {
+                rec.error = Some(crate::error::one_line(format!("{e:#}")));
+                bar.suspend(|| log.info(format!("{name}: failed: {}", rec.error.as_deref().unwrap_or(""))));
+            }
+        }
+        match file.as_mut() {
+            Some(f) => f.push(&rec)?,
+            None => println!("{}", serde_json::to_string(&rec)?),
+        }
+        records.push(rec);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let summary = summarise_records(&records, &recall);
+    let bins = summarise_by_overlap(&records, &recall);
+    let mut rows = vec![(label.clone(), summary.clone())];
+    for ((lo, hi), s) in &bins {
+        rows.push((format!("  overlap {:.0}-{:.0}%", lo * 100.0, hi.min(1.0) * 100.0), s.clone()));
+    }
+    let text = table(&rows);
+    match &a.output {
+        Some(dir) => {
+            print!("{text}");
+            let j = json!({
+                "method": label,
+                "dataset": format!("{kind:?}"),
+                "root": root.display().to_string(),
+                "recall_thresholds": recall,
+                "summary": summary,
+                "by_overlap": bins.iter().map(|((lo, hi), s)| json!({"overlap": [lo, hi], "summary": s})).collect::<Vec<_>>(),
+            });
+            crate::io::write_atomic(&dir.join("summary.json"), serde_json::to_string_pretty(&j)?.as_bytes())?;
+        }
+        None => eprint!("{text}"),
+    }
+    Ok(())
+}
+
+fn compare(a: &Args, recall: &Recall) -> anyhow::Result<()> {
+    let mut rows = Vec::new();
+    let mut all = Vec::new();
+    for dir in &a.compare {
+        let path = if dir.is_dir() { dir.join("pairs.jsonl") } else { dir.clone() };
+        let recs = read_records(&path)?;
+        let label = recs.first().map_or_else(|| dir.display().to_string(), |r| r.method.clone());
+        rows.push((label.clone(), summarise_records(&recs, recall)));
+        all.push((label, recs));
+    }
+    // Only pairs every method has, so that rows compare like with like.
+    let common: std::collections::HashSet<String> = all
+        .iter()
+        .map(|(_, r)| done_names(r))
+        .reduce(|x, y| x.intersection(&y).cloned().collect())
+        .unwrap_or_default();
+    let rows_common: Vec<(String, crate::eval::metrics::Summary)> = all
+        .iter()
+        .map(|(l, r)| {
+            let sel: Vec<PairRecord> = r.iter().filter(|x| common.contains(&x.name)).cloned().collect();
+            (l.clone(), summarise_records(&sel, recall))
+        })
+        .collect();
+    print!("{}", table(&rows_common));
+    if rows.iter().zip(&rows_common).any(|(x, y)| x.1.pairs != y.1.pairs) {
+        eprintln!("(rows use the {} pairs all methods share)", common.len());
+    }
+    if let Some(dir) = &a.output {
+        std::fs::create_dir_all(dir)?;
+        let j: Vec<_> = rows_common.iter().map(|(l, s)| json!({"method": l, "summary": s})).collect();
+        crate::io::write_atomic(&dir.join("compare.json"), serde_json::to_string_pretty(&j)?.as_bytes())?;
+    }
+    Ok(())
+}

@@ -1,0 +1,240 @@
+//! Where `imlove eval` gets its pairs: folders of (P, Q, I, gt) — the plain `pairs` layout or
+//! `make-triplets` output — or triplets built on the fly from RGB-D sequences (7-Scenes, TUM,
+//! BundleFusion with its sequence split) by the paper's protocol.
+
+use std::path::{Path, PathBuf};
+
+use image::RgbImage;
+
+use crate::data::labels::{overlap_labels, ratio};
+use crate::data::synthetic::Rng;
+use crate::data::triplets::{build, plan, Manifest, Protocol, TripletFrames, TripletMeta};
+use crate::error::{Error, Result};
+use crate::geometry::neighbours::NeighbourIndex;
+use crate::geometry::sampling::voxel_downsample;
+use crate::geometry::{Intrinsics, PointCloud, Rigid};
+use crate::io::image::read_rgb;
+use crate::io::matrix::read_rigid;
+use crate::io::ply::read_ply;
+use crate::io::sequence::{Layout, OpenOptions, Sequence};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum DatasetKind {
+    /// DIR/<pair>/{P.ply, Q.ply, I.png, gt.txt}
+    Pairs,
+    /// make-triplets output (manifest.json + folders)
+    Triplets,
+    /// a 7-Scenes / 3DMatch RGB-D sequence folder
+    #[value(name = "7scenes")]
+    SevenScenes,
+    /// a TUM RGB-D sequence folder (needs --intrinsics)
+    Tum,
+    /// BundleFusion: a folder of sequences (sorted: 0-3 train, 4 val, 5-6 test) or one sequence
+    Bundlefusion,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Split {
+    Train,
+    Val,
+    Test,
+}
+
+/// Where the image frame sits between P and Q for on-the-fly triplets.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ImagePosition {
+    /// `offset` frames after P.
+    Offset(usize),
+    /// A random frame strictly between P and Q (fixed per triplet).
+    Random,
+}
+
+/// One pair ready to register.
+pub struct PairData {
+    pub p: PointCloud,
+    pub q: PointCloud,
+    pub image: RgbImage,
+    pub gt: Rigid,
+    /// Ground-truth overlap ratio of P (PREDATOR's, 0.05 m).
+    pub overlap: f64,
+}
+
+enum Job {
+    Folder(PathBuf),
+    Sequence(usize, TripletFrames),
+}
+
+/// A list of named pairs and how to load each.
+pub struct Dataset {
+    jobs: Vec<(String, Job)>,
+    sequences: Vec<Sequence>,
+    protocol: Protocol,
+}
+
+/// Overlap radius and voxel of the overlap ratio computed for plain pairs.
+const OVERLAP_RADIUS: f32 = 0.05;
+const OVERLAP_VOXEL: f32 = 0.025;
+
+impl Dataset {
+    pub fn open(
+        kind: DatasetKind,
+        root: &Path,
+        protocol: &Protocol,
+        image_position: ImagePosition,
+        split: Option<Split>,
+        intrinsics: Option<Intrinsics>,
+    ) -> Result<Dataset> {
+        let mut jobs = Vec::new();
+        let mut sequences = Vec::new();
+        match kind {
+            DatasetKind::Pairs => {
+                let mut dirs: Vec<PathBuf> = std::fs::read_dir(root)
+                    .map_err(|e| Error::io(root, e))?
+                    .filter_map(|e| e.ok().map(|e| e.path()))
+                    .filter(|p| p.join("gt.txt").is_file())
+                    .collect();
+                dirs.sort();
+                if dirs.is_empty() {
+                    return Err(Error::sequence(root, "no <pair>/gt.txt folders (pairs layout: <pair>/{P.ply,Q.ply,I.png,gt.txt})"));
+                }
+                for d in dirs {
+                    jobs.push((d.file_name().unwrap().to_string_lossy().into_owned(), Job::Folder(d)));
+                }
+            }
+            DatasetKind::Triplets => {
+                let m = Manifest::read(root)?;
+                for name in m.triplets {
+                    jobs.push((name.clone(), Job::Folder(root.join(name))));
+                }
+            }
+            DatasetKind::SevenScenes | DatasetKind::Tum | DatasetKind::Bundlefusion => {
+                let layout = match kind {
+                    DatasetKind::SevenScenes => Layout::SevenScenes,
+                    DatasetKind::Tum => Layout::Tum,
+                    _ => Layout::Bundlefusion,
+                };
+                let roots = if kind == DatasetKind::Bundlefusion && !root.join("info.txt").is_file() {
+                    bundlefusion_split(root, split.unwrap_or(Split::Test))?
+                } else {
+                    vec![root.to_path_buf()]
+                };
+                for r in roots {
+                    let seq = Sequence::open(&r, &OpenOptions { layout: Some(layout), intrinsics, depth_scale: None })?;
+                    let label = r.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+                    for mut f in plan(&seq, protocol) {
+                        if image_position == ImagePosition::Random {
+                            let mut rng = Rng::new(f.p as u64 * 7919 + protocol.gap as u64);
+                            f.i = f.p + 1 + rng.index(protocol.gap - 1);
+                        }
+                        jobs.push((format!("{label}/{}", f.name()), Job::Sequence(sequences.len(), f)));
+                    }
+                    sequences.push(seq);
+                }
+                if jobs.is_empty() {
+                    return Err(Error::sequence(root, format!("no triplet fits the frame range with gap {}", protocol.gap)));
+                }
+            }
+        }
+        Ok(Dataset { jobs, sequences, protocol: protocol.clone() })
+    }
+
+    pub fn len(&self) -> usize {
+        self.jobs.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.jobs.is_empty()
+    }
+
+    pub fn name(&self, i: usize) -> &str {
+        &self.jobs[i].0
+    }
+
+    /// Loads pair `i` (files read, or the triplet built from its frames).
+    pub fn load(&self, i: usize) -> Result<PairData> {
+        match &self.jobs[i].1 {
+            Job::Folder(d) => {
+                let p = read_ply(&d.join("P.ply"))?;
+                let q = read_ply(&d.join("Q.ply"))?;
+                let image = read_rgb(&d.join("I.png"))?;
+                let gt = read_rigid(&d.join("gt.txt"), 1e-4)?;
+                let meta = std::fs::read_to_string(d.join("meta.json")).ok().and_then(|t| serde_json::from_str::<TripletMeta>(&t).ok());
+                let overlap = match meta {
+                    Some(m) => m.overlap.p,
+                    None => overlap_ratio(&p, &q, &gt),
+                };
+                Ok(PairData { p, q, image, gt, overlap })
+            }
+            Job::Sequence(s, f) => {
+                let t = build(&self.sequences[*s], &self.protocol, *f)?;
+                let overlap = ratio(&t.p_overlap);
+                Ok(PairData { p: t.p, q: t.q, image: t.image, gt: t.gt, overlap })
+            }
+        }
+    }
+}
+
+/// PREDATOR's overlap ratio of P (on 2.5 cm voxels, 5 cm radius).
+pub fn overlap_ratio(p: &PointCloud, q: &PointCloud, gt: &Rigid) -> f64 {
+    let (pv, qv) = (voxel_downsample(p, OVERLAP_VOXEL), voxel_downsample(q, OVERLAP_VOXEL));
+    let index = NeighbourIndex::new(&qv.points);
+    ratio(&overlap_labels(&pv.points, gt, &index, OVERLAP_RADIUS))
+}
+
+/// BundleFusion's split over the sequence folders of `root`, sorted by name: 0-3 train,
+/// 4 validation, 5-6 test.
+fn bundlefusion_split(root: &Path, split: Split) -> Result<Vec<PathBuf>> {
+    let mut seqs: Vec<PathBuf> = std::fs::read_dir(root)
+        .map_err(|e| Error::io(root, e))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.join("info.txt").is_file())
+        .collect();
+    seqs.sort();
+    let range = match split {
+        Split::Train => 0..4,
+        Split::Val => 4..5,
+        Split::Test => 5..7,
+    };
+    let chosen: Vec<PathBuf> = seqs.into_iter().enumerate().filter(|(i, _)| range.contains(i)).map(|(_, p)| p).collect();
+    if chosen.is_empty() {
+        return Err(Error::sequence(root, format!("no BundleFusion sequences (folders with info.txt) for the {split:?} split")));
+    }
+    Ok(chosen)
+}
+
+/// The overlap sweep's input: removes random points of P's and of Q's overlap regions until
+/// each cloud's overlap ratio is `target` (the paper's protocol for its 20%..80% groups).
+/// Fails when a cloud's overlap is already below the target.
+pub fn reduce_overlap(pair: &mut PairData, target: f64, seed: u64) -> std::result::Result<(), String> {
+    let mut rng = Rng::new(seed);
+    let inv = pair.gt.inverse();
+    for (which, t) in [(0, pair.gt), (1, inv)] {
+        let (src, dst) = if which == 0 { (&pair.p, &pair.q) } else { (&pair.q, &pair.p) };
+        let index = NeighbourIndex::new(&dst.points);
+        let labels = overlap_labels(&src.points, &t, &index, OVERLAP_RADIUS);
+        let n = labels.len() as f64;
+        let n_ov = labels.iter().filter(|&&l| l == 1).count() as f64;
+        if n_ov / n < target {
+            return Err(format!("overlap {:.2} is already below the target {target:.2}", n_ov / n));
+        }
+        // (n_ov − k) / (n − k) = target.
+        let k = ((n_ov - target * n) / (1.0 - target)).round().max(0.0) as usize;
+        let mut ov: Vec<usize> = (0..labels.len()).filter(|&i| labels[i] == 1).collect();
+        for i in (1..ov.len()).rev() {
+            ov.swap(i, rng.index(i + 1));
+        }
+        let mut drop = vec![false; labels.len()];
+        for &i in ov.iter().take(k) {
+            drop[i] = true;
+        }
+        let keep: Vec<usize> = (0..labels.len()).filter(|&i| !drop[i]).collect();
+        let reduced = src.select(&keep);
+        if which == 0 {
+            pair.p = reduced;
+        } else {
+            pair.q = reduced;
+        }
+    }
+    pair.overlap = target;
+    Ok(())
+}

@@ -1,0 +1,171 @@
+//! Per-pair records, one JSON object a line, flushed as each pair finishes so that an
+//! interrupted run loses nothing and `--resume` can skip what is done; and summaries of a
+//! record file, overall and by ground-truth overlap bin.
+
+use std::collections::HashSet;
+use std::fs::{File, OpenOptions};
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::eval::metrics::{summarise, PairErrors, Recall, Summary};
+
+/// One evaluated pair.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct PairRecord {
+    pub name: String,
+    pub method: String,
+    /// The estimate (T·P ≈ Q), or `None` when the method failed on this pair.
+    pub transform: Option<[[f64; 4]; 4]>,
+    pub errors: Option<PairErrors>,
+    /// Why the method failed.
+    pub error: Option<String>,
+    pub seconds: f64,
+    /// Ground-truth overlap ratio (PREDATOR's, of P) when known.
+    pub overlap: Option<f64>,
+    pub estimated_overlap: Option<f64>,
+    pub confidence: Option<f64>,
+}
+
+/// A JSONL record file opened for appending.
+pub struct RecordFile {
+    path: PathBuf,
+    file: File,
+}
+
+impl RecordFile {
+    /// Opens `path`. With `resume`, keeps the complete records already there (a torn last line
+    /// from an interrupted run is dropped) and returns them; otherwise starts empty.
+    pub fn open(path: &Path, resume: bool) -> Result<(RecordFile, Vec<PairRecord>)> {
+        let mut done = Vec::new();
+        if resume && path.is_file() {
+            let f = File::open(path).map_err(|e| Error::io(path, e))?;
+            for line in BufReader::new(f).lines() {
+                let line = line.map_err(|e| Error::io(path, e))?;
+                if let Ok(r) = serde_json::from_str::<PairRecord>(&line) {
+                    done.push(r);
+                }
+            }
+            // Rewrite without any torn line, so appends start on a fresh line.
+            let text: String = done.iter().map(|r| serde_json::to_string(r).expect("serialises") + "\n").collect();
+            crate::io::write_atomic(path, text.as_bytes())?;
+        } else {
+            std::fs::write(path, b"").map_err(|e| Error::io(path, e))?;
+        }
+        let file = OpenOptions::new().append(true).open(path).map_err(|e| Error::io(path, e))?;
+        Ok((RecordFile { path: path.to_path_buf(), file }, done))
+    }
+
+    /// Appends one record and flushes it to disk.
+    pub fn push(&mut self, r: &PairRecord) -> Result<()> {
+        let line = serde_json::to_string(r).expect("serialises") + "\n";
+        self.file.write_all(line.as_bytes()).and_then(|_| self.file.sync_data()).map_err(|e| Error::io(&self.path, e))
+    }
+}
+
+/// Reads every record of a JSONL file.
+pub fn read_records(path: &Path) -> Result<Vec<PairRecord>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    text.lines()
+        .filter(|l| !l.trim().is_empty())
+        .enumerate()
+        .map(|(i, l)| {
+            serde_json::from_str(l).map_err(|e| Error::Invalid(format!("{}: line {}: not a pair record ({e})", path.display(), i + 1)))
+        })
+        .collect()
+}
+
+pub fn done_names(records: &[PairRecord]) -> HashSet<String> {
+    records.iter().map(|r| r.name.clone()).collect()
+}
+
+/// Summary of records (failures included as unregistered pairs).
+pub fn summarise_records(records: &[PairRecord], recall: &Recall) -> Summary {
+    let errors: Vec<PairErrors> = records.iter().filter_map(|r| r.errors).collect();
+    let failures = records.len() - errors.len();
+    let secs: Vec<f64> = records.iter().map(|r| r.seconds).collect();
+    summarise(&errors, failures, &secs, recall)
+}
+
+/// Overlap bins used in reports: [lo, hi) in ratio.
+pub const OVERLAP_BINS: [(f64, f64); 5] = [(0.0, 0.2), (0.2, 0.3), (0.3, 0.4), (0.4, 0.6), (0.6, 1.01)];
+
+/// Summaries by ground-truth overlap bin (bins with no pair are left out).
+pub fn summarise_by_overlap(records: &[PairRecord], recall: &Recall) -> Vec<((f64, f64), Summary)> {
+    OVERLAP_BINS
+        .iter()
+        .filter_map(|&(lo, hi)| {
+            let sel: Vec<PairRecord> =
+                records.iter().filter(|r| r.overlap.is_some_and(|o| o >= lo && o < hi)).cloned().collect();
+            (!sel.is_empty()).then(|| ((lo, hi), summarise_records(&sel, recall)))
+        })
+        .collect()
+}
+
+/// A plain-text table of named summaries.
+pub fn table(rows: &[(String, Summary)]) -> String {
+    let mut s = format!(
+        "{:<28} {:>5} {:>5} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>6} {:>8}\n",
+        "method", "pairs", "fail", "RMSE(R)", "MAE(R)", "RMSE(t)", "MAE(t)", "MIE(R)", "MIE(t)", "medRRE", "medRTE", "RR%", "s/pair"
+    );
+    for (name, m) in rows {
+        s += &format!(
+            "{:<28} {:>5} {:>5} {:>8.2} {:>8.2} {:>8.3} {:>8.3} {:>8.2} {:>8.3} {:>8.2} {:>8.3} {:>6.1} {:>8.3}\n",
+            name,
+            m.pairs,
+            m.failures,
+            m.rmse_rot_deg,
+            m.mae_rot_deg,
+            m.rmse_trans_m,
+            m.mae_trans_m,
+            m.mie_rot_deg,
+            m.mie_trans_m,
+            m.median_rre_deg,
+            m.median_rte_m,
+            100.0 * m.registration_recall,
+            m.seconds_per_pair
+        );
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rec(name: &str) -> PairRecord {
+        PairRecord {
+            name: name.into(),
+            method: "m".into(),
+            transform: None,
+            errors: None,
+            error: Some("x".into()),
+            seconds: 1.0,
+            overlap: Some(0.25),
+            estimated_overlap: None,
+            confidence: None,
+        }
+    }
+
+    #[test]
+    fn resume_keeps_complete_records_and_drops_a_torn_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("pairs.jsonl");
+        let (mut f, done) = RecordFile::open(&path, false).unwrap();
+        assert!(done.is_empty());
+        f.push(&rec("a")).unwrap();
+        f.push(&rec("b")).unwrap();
+        drop(f);
+        // An interrupted write leaves half a line.
+        let mut text = std::fs::read_to_string(&path).unwrap();
+        text.push_str("{\"name\": \"c\", \"meth");
+        std::fs::write(&path, text).unwrap();
+        let (mut f, done) = RecordFile::open(&path, true).unwrap();
+        assert_eq!(done.iter().map(|r| r.name.as_str()).collect::<Vec<_>>(), vec!["a", "b"]);
+        f.push(&rec("c")).unwrap();
+        let all = read_records(&path).unwrap();
+        assert_eq!(all.iter().map(|r| r.name.as_str()).collect::<Vec<_>>(), vec!["a", "b", "c"]);
+    }
+}
