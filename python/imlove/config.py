@@ -38,6 +38,7 @@ class Config:
     gamma: float = 1.0                # auxiliary descriptor matching CE (not in the paper)
     corr_radius: float = 0.1          # positive radius for the auxiliary matching loss
     train_iterations: int = 2         # iterations unrolled in training (weights shared)
+    pose_warmup: float = 0.3          # L_T2 weight is 0 for this fraction of training, then ramps up over 0.1
     train_max_stage1: int = 768       # training only: random subset of the stage-1 sets (compute cap)
     # --- optimisation ------------------------------------------------------
     lr: float = 1e-3

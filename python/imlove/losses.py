@@ -29,7 +29,7 @@ def _cap(idx, m, rng):
     return idx
 
 
-def forward_loss(net, samples: List[Dict], rng=None) -> Dict[str, torch.Tensor]:
+def forward_loss(net, samples: List[Dict], rng=None, beta_scale: float = 1.0) -> Dict[str, torch.Tensor]:
     cfg = net.cfg
     rng = rng if rng is not None else np.random.default_rng()
     B = len(samples)
@@ -138,7 +138,7 @@ def forward_loss(net, samples: List[Dict], rng=None) -> Dict[str, torch.Tensor]:
                 m = torch.ones_like(m)
             x = d["src"][m].double()
             pose = torch.linalg.norm(_apply(Tnew, x) - _apply(d["Tgt"], x), dim=1).mean()
-            l_it = cfg.alpha * (ce_fr_s + ce_ov) + cfg.beta * pose + cfg.gamma * L_corr
+            l_it = cfg.alpha * (ce_fr_s + ce_ov) + beta_scale * cfg.beta * pose + cfg.gamma * L_corr
             d["loss"].append(l_it)
             d["pose"] = pose.detach()
             d["T"] = Tnew.detach()

@@ -192,7 +192,15 @@ def main(argv=None):
                 frac = min(1.0, (time.time() - session_start) / budget)
                 for g, lr in zip(opt.param_groups, base_lrs):
                     g["lr"] = lr * max(0.05, 0.5 * (1 + math.cos(math.pi * frac)))
-            out = forward_loss(net, batch, rng)
+            if budget is not None:
+                prog = min(1.0, (time.time() - session_start) / budget)
+            elif args.max_steps:
+                prog = state["step"] / args.max_steps
+            else:
+                prog = state["epoch"] / max(cfg.epochs, 1)
+            beta_scale = float(np.clip((prog - cfg.pose_warmup) / 0.1, 0.0, 1.0)) if cfg.pose_warmup > 0 else 1.0
+            out = forward_loss(net, batch, rng, beta_scale)
+            out["beta_scale"] = beta_scale
             loss = out["loss"]
             opt.zero_grad()
             if torch.isfinite(loss):
