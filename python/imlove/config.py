@@ -48,7 +48,8 @@ class Config:
     epochs: int = 1000                # upper bound; --minutes usually stops earlier
     seed: int = 0
     # --- augmentation ------------------------------------------------------
-    aug_rotation_deg: float = 60.0
+    aug_rotation_deg: float = 20.0
+    aug_rotation_prob: float = 0.5    # inputs stay in their camera frames otherwise
     aug_jitter_sigma: float = 0.005
     aug_jitter_clip: float = 0.02
     aug_dropout: float = 0.2          # max fraction of points dropped before subsampling

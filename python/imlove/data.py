@@ -106,7 +106,7 @@ def make_sample(t: Triplet, cfg: Config, rng: Optional[np.random.Generator], tra
     T = t.T.copy()
     img = t.image
     if train:
-        Ra = random_rotation(rng, cfg.aug_rotation_deg)
+        Ra = random_rotation(rng, cfg.aug_rotation_deg if rng.random() < cfg.aug_rotation_prob else 0.0)
         A = np.eye(4)
         A[:3, :3] = Ra
         if rng.random() < 0.5:   # rotate P: P' = A P, T' = T A^-1
