@@ -23,6 +23,9 @@ pub enum Method {
     Imlove,
     /// T = identity: the floor every method must beat.
     Identity,
+    /// Estimates made elsewhere (e.g. scripts/peers_open3d.py): --estimates FILE.jsonl with
+    /// one {"name", "T", "seconds"} a line.
+    Estimates,
 }
 
 #[derive(clap::Args, Debug)]
@@ -59,6 +62,9 @@ pub struct Args {
     /// Name of the method in records and tables (default: the method and model).
     #[arg(long)]
     pub label: Option<String>,
+    /// With --method estimates: the JSONL file of estimates.
+    #[arg(long)]
+    pub estimates: Option<PathBuf>,
     #[command(flatten)]
     pub model: ModelArgs,
     #[arg(long, default_value_t = 0.025)]
@@ -113,10 +119,16 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     let dataset = Dataset::open(kind, &root, &protocol, image_position, a.split, intrinsics)?;
     let mut graphs = match a.method {
         Method::Imlove => Some(a.model.load()?),
-        Method::Identity => None,
+        _ => None,
+    };
+    let estimates = match (a.method, &a.estimates) {
+        (Method::Estimates, Some(f)) => Some(read_estimates(f)?),
+        (Method::Estimates, None) => bail!("--method estimates needs --estimates FILE.jsonl"),
+        _ => None,
     };
     let label = a.label.clone().unwrap_or_else(|| match (&graphs, a.method) {
         (Some(g), _) => format!("{}{}", g.manifest.model, if a.refine == Refine::Icp { "+icp" } else { "" }),
+        (None, Method::Estimates) => a.estimates.as_ref().and_then(|f| f.file_stem()).map_or("estimates".into(), |s| s.to_string_lossy().into_owned()),
         _ => "identity".into(),
     });
     let (mut file, mut records) = match &a.output {
@@ -148,6 +160,7 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
             estimated_overlap: None,
             confidence: None,
         };
+        let mut extra_seconds = None;
         let outcome = (|| -> anyhow::Result<(Rigid, Rigid, Option<(f64, f64)>)> {
             let mut pair = dataset.load(i)?;
             if let Some(target) = a.overlap_target {
@@ -160,11 +173,18 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
                     let ov = r.registration.estimated_overlap.0;
                     (r.transform, Some((ov, r.registration.confidence)))
                 }
-                None => (Rigid::identity(), None),
+                None => match &estimates {
+                    Some(est) => {
+                        let (t, secs) = est.get(&name).ok_or_else(|| anyhow::anyhow!("no estimate for this pair"))?;
+                        extra_seconds = Some(*secs);
+                        (*t, None)
+                    }
+                    None => (Rigid::identity(), None),
+                },
             };
             Ok((est.0, pair.gt, est.1))
         })();
-        rec.seconds = t0.elapsed().as_secs_f64();
+        rec.seconds = extra_seconds.unwrap_or_else(|| t0.elapsed().as_secs_f64());
         match outcome {
             Ok((est, gt, extra)) => {
                 rec.transform = Some(est.to_rows());
@@ -245,4 +265,26 @@ fn compare(a: &Args, recall: &Recall) -> anyhow::Result<()> {
         crate::io::write_atomic(&dir.join("compare.json"), serde_json::to_string_pretty(&j)?.as_bytes())?;
     }
     Ok(())
+}
+
+/// Reads `{"name", "T", "seconds"}` lines.
+fn read_estimates(path: &std::path::Path) -> anyhow::Result<std::collections::HashMap<String, (Rigid, f64)>> {
+    #[derive(serde::Deserialize)]
+    struct Line {
+        name: String,
+        #[serde(rename = "T")]
+        t: [[f64; 4]; 4],
+        #[serde(default)]
+        seconds: f64,
+    }
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut out = std::collections::HashMap::new();
+    for (i, l) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+        let e: Line = serde_json::from_str(l).with_context(|| format!("{}: line {}", path.display(), i + 1))?;
+        let m = nalgebra::Matrix4::from_row_slice(&e.t.concat());
+        let t = crate::geometry::se3::rigid_from_matrix(&m, 1e-3)
+            .map_err(|d| anyhow::anyhow!("{}: line {}: {d}", path.display(), i + 1))?;
+        out.insert(e.name, (t, e.seconds));
+    }
+    Ok(out)
 }

@@ -179,8 +179,9 @@ pub fn register(
             let targets = soft_targets(&ov.desc_p.select(&ls), &ov.desc_q.select(&lt), &tgt_sel, inf.temperature);
             let w: Vec<f64> = ls.iter().map(|&i| po_s[i]).collect();
             let src_sel: Vec<[f64; 3]> = ls.iter().map(|&i| cur[s_s[i]]).collect();
-            let step = weighted_kabsch(&src_sel, &targets, &w)
-                .map_err(|e| ModelError::Run { graph: "kabsch".into(), detail: e.to_string() })?;
+            // A degenerate set (e.g. every weight underflowing to 0) keeps the current estimate
+            // for this step; its zero inlier weight then reports zero confidence.
+            let step = weighted_kabsch(&src_sel, &targets, &w).unwrap_or_else(|_| Rigid::identity());
             let (mut res_sum, mut w_sum, mut inl) = (0.0, 0.0, 0.0);
             for i in 0..src_sel.len() {
                 let m = step * nalgebra::Point3::from(src_sel[i]);
@@ -200,7 +201,7 @@ pub fn register(
             iters.push(Iteration {
                 step: step.to_rows(),
                 total: total.to_rows(),
-                residual: res_sum / w_sum.max(1e-12),
+                residual: if w_sum > 1e-12 { res_sum / w_sum } else { f64::INFINITY },
                 stage1_src: s_s.len(),
                 stage2_src: ls.len(),
                 stage2_tgt: lt.len(),
