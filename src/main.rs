@@ -5,8 +5,14 @@ use clap::Parser;
 fn main() {
     let cli = imlove::cli::Cli::parse();
     if let Err(e) = imlove::cli::run(cli) {
-        let msg: Vec<String> = e.chain().map(|c| c.to_string()).collect();
-        eprintln!("error: {}", imlove::error::one_line(msg.join(": ")));
+        // Context first, then causes; a cause already quoted by its parent is not repeated.
+        let mut msg = String::new();
+        for cause in e.chain().map(|c| c.to_string()) {
+            if !msg.contains(&cause) {
+                msg = if msg.is_empty() { cause } else { format!("{msg}: {cause}") };
+            }
+        }
+        eprintln!("error: {}", imlove::error::one_line(msg));
         std::process::exit(1);
     }
 }
