@@ -16,7 +16,7 @@ PAPER = {"frustum_precision": 0.94, "overlap_precision": 0.81}  # ImLoveNet pape
 ROWS = [
     ("registration_recall", "Registration recall (RRE < 15 deg and RTE < 0.3 m)", "pct"),
     ("mie_rot_deg", "MIE(R): mean angle of inv(T_gt)·T (deg)", "f2"),
-    ("mie_trans_m", "MIE(t): mean |t - t_gt| (m)", "f3"),
+    ("mie_trans_m", "MIE(t): mean ‖t − t_gt‖ (m)", "f3"),
     ("median_rre_deg", "median rotation error (deg)", "f2"),
     ("median_rte_m", "median translation error (m)", "f3"),
     ("rmse_rot_deg", "RMSE Euler xyz (deg)", "f2"),
@@ -62,6 +62,8 @@ def main(argv=None):
     ap.add_argument("--train-command", default=None)
     ap.add_argument("--export-command", default=None)
     ap.add_argument("--notes", default=None, help="markdown file appended verbatim (no metrics in it)")
+    ap.add_argument("--test", default=None, help="imlove.evaluate JSON of this model on a held-out set")
+    ap.add_argument("--test-compare", action="append", default=[], help="NAME=imlove.evaluate JSON")
     args = ap.parse_args(argv)
 
     m = json.load(open(args.metrics))
@@ -108,13 +110,31 @@ def main(argv=None):
         L += ["| " + " | ".join(row) + " |"]
     L += ["", "Identity baseline: T = I for the registration metrics; for frustum / overlap, "
               "\"every point predicted positive\" (precision = label ratio, recall = 100%).", ""]
-    worse = [lab for key, lab, kind in ROWS[:9] if best.get(key) is not None and
-             ((key == "registration_recall" and best[key] < ident[key]) or
-              (key != "registration_recall" and best[key] > ident[key]))]
+    higher = {"registration_recall", "frustum_precision", "overlap_precision"}
+    worse = []
+    for key, lab, kind in ROWS:
+        if key in ("frustum_recall", "overlap_recall") or best.get(key) is None:
+            continue
+        if (key in higher and best[key] <= ident[key]) or (key not in higher and best[key] >= ident[key]):
+            worse.append(lab)
     if worse:
         L += ["**Not better than identity on:** " + "; ".join(worse), ""]
     else:
-        L += ["All registration metrics are better than the identity baseline.", ""]
+        L += ["Better than the identity / all-points baseline on every metric above (recalls excepted).", ""]
+    if args.test:
+        te = json.load(open(args.test))
+        tc = [(c.split("=", 1)[0], json.load(open(c.split("=", 1)[1]))) for c in args.test_compare]
+        L += ["## Held-out test set", "",
+              f"`python -m imlove.evaluate` ({te['backend']}, i.e. the exported graphs) on {te['data']} "
+              f"({te['n']} triplets, never used for training or checkpoint selection):", ""]
+        hdr = ["metric", f"**{name}**"] + [n for n, _ in tc] + ["identity / all-points baseline",
+                                                                 "paper (BundleFusion)"]
+        L += ["| " + " | ".join(hdr) + " |", "|" + "---|" * len(hdr)]
+        for key, label, kind in ROWS:
+            row = [label, _f(te["metrics"].get(key), kind)] + [_f(o["metrics"].get(key), kind) for _, o in tc]
+            row += [_f(te["identity"].get(key), kind), _f(PAPER.get(key), kind) if key in PAPER else "–"]
+            L += ["| " + " | ".join(row) + " |"]
+        L += [""]
     L += ["Per-epoch validation history: `history` in the training `metrics.json` (not committed; summary in "
           "`manifest.json` → `training`).", ""]
     if args.notes:
