@@ -12,5 +12,6 @@ pub mod geometry;
 pub mod io;
 pub mod model;
 pub mod pipeline;
+pub mod rng;
 
 pub use error::{Error, Result};

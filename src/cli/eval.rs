@@ -8,7 +8,7 @@ use anyhow::{bail, Context};
 use serde_json::json;
 
 use super::make_triplets::{parse_range, resolve_intrinsics};
-use super::register::{register_pair, ModelArgs, Refine};
+use super::register::{register_pair, Estimator, ModelArgs, PipelineArgs, Refine};
 use super::Log;
 use crate::data::triplets::Protocol;
 use crate::eval::datasets::{reduce_overlap, Dataset, DatasetKind, ImagePosition, Split};
@@ -67,12 +67,8 @@ pub struct Args {
     pub estimates: Option<PathBuf>,
     #[command(flatten)]
     pub model: ModelArgs,
-    #[arg(long, default_value_t = 0.025)]
-    pub voxel: f32,
-    #[arg(long, value_enum, default_value_t = Refine::None)]
-    pub refine: Refine,
-    #[arg(long, default_value_t = 0.01)]
-    pub icp_voxel: f32,
+    #[command(flatten)]
+    pub pipeline: PipelineArgs,
     /// Folder for pairs.jsonl and summary.json (without it, records go to stdout).
     #[arg(long)]
     pub output: Option<PathBuf>,
@@ -127,7 +123,12 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
         _ => None,
     };
     let label = a.label.clone().unwrap_or_else(|| match (&graphs, a.method) {
-        (Some(g), _) => format!("{}{}", g.manifest.model, if a.refine == Refine::Icp { "+icp" } else { "" }),
+        (Some(g), _) => format!(
+            "{}{}{}",
+            g.manifest.model,
+            if a.pipeline.estimator == Estimator::Soft { "-soft" } else { "" },
+            if a.pipeline.refine == Refine::Icp { "+icp" } else { "" }
+        ),
         (None, Method::Estimates) => a.estimates.as_ref().and_then(|f| f.file_stem()).map_or("estimates".into(), |s| s.to_string_lossy().into_owned()),
         _ => "identity".into(),
     });
@@ -169,9 +170,9 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
             rec.overlap = Some(pair.overlap);
             let est = match graphs.as_mut() {
                 Some(g) => {
-                    let r = register_pair(g, &pair.p, &pair.q, Some(&pair.image), a.voxel, a.refine, a.icp_voxel)?;
+                    let r = register_pair(g, &pair.p, &pair.q, Some(&pair.image), &a.pipeline)?;
                     let ov = r.registration.estimated_overlap.0;
-                    (r.transform, Some((ov, r.registration.confidence)))
+                    (r.transform, Some((ov, r.confidence)))
                 }
                 None => match &estimates {
                     Some(est) => {

@@ -17,7 +17,8 @@ use crate::io::matrix::format_rigid_short;
 use crate::io::ply::write_ply_with_scalars;
 use crate::model::Graphs;
 use crate::pipeline::prepare::{image_tensor, resize_image, sample_cloud};
-use crate::pipeline::register::{register, Registration};
+use crate::pipeline::register::{register, Direction, Registration, INLIER_DISTANCE};
+use crate::pipeline::robust::{ransac_kabsch, RobustOptions};
 
 /// The model used when `--model` is not given.
 pub const DEFAULT_MODEL: &str = "imlove-kitchen";
@@ -26,6 +27,16 @@ pub const DEFAULT_MODEL: &str = "imlove-kitchen";
 pub enum Refine {
     None,
     Icp,
+}
+
+/// How the final transform is estimated from the network's correspondences.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Estimator {
+    /// The paper's: weighted SVD over the soft correspondences (3 iterations).
+    Soft,
+    /// Also RANSAC + reweighted Kabsch over the final correspondences; keeps the candidate that
+    /// explains more correspondence weight.
+    Robust,
 }
 
 #[derive(clap::Args, Debug, Clone)]
@@ -38,15 +49,8 @@ pub struct Args {
     pub image: PathBuf,
     #[command(flatten)]
     pub model: ModelArgs,
-    /// Voxel size (metres) the clouds are averaged on before sampling (the training's 0.025).
-    #[arg(long, default_value_t = 0.025)]
-    pub voxel: f32,
-    /// Refine the network's estimate on the clouds.
-    #[arg(long, value_enum, default_value_t = Refine::None)]
-    pub refine: Refine,
-    /// Voxel size (metres) of the clouds ICP runs on (0 = every point).
-    #[arg(long, default_value_t = 0.01)]
-    pub icp_voxel: f32,
+    #[command(flatten)]
+    pub pipeline: PipelineArgs,
     /// Print a JSON report on stdout instead of the 4x4.
     #[arg(long)]
     pub json: bool,
@@ -56,6 +60,22 @@ pub struct Args {
     /// Write per-point frustum and overlap probabilities of P and Q (PLY) into this folder.
     #[arg(long)]
     pub masks: Option<PathBuf>,
+}
+
+/// How a pair is registered (shared by `register` and `eval`).
+#[derive(clap::Args, Debug, Clone)]
+pub struct PipelineArgs {
+    /// Voxel size (metres) the clouds are averaged on before sampling (the training's 0.025).
+    #[arg(long, default_value_t = 0.025)]
+    pub voxel: f32,
+    #[arg(long, value_enum, default_value_t = Estimator::Robust)]
+    pub estimator: Estimator,
+    /// Refine the network's estimate on the clouds.
+    #[arg(long, value_enum, default_value_t = Refine::None)]
+    pub refine: Refine,
+    /// Voxel size (metres) of the clouds ICP runs on (0 = every point).
+    #[arg(long, default_value_t = 0.01)]
+    pub icp_voxel: f32,
 }
 
 #[derive(clap::Args, Debug, Clone)]
@@ -98,6 +118,10 @@ pub fn default_model_dir() -> PathBuf {
 /// Everything `register` computes for one pair (shared with `eval`).
 pub struct PairResult {
     pub registration: Registration,
+    /// Whether the robust estimate replaced the network's soft-SVD one.
+    pub robust_kept: bool,
+    /// Weighted inlier fraction of the final correspondences under the kept estimate.
+    pub confidence: f64,
     pub transform: crate::geometry::Rigid,
     pub refined: Option<crate::geometry::icp::IcpResult>,
     pub p_points: Vec<[f32; 3]>,
@@ -113,10 +137,9 @@ pub fn register_pair(
     p: &PointCloud,
     q: &PointCloud,
     image: Option<&image::RgbImage>,
-    voxel: f32,
-    refine: Refine,
-    icp_voxel: f32,
+    opts: &PipelineArgs,
 ) -> anyhow::Result<PairResult> {
+    let PipelineArgs { voxel, estimator, refine, icp_voxel } = opts.clone();
     let t0 = Instant::now();
     let n = graphs.manifest.points.num_points;
     let (sp, sq) = (sample_cloud(p, voxel, n), sample_cloud(q, voxel, n));
@@ -126,18 +149,32 @@ pub fn register_pair(
     };
     let seconds_prepare = t0.elapsed().as_secs_f64();
     let registration = register(graphs, &sp.points, &sq.points, tensor.as_deref(), None)?;
+    let (mut network_t, mut confidence, mut robust_kept) = (registration.transform, registration.confidence, false);
+    if estimator == Estimator::Robust {
+        let last = registration.chosen_result().iterations.last().expect("an iteration");
+        let opts = RobustOptions { threshold: INLIER_DISTANCE, ..RobustOptions::default() };
+        if let Some((t, score)) = ransac_kabsch(&last.corr_src, &last.corr_tgt, &last.weights, &opts) {
+            if score > confidence {
+                network_t = if registration.chosen == Direction::PToQ { t } else { t.inverse() };
+                confidence = score;
+                robust_kept = true;
+            }
+        }
+    }
     let t1 = Instant::now();
     let (transform, refined) = match refine {
-        Refine::None => (registration.transform, None),
+        Refine::None => (network_t, None),
         Refine::Icp => {
             let (ps, qs) = (voxel_downsample(p, icp_voxel), voxel_downsample(q, icp_voxel));
-            let r = point_to_plane(&ps.points, &qs.points, &registration.transform, &IcpOptions::default());
+            let r = point_to_plane(&ps.points, &qs.points, &network_t, &IcpOptions::default());
             (r.transform, Some(r))
         }
     };
     let seconds_icp = t1.elapsed().as_secs_f64();
     Ok(PairResult {
         transform,
+        robust_kept,
+        confidence,
         refined,
         p_points: sp.points,
         q_points: sq.points,
@@ -158,8 +195,9 @@ pub fn report_json(r: &PairResult) -> serde_json::Value {
         "t": [m[0][3], m[1][3], m[2][3]],
         "network_T": reg.transform.to_rows(),
         "direction": reg.chosen,
+        "estimator_kept": if r.robust_kept { "robust" } else { "soft" },
         "estimated_overlap": {"p": reg.estimated_overlap.0, "q": reg.estimated_overlap.1},
-        "confidence": reg.confidence,
+        "confidence": r.confidence,
         "directions": reg.directions,
         "refine": r.refined.as_ref().map(|x| json!({"method": "icp", "fitness": x.fitness, "rmse": x.rmse})),
         "timings_s": {"total": r.seconds_total, "prepare": r.seconds_prepare, "network": &reg.timings, "icp": r.seconds_icp},
@@ -206,7 +244,7 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     let img = read_rgb(&a.image)?;
     let mut graphs = a.model.load()?;
     log.info(format!("model {} ({}), P {} points, Q {} points", graphs.manifest.model, graphs.manifest.dir.display(), p.len(), q.len()));
-    let r = register_pair(&mut graphs, &p, &q, Some(&img), a.voxel, a.refine, a.icp_voxel)?;
+    let r = register_pair(&mut graphs, &p, &q, Some(&img), &a.pipeline)?;
     write_outputs(&a, &r)?;
     let reg = &r.registration;
     log.info(format!(
@@ -214,7 +252,7 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
         reg.chosen,
         reg.estimated_overlap.0,
         reg.estimated_overlap.1,
-        reg.confidence,
+        r.confidence,
         r.seconds_total * 1e3
     ));
     if a.json {

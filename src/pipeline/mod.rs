@@ -6,6 +6,7 @@ pub mod correspondence;
 pub mod indices;
 pub mod prepare;
 pub mod register;
+pub mod robust;
 pub mod stages;
 
 pub use register::{register, Registration};

@@ -44,6 +44,11 @@ pub struct Iteration {
     pub weights: Vec<f64>,
     #[serde(skip)]
     pub inlier_weight: f64,
+    /// The final correspondences: source points in the source's own frame, their soft targets.
+    #[serde(skip)]
+    pub corr_src: Vec<[f64; 3]>,
+    #[serde(skip)]
+    pub corr_tgt: Vec<[f64; 3]>,
     #[serde(skip)]
     pub overlap_prob_src: Vec<(usize, f64)>,
     #[serde(skip)]
@@ -192,6 +197,8 @@ pub fn register(
                     inl += w[i];
                 }
             }
+            let back = total.inverse();
+            let corr_src: Vec<[f64; 3]> = src_sel.iter().map(|x| (back * nalgebra::Point3::from(*x)).coords.into()).collect();
             for x in cur.iter_mut() {
                 let m = step * nalgebra::Point3::from(*x);
                 *x = [m.x, m.y, m.z];
@@ -208,6 +215,8 @@ pub fn register(
                 stage2_src_idx: ls.iter().map(|&i| s_s[i]).collect(),
                 stage2_tgt_idx: lt.iter().map(|&j| s_t[j]).collect(),
                 weights: w,
+                corr_src,
+                corr_tgt: targets,
                 inlier_weight: inl / w_sum.max(1e-12),
                 overlap_prob_src: s_s.iter().zip(&po_s).map(|(&i, &p)| (i, p)).collect(),
                 overlap_prob_tgt: s_t.iter().zip(&po_t).map(|(&j, &p)| (j, p)).collect(),
