@@ -98,7 +98,12 @@ impl PropertyAccess for Skip {
 /// see [`PointCloud::retain_finite`]); colours are kept when the file has red, green and blue.
 pub fn read_ply(path: &Path) -> Result<PointCloud> {
     let file = File::open(path).map_err(|e| Error::io(path, e))?;
-    let mut reader = Reader::new(BufReader::with_capacity(1 << 20, file));
+    read_ply_from(BufReader::with_capacity(1 << 20, file), path)
+}
+
+/// [`read_ply`] from any buffered reader; `path` only names the source in errors.
+pub fn read_ply_from<R: std::io::BufRead>(source: R, path: &Path) -> Result<PointCloud> {
+    let mut reader = Reader::new(source);
     let header = Parser::<Skip>::new()
         .read_header(&mut reader)
         .map_err(|e| Error::cloud(path, format!("not a readable PLY header ({e})")))?;

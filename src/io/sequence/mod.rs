@@ -3,7 +3,7 @@
 //! A [`Sequence`] lists frames; [`Sequence::load_frame`] reads one, checking every file.
 
 mod frames;
-mod tum;
+pub mod tum;
 
 use std::path::{Path, PathBuf};
 

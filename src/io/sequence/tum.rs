@@ -60,13 +60,18 @@ pub(super) fn open(root: &Path, opts: &OpenOptions) -> Result<Sequence> {
 
 fn data_lines(path: &Path) -> Result<Vec<(usize, Vec<String>)>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    Ok(text
+    Ok(split_lines(&text))
+}
+
+/// Non-comment, non-empty lines as (1-based line number, fields).
+fn split_lines(text: &str) -> Vec<(usize, Vec<String>)> {
+    text
         .lines()
         .enumerate()
         .map(|(i, l)| (i + 1, l.trim()))
         .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'))
         .map(|(i, l)| (i, l.split_whitespace().map(String::from).collect()))
-        .collect())
+        .collect()
 }
 
 fn timestamp(path: &Path, line: usize, s: &str) -> Result<f64> {
@@ -131,7 +136,13 @@ pub fn associate(rgb: &[(f64, String)], depth: &[(f64, String)], max_gap: f64) -
 
 /// Ground truth samples `(t, pose)`, sorted by time.
 fn read_groundtruth(path: &Path) -> Result<Vec<(f64, Rigid)>> {
-    let mut out = data_lines(path)?
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    parse_groundtruth(&text, path)
+}
+
+/// Parses `groundtruth.txt` text; `path` names it in errors.
+pub fn parse_groundtruth(text: &str, path: &Path) -> Result<Vec<(f64, Rigid)>> {
+    let mut out = split_lines(text)
         .into_iter()
         .map(|(n, f)| {
             if f.len() < 8 {
