@@ -132,24 +132,13 @@ pub struct Triplet {
 
 /// Loads the three frames and computes clouds, ground truth and labels.
 pub fn build(seq: &Sequence, protocol: &Protocol, frames: TripletFrames) -> Result<Triplet> {
-    let load = |id| seq.load_frame(id);
-    let (fp, fi, fq): (Frame, Frame, Frame) = (load(frames.p)?, load(frames.i)?, load(frames.q)?);
-    build_from_frames(seq, protocol, frames, &fp, &fi, fq)
-}
-
-fn build_from_frames(
-    seq: &Sequence,
-    protocol: &Protocol,
-    frames: TripletFrames,
-    fp: &Frame,
-    fi: &Frame,
-    fq: Frame,
-) -> Result<Triplet> {
+    let (fp, fi, fq): (Frame, Frame, Frame) =
+        (seq.load_frame(frames.p)?, seq.load_frame(frames.i)?, seq.load_frame(frames.q)?);
     let opts = protocol.cloud_options();
-    let p = frame_cloud(fp, seq, &opts);
+    let p = frame_cloud(&fp, seq, &opts);
     let q = frame_cloud(&fq, seq, &opts);
-    let pi_cloud = frame_cloud(fi, seq, &opts);
-    for (cloud, f) in [(&p, fp), (&q, &fq), (&pi_cloud, fi)] {
+    let pi_cloud = frame_cloud(&fi, seq, &opts);
+    for (cloud, f) in [(&p, &fp), (&q, &fq), (&pi_cloud, &fi)] {
         if cloud.len() < 10 {
             return Err(Error::image(
                 &seq.frame(f.id).map(|r| r.depth.clone()).unwrap_or_default(),
@@ -182,7 +171,7 @@ fn build_from_frames(
         frames,
         p,
         q,
-        image: fi.color.clone(),
+        image: fi.color,
         gt,
         i_from_p,
         i_from_q,

@@ -204,7 +204,8 @@ fn bundlefusion_split(root: &Path, split: Split) -> Result<Vec<PathBuf>> {
 
 /// The overlap sweep's input: removes random points of P's and of Q's overlap regions until
 /// each cloud's overlap ratio is `target` (the paper's protocol for its 20%..80% groups).
-/// Fails when a cloud's overlap is already below the target.
+/// Fails when a cloud's overlap is already below the target. `pair.overlap` becomes P's
+/// overlap ratio after both removals (a little under the target).
 pub fn reduce_overlap(pair: &mut PairData, target: f64, seed: u64) -> std::result::Result<(), String> {
     let mut rng = Rng::new(seed);
     let inv = pair.gt.inverse();
@@ -235,6 +236,8 @@ pub fn reduce_overlap(pair: &mut PairData, target: f64, seed: u64) -> std::resul
             pair.q = reduced;
         }
     }
-    pair.overlap = target;
+    // Removing Q's overlap points also takes neighbours from P's: record what is left.
+    let index = NeighbourIndex::new(&pair.q.points);
+    pair.overlap = ratio(&overlap_labels(&pair.p.points, &pair.gt, &index, OVERLAP_RADIUS));
     Ok(())
 }
