@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # Train ImLoveNet (full) and the image-less ablation B on 7-Scenes redkitchen triplets, in parallel,
 # one torch thread each (2-core CPU), then export both to models/ and write the model cards.
-# Usage: scripts/train_kitchen.sh [FULL_MINUTES] [B_MINUTES]
+# Usage: scripts/train_kitchen.sh [FULL_MINUTES] [B_MINUTES]     (defaults 75 and the same; data: scripts/make_splits.sh)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
-FULL_MIN=${1:-40}
-B_MIN=${2:-25}
+FULL_MIN=${1:-75}
+B_MIN=${2:-$FULL_MIN}
+bash scripts/make_splits.sh
 DATA=(--data data/redkitchen-train)
 for d in data/synth-*; do
   [ -f "$d/manifest.json" ] && DATA+=(--data "$d")
@@ -21,7 +22,4 @@ nohup $PY -m imlove.train --config cpu --no-image "${DATA[@]}" --val data/redkit
 P2=$!
 echo "training pids $P1 $P2 (logs runs/kitchen-full.log runs/kitchen-b.log)"
 wait $P1 $P2
-$PY -m imlove.export --checkpoint runs/kitchen-full/best.pt --out models/imlove-kitchen \
-  --metrics runs/kitchen-full/metrics.json --threads 2
-$PY -m imlove.export --checkpoint runs/kitchen-b/best.pt --out models/imlove-kitchen-b \
-  --metrics runs/kitchen-b/metrics.json --threads 2
+bash scripts/ship_kitchen.sh

@@ -11,13 +11,13 @@ from typing import List, Optional
 class Config:
     name: str = "cpu"
     # --- sizes -------------------------------------------------------------
-    num_points: int = 2048            # N points per cloud
+    num_points: int = 1024            # N points per cloud (2048 was ~4x slower per step on 2 cores)
     channels: int = 128               # C feature channels
     image_width: int = 192
     image_height: int = 144
     feature_stride: int = 8           # 2D feature map = image / 8 (24 x 18)
     pyramid_bins: List[int] = field(default_factory=lambda: [1, 2, 3, 6])
-    # PointNet++ levels: M_l = ceil(M_{l-1} / ratio_l)  (2048 -> 512 -> 128 -> 32)
+    # PointNet++ levels: M_l = ceil(M_{l-1} / ratio_l)  (1024 -> 256 -> 64 -> 16)
     level_ratios: List[int] = field(default_factory=lambda: [4, 4, 4])
     knn: List[int] = field(default_factory=lambda: [32, 16, 16])
     sa_mlps: List[List[int]] = field(default_factory=lambda: [[32, 64], [128, 128], [128, 256]])
@@ -28,8 +28,8 @@ class Config:
     # --- inference rules ---------------------------------------------------
     frustum_threshold: float = 0.5
     overlap_threshold: float = 0.5
-    min_points_frustum: int = 128
-    min_points_overlap: int = 64
+    min_points_frustum: int = 64
+    min_points_overlap: int = 32
     temperature: float = 0.07
     iterations: int = 3
     # --- loss --------------------------------------------------------------
@@ -39,7 +39,7 @@ class Config:
     corr_radius: float = 0.1          # positive radius for the auxiliary matching loss
     train_iterations: int = 2         # iterations unrolled in training (weights shared)
     pose_warmup: float = 0.3          # L_T2 weight is 0 for this fraction of training, then ramps up over 0.1
-    train_max_stage1: int = 768       # training only: random subset of the stage-1 sets (compute cap)
+    train_max_stage1: int = 384       # training only: random subset of the stage-1 sets (compute cap)
     # --- optimisation ------------------------------------------------------
     lr: float = 1e-3
     backbone_lr: float = 1e-4

@@ -79,7 +79,9 @@ class PointEncoder(nn.Module):
         m = cfg.sa_mlps
         self.num_levels = len(m)
         self.sa = nn.ModuleList()
-        cin = 3  # level-0 features: absolute xyz
+        # level-0 features: constant ones (3 channels), as PointNet++ without input features. Absolute
+        # xyz there made descriptors depend on each cloud's camera frame (first two training attempts).
+        cin = 3
         for dims in m:
             self.sa.append(SetAbstraction(cin, dims, rel_scale=10.0))
             cin = dims[-1]
@@ -98,7 +100,7 @@ class PointEncoder(nn.Module):
         grp_idx = idx[1:2 * L:2]
         itp_idx = idx[2 * L:3 * L]
         xyz = [points]
-        feats = [points]
+        feats = [torch.ones_like(points)]
         for l in range(L):
             nx, nf = self.sa[l](xyz[-1], feats[-1], fps_idx[l], grp_idx[l])
             xyz.append(nx)
