@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # Train ImLoveNet (full) and the image-less ablation B on 7-Scenes redkitchen triplets, in parallel,
 # one torch thread each (2-core CPU), then export both to models/ and write the model cards.
-# Usage: scripts/train_kitchen.sh [FULL_MINUTES] [B_MINUTES]     (defaults 75 and the same; data: scripts/make_splits.sh)
+# Usage: scripts/train_kitchen.sh [FULL_MINUTES] [B_MINUTES]     (defaults 55 and the same; data: scripts/make_splits.sh)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
-FULL_MIN=${1:-75}
+FULL_MIN=${1:-55}
 B_MIN=${2:-$FULL_MIN}
 bash scripts/make_splits.sh
 DATA=(--data data/redkitchen-train)

@@ -118,14 +118,17 @@ def forward_loss(net, samples: List[Dict], rng=None, beta_scale: float = 1.0) ->
             logit = (ds[ls] @ dt[lt].T) / cfg.temperature
             loga = torch.log_softmax(logit, dim=1)
             target = torch.exp(loga).double() @ tgt_pts
-            # auxiliary matching loss: nearest target point of the GT position (within corr_radius)
+            # auxiliary matching loss (ours): every stage-1 source point whose ground-truth position has
+            # a stage-1 target point within corr_radius is a positive for that point, all other stage-1
+            # target points are its negatives (more pairs per step than the stage-2 sets alone).
             with torch.no_grad():
-                gt_pos = _apply(d["Tgt"], d["src"][S_s_t[ls]].double())
-                dist = torch.cdist(gt_pos, tgt_pts)
+                gt_pos = _apply(d["Tgt"], d["src"][S_s_t].double())
+                dist = torch.cdist(gt_pos, d["tgt"][S_t_t].double())
                 dmin, jmin = dist.min(dim=1)
                 valid = dmin < cfg.corr_radius
             if valid.any():
-                L_corr = -loga[valid, jmin[valid]].mean()
+                loga_all = torch.log_softmax((ds[valid] @ dt.T) / cfg.temperature, dim=1)
+                L_corr = -loga_all.gather(1, jmin[valid][:, None]).mean()
             else:
                 L_corr = torch.zeros(())
             src_pts = d["cur"][S_s_t[ls]].double()
