@@ -18,7 +18,7 @@ use crate::io::ply::write_ply_with_scalars;
 use crate::model::Graphs;
 use crate::pipeline::prepare::{image_tensor, resize_image, sample_cloud};
 use crate::pipeline::register::{register, Direction, Registration, INLIER_DISTANCE};
-use crate::pipeline::robust::{ransac_kabsch, RobustOptions};
+use crate::pipeline::robust::{inlier_weight, ransac_kabsch, RobustOptions};
 
 /// The model used when `--model` is not given.
 pub const DEFAULT_MODEL: &str = "imlove-kitchen";
@@ -120,7 +120,8 @@ pub struct PairResult {
     pub registration: Registration,
     /// Whether the robust estimate replaced the network's soft-SVD one.
     pub robust_kept: bool,
-    /// Weighted inlier fraction of the final correspondences under the kept estimate.
+    /// With the robust estimator, the fraction of mutual descriptor matches within
+    /// INLIER_DISTANCE under the kept estimate; else the soft correspondences' weighted inlier fraction.
     pub confidence: f64,
     pub transform: crate::geometry::Rigid,
     pub refined: Option<crate::geometry::icp::IcpResult>,
@@ -151,13 +152,23 @@ pub fn register_pair(
     let registration = register(graphs, &sp.points, &sq.points, tensor.as_deref(), None)?;
     let (mut network_t, mut confidence, mut robust_kept) = (registration.transform, registration.confidence, false);
     if estimator == Estimator::Robust {
-        let last = registration.chosen_result().iterations.last().expect("an iteration");
-        let opts = RobustOptions { threshold: INLIER_DISTANCE, ..RobustOptions::default() };
-        if let Some((t, score)) = ransac_kabsch(&last.corr_src, &last.corr_tgt, &last.weights, &opts) {
-            if score > confidence {
-                network_t = if registration.chosen == Direction::PToQ { t } else { t.inverse() };
-                confidence = score;
-                robust_kept = true;
+        // Every candidate is scored on one yardstick: the fraction of the mutual descriptor
+        // matches of both directions (as P point, Q point) that it brings within INLIER_DISTANCE.
+        let (ms, mq) = pooled_matches(&registration);
+        if ms.len() >= 3 {
+            let ones = vec![1.0; ms.len()];
+            let score = |t: &crate::geometry::Rigid| inlier_weight(t, &ms, &mq, &ones, INLIER_DISTANCE);
+            confidence = score(&network_t);
+            let last = registration.chosen_result().iterations.last().expect("an iteration");
+            let opts = RobustOptions { threshold: INLIER_DISTANCE, ..RobustOptions::default() };
+            let soft = ransac_kabsch(&last.corr_src, &last.corr_tgt, &last.weights, &opts)
+                .map(|(t, _)| if registration.chosen == Direction::PToQ { t } else { t.inverse() });
+            let hard = ransac_kabsch(&ms, &mq, &ones, &RobustOptions { iterations: 5000, ..opts }).map(|(t, _)| t);
+            for t in [soft, hard].into_iter().flatten() {
+                let s = score(&t);
+                if s > confidence {
+                    (network_t, confidence, robust_kept) = (t, s, true);
+                }
             }
         }
     }
@@ -183,6 +194,19 @@ pub fn register_pair(
         seconds_icp,
         registration,
     })
+}
+
+/// The first-iteration mutual descriptor matches of both directions, as (P points, Q points).
+fn pooled_matches(reg: &Registration) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+    let (mut ps, mut qs) = (Vec::new(), Vec::new());
+    for d in &reg.directions {
+        for (s, t, _) in &d.matches {
+            let (p, q) = if d.direction == Direction::PToQ { (s, t) } else { (t, s) };
+            ps.push(*p);
+            qs.push(*q);
+        }
+    }
+    (ps, qs)
 }
 
 /// The `--json` report.

@@ -1,5 +1,7 @@
-//! Soft correspondences between the predicted overlap points: each source point's target is
-//! the softmax(similarity / temperature)-weighted mean of the target points.
+//! Correspondences from the network's descriptors: soft ones between the predicted overlap
+//! points (each source point's target is the softmax(similarity / temperature)-weighted mean of
+//! the target points, the paper's), and hard mutual nearest neighbours in descriptor space (for
+//! the robust estimator).
 
 use crate::model::graphs::Features;
 
@@ -30,9 +32,47 @@ pub fn soft_targets(desc_src: &Features, desc_tgt: &Features, tgt: &[[f64; 3]], 
     out
 }
 
+fn dot(a: &[f32], b: &[f32]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| *x as f64 * *y as f64).sum()
+}
+
+/// Pairs `(i, j, similarity)` where row `j` of `desc_tgt` is the most similar to row `i` of
+/// `desc_src` and row `i` the most similar to row `j` (ties: the lowest index).
+pub fn mutual_nearest(desc_src: &Features, desc_tgt: &Features) -> Vec<(usize, usize, f64)> {
+    let best = |a: &Features, b: &Features| -> Vec<(usize, f64)> {
+        (0..a.n)
+            .map(|i| {
+                let r = a.row(i);
+                (0..b.n).map(|j| (j, dot(r, b.row(j)))).fold((usize::MAX, f64::NEG_INFINITY), |m, x| if x.1 > m.1 { x } else { m })
+            })
+            .collect()
+    };
+    let fwd = best(desc_src, desc_tgt);
+    let bwd = best(desc_tgt, desc_src);
+    fwd.iter()
+        .enumerate()
+        .filter(|&(i, &(j, _))| j != usize::MAX && bwd[j].0 == i)
+        .map(|(i, &(j, s))| (i, j, s))
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn mutual_nearest_keeps_only_pairs_that_choose_each_other() {
+        let d = |rows: &[[f32; 2]]| Features { data: rows.iter().flatten().copied().collect(), n: rows.len(), c: 2 };
+        // src 0 and 1 both prefer tgt 0, which prefers src 0; src 2 and tgt 1 choose each other.
+        let src = d(&[[1.0, 0.0], [0.9, 0.1], [0.0, 1.0]]);
+        let tgt = d(&[[0.8, 0.2], [-0.1, 1.0]]);
+        let m = mutual_nearest(&src, &tgt);
+        let pairs: Vec<(usize, usize)> = m.iter().map(|x| (x.0, x.1)).collect();
+        assert_eq!(pairs, vec![(0, 0), (2, 1)]);
+        // Swapping the two rows moves the mutual pair with them.
+        let src2 = d(&[[0.9, 0.1], [1.0, 0.0]]);
+        assert_eq!(mutual_nearest(&src2, &tgt).iter().map(|x| (x.0, x.1)).collect::<Vec<_>>(), vec![(1, 0)]);
+    }
 
     #[test]
     fn sharp_similarities_pick_the_matching_point() {

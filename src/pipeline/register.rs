@@ -12,7 +12,7 @@ use crate::geometry::kabsch::weighted_kabsch;
 use crate::geometry::se3::{RigidExt, Rigid};
 use crate::model::graphs::{Features, Graphs, ImageFeatures};
 use crate::model::ModelError;
-use crate::pipeline::correspondence::soft_targets;
+use crate::pipeline::correspondence::{mutual_nearest, soft_targets};
 use crate::pipeline::indices::{pointnet_indices, IndexTensor};
 use crate::pipeline::stages::{probability, select};
 
@@ -63,6 +63,10 @@ pub struct DirectionResult {
     pub transform: Rigid,
     pub residual: f64,
     pub iterations: Vec<Iteration>,
+    /// Mutual nearest neighbours in descriptor space between the stage-1 points of the source
+    /// (in its own frame) and of the target, from the first iteration: `(src, tgt, similarity)`.
+    #[serde(skip)]
+    pub matches: Vec<([f64; 3], [f64; 3], f64)>,
 }
 
 /// Seconds spent in each stage.
@@ -164,6 +168,7 @@ pub fn register(
         let mut cur: Vec<[f64; 3]> = src.points.iter().map(|x| x.map(|c| c as f64)).collect();
         let mut total = Rigid::identity();
         let mut iters = Vec::new();
+        let mut matches = Vec::new();
         for it in 0..inf.iterations {
             let (fused_s, prob_s) = if it == 0 {
                 (src.fused.clone(), src.frustum.clone())
@@ -176,6 +181,12 @@ pub fn register(
             let ov = graphs.overlap(&fused_s.select(&s_s), &fused_t)?;
             tm.overlap += secs(t0);
             let t0 = Instant::now();
+            if it == 0 {
+                matches = mutual_nearest(&ov.desc_p, &ov.desc_q)
+                    .into_iter()
+                    .map(|(i, j, sim)| (cur[s_s[i]], tgt_pts[s_t[j]], sim))
+                    .collect();
+            }
             let po_s: Vec<f64> = ov.logits_p.iter().map(probability).collect();
             let po_t: Vec<f64> = ov.logits_q.iter().map(probability).collect();
             let ls = select(&po_s, inf.stage2.threshold, inf.stage2.min_points);
@@ -223,7 +234,7 @@ pub fn register(
             });
         }
         let residual = iters.last().expect("at least one iteration").residual;
-        directions.push(DirectionResult { direction: dir, transform: total, residual, iterations: iters });
+        directions.push(DirectionResult { direction: dir, transform: total, residual, iterations: iters, matches });
     }
     let chosen = if directions[0].residual <= directions[1].residual { Direction::PToQ } else { Direction::QToP };
     let best = directions.iter().find(|d| d.direction == chosen).unwrap();
