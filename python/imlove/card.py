@@ -64,12 +64,21 @@ def main(argv=None):
     ap.add_argument("--notes", default=None, help="markdown file appended verbatim (no metrics in it)")
     ap.add_argument("--test", default=None, help="imlove.evaluate JSON of this model on a held-out set")
     ap.add_argument("--test-compare", action="append", default=[], help="NAME=imlove.evaluate JSON")
+    ap.add_argument("--cli-eval", action="append", default=[],
+                    help="LABEL=summary.json written by `imlove eval --output` (the Rust CLI on the exported graphs)")
+    ap.add_argument("--checkpoint-kind", choices=["best", "last"], default="best",
+                    help="which checkpoint was exported: best.pt (validation-selected) or last.pt (end of schedule)")
     args = ap.parse_args(argv)
 
     m = json.load(open(args.metrics))
     man = json.load(open(os.path.join(args.model, "manifest.json")))
     name = man["model"]
-    best, ident = m["best"], m["identity"]
+    def pick(metrics):
+        if args.checkpoint_kind == "last" and metrics.get("last"):
+            return dict(metrics["last"], epoch=metrics["epochs"])
+        return metrics.get("best")
+
+    best, ident = pick(m), m["identity"]
     others = []
     for c in args.compare:
         k, p = c.split("=", 1)
@@ -90,8 +99,10 @@ def main(argv=None):
               f"batch {m['config']['batch_size']} (finished {m['finished_utc']})",
           f"- machine: {mach.get('cpu_count')}-core CPU ({mach.get('platform')}), no GPU (cuda available: "
           f"{mach.get('cuda')}), {mach.get('torch_threads')} torch thread(s)",
-          f"- exported checkpoint: epoch {best.get('epoch')} (best validation registration recall, then lowest "
-          f"MIE(R))",
+          (f"- exported checkpoint: epoch {best.get('epoch')}, the last (end of the learning-rate schedule)"
+           if args.checkpoint_kind == "last" else
+           f"- exported checkpoint: epoch {best.get('epoch')} (best validation registration recall, then lowest "
+           f"MIE(R))"),
           f"- config: N={m['config']['num_points']}, C={m['config']['channels']}, image "
           f"{m['config']['image_width']}x{m['config']['image_height']}, levels "
           f"{man['points']['level_sizes_for_num_points']}, k={m['config']['knn']}, "
@@ -99,13 +110,13 @@ def main(argv=None):
           ""]
     L += ["## Validation metrics", "",
           f"Measured by `imlove.train` on the {m['val_triplets']} validation triplets with the inference path of "
-          f"`imlove.infer.register` (same rules as the Rust CLI), copied from `metrics.json`.", ""]
+          f"`imlove.infer.register` (the paper's soft-SVD estimate, the Rust CLI's `--estimator soft`), copied from `metrics.json`.", ""]
     hdr = ["metric", f"**{name}**"] + [k for k, _ in others] + ["identity / all-points baseline",
                                                                   "paper (BundleFusion)"]
     L += ["| " + " | ".join(hdr) + " |", "|" + "---|" * len(hdr)]
     for key, label, kind in ROWS:
         row = [label, _f(best.get(key), kind)]
-        row += [_f(o["best"].get(key) if o.get("best") else None, kind) for _, o in others]
+        row += [_f(pick(o).get(key) if pick(o) else None, kind) for _, o in others]
         row += [_f(ident.get(key), kind), _f(PAPER.get(key), kind) if key in PAPER else "–"]
         L += ["| " + " | ".join(row) + " |"]
     L += ["", "Identity baseline: T = I for the registration metrics; for frustum / overlap, "
@@ -135,6 +146,23 @@ def main(argv=None):
             row += [_f(te["identity"].get(key), kind), _f(PAPER.get(key), kind) if key in PAPER else "–"]
             L += ["| " + " | ".join(row) + " |"]
         L += [""]
+    if args.cli_eval:
+        cols = []
+        for c in args.cli_eval:
+            k, p = c.split("=", 1)
+            cols.append((k, json.load(open(p))))
+        L += ["## The Rust CLI on the exported graphs", "",
+              "`imlove eval --dataset triplets --model models/" + name + "` (default robust estimator, see the "
+              "repository README), copied from each run's `summary.json`:", ""]
+        hdr = ["metric"] + [k for k, _ in cols]
+        L += ["| " + " | ".join(hdr) + " |", "|" + "---|" * len(hdr)]
+        L += ["| pairs (failures) | " + " | ".join(f"{j['summary']['pairs']} ({j['summary']['failures']})"
+                                                  for _, j in cols) + " |"]
+        for key, label, kind in ROWS:
+            if all(key in j["summary"] for _, j in cols):
+                L += ["| " + label + " | " + " | ".join(_f(j["summary"][key], kind) for _, j in cols) + " |"]
+        L += ["| seconds per pair | " + " | ".join(f"{j['summary']['seconds_per_pair']:.2f}" for _, j in cols) + " |",
+              ""]
     L += ["Per-epoch validation history: `history` in the training `metrics.json` (not committed; summary in "
           "`manifest.json` → `training`).", ""]
     if args.notes:
