@@ -5,7 +5,7 @@
 # Usage: scripts/parity_fixture.sh CHECKPOINT MODEL_DIR
 set -euo pipefail
 cd "$(dirname "$0")/.."
-CKPT=$1; MODEL=$2
+CKPT=$(realpath "$1"); MODEL=$2
 B=./target/release/imlove
 TMP=$(mktemp -d); trap 'rm -rf "$TMP"' EXIT
 $B -q synth --out "$TMP/seq" --seed 7 --frames 101 --width 640 --height 480

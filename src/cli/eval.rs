@@ -249,13 +249,19 @@ fn compare(a: &Args, recall: &Recall) -> anyhow::Result<()> {
         .map(|(_, r)| done_names(r))
         .reduce(|x, y| x.intersection(&y).cloned().collect())
         .unwrap_or_default();
-    let rows_common: Vec<(String, crate::eval::metrics::Summary)> = all
-        .iter()
-        .map(|(l, r)| {
-            let sel: Vec<PairRecord> = r.iter().filter(|x| common.contains(&x.name)).cloned().collect();
-            (l.clone(), summarise_records(&sel, recall))
-        })
-        .collect();
+    // Runs over different pairs (e.g. the image-position study, whose pair names carry the image
+    // frame) share none: then each row keeps its own pairs.
+    let rows_common: Vec<(String, crate::eval::metrics::Summary)> = if common.is_empty() {
+        eprintln!("(no pair is in every run: each row uses its own pairs)");
+        rows.clone()
+    } else {
+        all.iter()
+            .map(|(l, r)| {
+                let sel: Vec<PairRecord> = r.iter().filter(|x| common.contains(&x.name)).cloned().collect();
+                (l.clone(), summarise_records(&sel, recall))
+            })
+            .collect()
+    };
     print!("{}", table(&rows_common));
     if rows.iter().zip(&rows_common).any(|(x, y)| x.1.pairs != y.1.pairs) {
         eprintln!("(rows use the {} pairs all methods share)", common.len());

@@ -65,7 +65,9 @@ fn open(path: &Path, threads: usize) -> Result<Session, ModelError> {
     let gerr = |d: String| ModelError::Graph { path: path.display().to_string(), detail: d };
     Session::builder(&rt.environment)
         .map_err(|e| gerr(e.to_string()))?
-        .with_optimization_level(GraphOptimizationLevel::Level3)
+        // Basic optimisations only: the extended fusions (Level3) changed the numerics enough that
+        // three soft-correspondence iterations drifted past 1e-3 deg from PyTorch (tests/parity.rs).
+        .with_optimization_level(GraphOptimizationLevel::Level1)
         .map_err(|e| gerr(e.to_string()))?
         .with_intra_threads(threads.max(1))
         .map_err(|e| gerr(e.to_string()))?
