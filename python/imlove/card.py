@@ -38,6 +38,20 @@ def _f(v, kind):
     return f"{v:.{int(kind[1])}f}"
 
 
+def _named_json(specs):
+    """["NAME=path.json", ...] -> [(NAME, parsed JSON), ...]"""
+    out = []
+    for spec in specs:
+        k, p = spec.split("=", 1)
+        out.append((k, json.load(open(p))))
+    return out
+
+
+def _table(hdr, rows):
+    """Markdown table lines."""
+    return ["| " + " | ".join(hdr) + " |", "|" + "---|" * len(hdr)] + ["| " + " | ".join(r) + " |" for r in rows]
+
+
 def _split(dirs):
     out = []
     for d in dirs or []:
@@ -79,10 +93,7 @@ def main(argv=None):
         return metrics.get("best")
 
     best, ident = pick(m), m["identity"]
-    others = []
-    for c in args.compare:
-        k, p = c.split("=", 1)
-        others.append((k, json.load(open(p))))
+    others = [(k, pick(o) or {}) for k, o in _named_json(args.compare)]
     mach = m.get("machine", {})
     L = [f"# {name}", ""]
     L += [f"ImLoveNet (Chen et al., SIGGRAPH 2022) {'with' if man['uses_image'] else 'WITHOUT'} the image branch, "
@@ -113,12 +124,9 @@ def main(argv=None):
           f"`imlove.infer.register` (the paper's soft-SVD estimate, the Rust CLI's `--estimator soft`), copied from `metrics.json`.", ""]
     hdr = ["metric", f"**{name}**"] + [k for k, _ in others] + ["identity / all-points baseline",
                                                                   "paper (BundleFusion)"]
-    L += ["| " + " | ".join(hdr) + " |", "|" + "---|" * len(hdr)]
-    for key, label, kind in ROWS:
-        row = [label, _f(best.get(key), kind)]
-        row += [_f(pick(o).get(key) if pick(o) else None, kind) for _, o in others]
-        row += [_f(ident.get(key), kind), _f(PAPER.get(key), kind) if key in PAPER else "–"]
-        L += ["| " + " | ".join(row) + " |"]
+    L += _table(hdr, [[label, _f(best.get(key), kind)] + [_f(o.get(key), kind) for _, o in others]
+                      + [_f(ident.get(key), kind), _f(PAPER.get(key), kind) if key in PAPER else "–"]
+                      for key, label, kind in ROWS])
     L += ["", "Identity baseline: T = I for the registration metrics; for frustum / overlap, "
               "\"every point predicted positive\" (precision = label ratio, recall = 100%).", ""]
     higher = {"registration_recall", "frustum_precision", "overlap_precision"}
@@ -134,35 +142,26 @@ def main(argv=None):
         L += ["Better than the identity / all-points baseline on every metric above (recalls excepted).", ""]
     if args.test:
         te = json.load(open(args.test))
-        tc = [(c.split("=", 1)[0], json.load(open(c.split("=", 1)[1]))) for c in args.test_compare]
+        tc = _named_json(args.test_compare)
         L += ["## Held-out test set", "",
               f"`python -m imlove.evaluate` ({te['backend']}, i.e. the exported graphs) on {te['data']} "
               f"({te['n']} triplets, never used for training or checkpoint selection):", ""]
         hdr = ["metric", f"**{name}**"] + [n for n, _ in tc] + ["identity / all-points baseline",
                                                                  "paper (BundleFusion)"]
-        L += ["| " + " | ".join(hdr) + " |", "|" + "---|" * len(hdr)]
-        for key, label, kind in ROWS:
-            row = [label, _f(te["metrics"].get(key), kind)] + [_f(o["metrics"].get(key), kind) for _, o in tc]
-            row += [_f(te["identity"].get(key), kind), _f(PAPER.get(key), kind) if key in PAPER else "–"]
-            L += ["| " + " | ".join(row) + " |"]
+        L += _table(hdr, [[label, _f(te["metrics"].get(key), kind)] + [_f(o["metrics"].get(key), kind) for _, o in tc]
+                          + [_f(te["identity"].get(key), kind), _f(PAPER.get(key), kind) if key in PAPER else "–"]
+                          for key, label, kind in ROWS])
         L += [""]
     if args.cli_eval:
-        cols = []
-        for c in args.cli_eval:
-            k, p = c.split("=", 1)
-            cols.append((k, json.load(open(p))))
+        cols = [(k, j["summary"]) for k, j in _named_json(args.cli_eval)]
         L += ["## The Rust CLI on the exported graphs", "",
               "`imlove eval --dataset triplets --model models/" + name + "` (default robust estimator, see the "
               "repository README), copied from each run's `summary.json`:", ""]
-        hdr = ["metric"] + [k for k, _ in cols]
-        L += ["| " + " | ".join(hdr) + " |", "|" + "---|" * len(hdr)]
-        L += ["| pairs (failures) | " + " | ".join(f"{j['summary']['pairs']} ({j['summary']['failures']})"
-                                                  for _, j in cols) + " |"]
-        for key, label, kind in ROWS:
-            if all(key in j["summary"] for _, j in cols):
-                L += ["| " + label + " | " + " | ".join(_f(j["summary"][key], kind) for _, j in cols) + " |"]
-        L += ["| seconds per pair | " + " | ".join(f"{j['summary']['seconds_per_pair']:.2f}" for _, j in cols) + " |",
-              ""]
+        rows = [["pairs (failures)"] + [f"{c['pairs']} ({c['failures']})" for _, c in cols]]
+        rows += [[label] + [_f(c[key], kind) for _, c in cols]
+                 for key, label, kind in ROWS if all(key in c for _, c in cols)]
+        rows += [["seconds per pair"] + [f"{c['seconds_per_pair']:.2f}" for _, c in cols]]
+        L += _table(["metric"] + [k for k, _ in cols], rows) + [""]
     L += ["Per-epoch validation history: `history` in the training `metrics.json` (not committed; summary in "
           "`manifest.json` → `training`).", ""]
     if args.notes:

@@ -5,6 +5,11 @@
 
 use crate::model::graphs::Features;
 
+/// Descriptor similarity (dot product, accumulated in f64).
+fn dot(a: &[f32], b: &[f32]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| *x as f64 * *y as f64).sum()
+}
+
 /// For each row of `desc_src`: Σ_j softmax_j(d_i · d_j / τ) tgt_j over the rows of `desc_tgt`
 /// (f64, max-subtracted for stability).
 pub fn soft_targets(desc_src: &Features, desc_tgt: &Features, tgt: &[[f64; 3]], temperature: f64) -> Vec<[f64; 3]> {
@@ -14,8 +19,7 @@ pub fn soft_targets(desc_src: &Features, desc_tgt: &Features, tgt: &[[f64; 3]], 
     for i in 0..desc_src.n {
         let a = desc_src.row(i);
         for (j, s) in sim.iter_mut().enumerate() {
-            let b = desc_tgt.row(j);
-            *s = a.iter().zip(b).map(|(x, y)| *x as f64 * *y as f64).sum::<f64>() / temperature;
+            *s = dot(a, desc_tgt.row(j)) / temperature;
         }
         let max = sim.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
         let mut total = 0.0;
@@ -32,26 +36,28 @@ pub fn soft_targets(desc_src: &Features, desc_tgt: &Features, tgt: &[[f64; 3]], 
     out
 }
 
-fn dot(a: &[f32], b: &[f32]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| *x as f64 * *y as f64).sum()
-}
-
 /// Pairs `(i, j, similarity)` where row `j` of `desc_tgt` is the most similar to row `i` of
 /// `desc_src` and row `i` the most similar to row `j` (ties: the lowest index).
 pub fn mutual_nearest(desc_src: &Features, desc_tgt: &Features) -> Vec<(usize, usize, f64)> {
-    let best = |a: &Features, b: &Features| -> Vec<(usize, f64)> {
-        (0..a.n)
-            .map(|i| {
-                let r = a.row(i);
-                (0..b.n).map(|j| (j, dot(r, b.row(j)))).fold((usize::MAX, f64::NEG_INFINITY), |m, x| if x.1 > m.1 { x } else { m })
-            })
-            .collect()
-    };
-    let fwd = best(desc_src, desc_tgt);
-    let bwd = best(desc_tgt, desc_src);
-    fwd.iter()
+    // One pass over the similarity matrix gives each row's and each column's best.
+    let mut row_best = vec![(0usize, f64::NEG_INFINITY); desc_src.n];
+    let mut col_best = vec![(0usize, f64::NEG_INFINITY); desc_tgt.n];
+    for (i, rb) in row_best.iter_mut().enumerate() {
+        let a = desc_src.row(i);
+        for (j, cb) in col_best.iter_mut().enumerate() {
+            let s = dot(a, desc_tgt.row(j));
+            if s > rb.1 {
+                *rb = (j, s);
+            }
+            if s > cb.1 {
+                *cb = (i, s);
+            }
+        }
+    }
+    row_best
+        .iter()
         .enumerate()
-        .filter(|&(i, &(j, _))| j != usize::MAX && bwd[j].0 == i)
+        .filter(|&(i, &(j, s))| s > f64::NEG_INFINITY && col_best.get(j).is_some_and(|c| c.0 == i))
         .map(|(i, &(j, s))| (i, j, s))
         .collect()
 }
