@@ -21,5 +21,5 @@ for s in 1 2 3 4; do
   $B -q make-triplets --root "data/synth-seq-$s" --out "data/synth-$s" --stride 4
 done
 for d in data/redkitchen-train data/redkitchen-val data/redkitchen-test data/synth-*/; do
-  [ -f "$d/manifest.json" ] && echo "$d: $(ls "$d" | grep -c _) triplets"
+  if [ -f "$d/manifest.json" ]; then echo "$d: $(ls "$d" | grep -c _) triplets"; fi
 done

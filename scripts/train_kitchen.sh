@@ -10,7 +10,7 @@ B_MIN=${2:-$FULL_MIN}
 bash scripts/make_splits.sh
 DATA=(--data data/redkitchen-train)
 for d in data/synth-*; do
-  [ -f "$d/manifest.json" ] && DATA+=(--data "$d")
+  if [ -f "$d/manifest.json" ]; then DATA+=(--data "$d"); fi
 done
 mkdir -p runs
 export PYTHONPATH=python

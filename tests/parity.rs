@@ -10,7 +10,7 @@ use imlove::geometry::se3::isotropic_errors;
 use imlove::io::npy;
 use imlove::io::ply::read_ply;
 use imlove::model::Graphs;
-use imlove::pipeline::indices::{pointnet_indices, IndexTensor};
+use imlove::pipeline::indices::{pointnet_indices, EncoderInputs, IndexTensor};
 use imlove::pipeline::prepare::{image_tensor, resize_image, sample_cloud};
 use imlove::pipeline::register::{register, Direction};
 use nalgebra::Matrix4;
@@ -44,6 +44,13 @@ fn rigid(name: &str) -> imlove::geometry::Rigid {
     imlove::geometry::se3::rigid_from_matrix(&Matrix4::from_row_slice(&d), 1e-6).unwrap()
 }
 
+/// The encoder inputs Python used: its index tensors and, for a model with normals, its normals.
+fn fixture_inputs(cloud: &str, graphs: &Graphs) -> EncoderInputs {
+    let indices = fixture_indices(cloud, &graphs.manifest.index_names());
+    let normals = (graphs.manifest.points.normal_k > 0).then(|| points(&format!("{cloud}_normals.npy")));
+    EncoderInputs { indices, normals }
+}
+
 fn fixture_indices(cloud: &str, names: &[String]) -> Vec<IndexTensor> {
     names
         .iter()
@@ -66,6 +73,15 @@ fn index_tensors_and_sampling_match_python() {
             assert_eq!(a.1, b.1, "{c} {} shape", a.0);
             let diff = a.2.iter().zip(&b.2).filter(|(x, y)| x != y).count();
             assert_eq!(diff, 0, "{c} {}: {diff} indices differ", a.0);
+        }
+        // Normals (point-pair-feature models): the same PCA and orientation rule as Python's.
+        if graphs.manifest.points.normal_k > 0 {
+            let pts = points(&format!("{c}.npy"));
+            let ours = EncoderInputs::new(&pts, &graphs.manifest.points).normals.unwrap();
+            let theirs = points(&format!("{c}_normals.npy"));
+            assert_eq!(ours.len(), theirs.len());
+            let worst = ours.iter().zip(&theirs).map(|(a, b)| (0..3).map(|i| (a[i] - b[i]).abs()).fold(0f32, f32::max)).fold(0f32, f32::max);
+            assert!(worst < 1e-4, "{c} normals differ by up to {worst}");
         }
         // Input sampling from the triplet's file: FPS to N, same order.
         let cloud = read_ply(&fixture().join(format!("{c}.ply"))).unwrap();
@@ -97,11 +113,10 @@ fn image_resize_is_close_to_pil() {
 #[test]
 fn graph_outputs_match_pytorch_within_1e4() {
     let mut graphs = Graphs::load(&model_dir(), 1).unwrap();
-    let names = graphs.manifest.index_names();
     let image = graphs.manifest.uses_image.then(|| f32s("image.npy").0);
     let img = image.as_ref().map(|x| graphs.image_features(x).unwrap().unwrap());
     for c in ["P", "Q"] {
-        let f = graphs.encode(&points(&format!("{c}.npy")), &fixture_indices(c, &names)).unwrap();
+        let f = graphs.encode(&points(&format!("{c}.npy")), &fixture_inputs(c, &graphs)).unwrap();
         let (_, logits) = graphs.fuse(&f, img.as_ref()).unwrap();
         let (want, _) = f32s(&format!("fusion.frustum_logits_{c}.npy"));
         let got: Vec<f32> = logits.iter().flatten().copied().collect();
@@ -113,9 +128,8 @@ fn graph_outputs_match_pytorch_within_1e4() {
 #[test]
 fn full_registration_matches_pytorch_within_1e3() {
     let mut graphs = Graphs::load(&model_dir(), 1).unwrap();
-    let names = graphs.manifest.index_names();
     let image = graphs.manifest.uses_image.then(|| f32s("image.npy").0);
-    let idx = Some((fixture_indices("P", &names), fixture_indices("Q", &names)));
+    let idx = Some((fixture_inputs("P", &graphs), fixture_inputs("Q", &graphs)));
     let r = register(&mut graphs, &points("P.npy"), &points("Q.npy"), image.as_deref(), idx).unwrap();
     for d in &r.directions {
         let dname = match d.direction {

@@ -22,6 +22,11 @@ class Config:
     knn: List[int] = field(default_factory=lambda: [32, 16, 16])
     sa_mlps: List[List[int]] = field(default_factory=lambda: [[32, 64], [128, 128], [128, 256]])
     interp_k: int = 3
+    # What the PointNet++ groups see of their neighbours: "xyz" (the paper: offsets to the centre)
+    # or "ppf" (point-pair features of centre and neighbour: distance and the three angles between
+    # the two normals and the offset; invariant to rotation, so the encoder is too).
+    point_input: str = "xyz"
+    normal_k: int = 0                 # neighbours per normal ("ppf" only; 0 = no normals)
     attn_heads: int = 4
     freeze_backbone_blocks: int = 5   # stem + first 5 MBConv blocks frozen
     use_image: bool = True
@@ -54,6 +59,7 @@ class Config:
     aug_jitter_clip: float = 0.02
     aug_dropout: float = 0.2          # max fraction of points dropped before subsampling
     aug_color: float = 0.2
+    train_sampling: str = "random"    # "random": N random points; "fps": FPS from a random start (as inference)
 
     @property
     def feature_width(self) -> int:
@@ -89,8 +95,9 @@ def level_sizes(n: int, ratios) -> List[int]:
 
 
 PRESETS = {
-    # sized for a 2-core CPU
-    "cpu": Config(),
+    # sized for a 2-core CPU. With the rotation-invariant "ppf" input a rigidly moved source gives
+    # the same features, so further iterations would repeat the first: one iteration.
+    "cpu": Config(point_input="ppf", normal_k=10, iterations=1, train_iterations=1, train_sampling="fps"),
     # sizes of the paper (GPU)
     "paper": Config(name="paper", num_points=6000, channels=256, image_width=640, image_height=480,
                     sa_mlps=[[64, 128], [128, 256], [256, 512]], attn_heads=8,
@@ -98,7 +105,8 @@ PRESETS = {
     # tiny config for tests
     "tiny": Config(name="tiny", num_points=256, channels=32, image_width=64, image_height=48,
                    sa_mlps=[[16, 32], [32, 32], [32, 64]], knn=[8, 8, 8], attn_heads=2,
-                   min_points_frustum=32, min_points_overlap=16, batch_size=2),
+                   min_points_frustum=32, min_points_overlap=16, batch_size=2,
+                   point_input="ppf", normal_k=8),
 }
 
 

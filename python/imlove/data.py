@@ -10,7 +10,7 @@ from PIL import Image
 
 from .config import Config
 from .geometry import inv_T, random_rotation, transform_np
-from .indices import build_indices, sample_input
+from .indices import cloud_inputs, fps, sample_input
 from .model import IMAGENET_MEAN, IMAGENET_STD
 from .ply import read_ply
 
@@ -72,13 +72,19 @@ def pi_cells(pixels, full_size, cfg: Config):
     return row * w + col
 
 
-def _subsample(rng, n_have, n, dropout):
+def _subsample(rng, points, n, dropout, how="random"):
+    """Indices of n training points: a random dropout, then n random points ("random") or FPS from a
+    random start ("fps", the inference rule's spacing). Fewer than n points are repeated at random."""
+    n_have = len(points)
     keep = np.arange(n_have)
     if dropout > 0 and n_have > 0:
         frac = rng.uniform(0, dropout)
         keep = keep[rng.random(n_have) >= frac]
         if len(keep) == 0:
             keep = np.arange(n_have)
+    if how == "fps" and len(keep) > n:
+        keep = rng.permutation(keep)
+        return keep[fps(points[keep], n)]
     return rng.choice(keep, n, replace=len(keep) < n)
 
 
@@ -96,8 +102,8 @@ def make_sample(t: Triplet, cfg: Config, rng: Optional[np.random.Generator], tra
     """One training / validation sample: P, Q, P_I sampled to N with all index tensors."""
     N = cfg.num_points
     if train:
-        ip = _subsample(rng, len(t.P), N, cfg.aug_dropout)
-        iq = _subsample(rng, len(t.Q), N, cfg.aug_dropout)
+        ip = _subsample(rng, t.P, N, cfg.aug_dropout, cfg.train_sampling)
+        iq = _subsample(rng, t.Q, N, cfg.aug_dropout, cfg.train_sampling)
     else:
         ip = sample_input(t.P, N)
         iq = sample_input(t.Q, N)
@@ -126,14 +132,14 @@ def make_sample(t: Triplet, cfg: Config, rng: Optional[np.random.Generator], tra
         "P_frustum": t.P_frustum[ip], "P_overlap": t.P_overlap[ip],
         "Q_frustum": t.Q_frustum[iq], "Q_overlap": t.Q_overlap[iq],
         "image": normalise_image(img)[0],
-        "idx_P": build_indices(P, cfg.level_ratios, cfg.knn, cfg.interp_k),
-        "idx_Q": build_indices(Q, cfg.level_ratios, cfg.knn, cfg.interp_k),
+        "idx_P": cloud_inputs(P, cfg),
+        "idx_Q": cloud_inputs(Q, cfg),
     }
     if train and cfg.use_image and len(t.PI) > 0:
         r = rng if rng is not None else np.random.default_rng(0)
-        ii = r.choice(len(t.PI), N, replace=len(t.PI) < N)
+        ii = _subsample(r, t.PI, N, 0.0, cfg.train_sampling)
         PI = t.PI[ii]
         s["PI"] = PI
         s["PI_cells"] = pi_cells(t.PI_pixels[ii], t.full_size, cfg)
-        s["idx_PI"] = build_indices(PI, cfg.level_ratios, cfg.knn, cfg.interp_k)
+        s["idx_PI"] = cloud_inputs(PI, cfg)
     return s

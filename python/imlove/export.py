@@ -18,7 +18,7 @@ import torch.nn as nn
 
 from .config import Config
 from .data import load_image, normalise_image
-from .indices import build_indices, index_names, sample_input
+from .indices import cloud_inputs, index_names, sample_input
 from .infer import register
 from .model import IMAGENET_MEAN, IMAGENET_STD, ImLoveNet
 from .ply import read_ply
@@ -69,6 +69,8 @@ def graph_specs(cfg: Config):
     h, w = cfg.feature_height, cfg.feature_width
     L = len(cfg.level_ratios)
     pts_in = [("points", "float32", [1, "N", 3])]
+    if cfg.normal_k > 0:
+        pts_in.append(("normals", "float32", [1, "N", 3]))
     for l in range(1, L + 1):
         pts_in += [(f"fps{l}", "int64", [1, f"M{l}"]), (f"group{l}", "int64", [1, f"M{l}", f"K{l}"])]
     for l in range(1, L + 1):
@@ -94,7 +96,7 @@ def example_inputs(cfg: Config, n=None, seed=0):
     rng = np.random.default_rng(seed)
     n = n or cfg.num_points
     pts = rng.normal(size=(n, 3)).astype(np.float32) * 0.5 + np.array([0, 0, 2], np.float32)
-    idx = build_indices(pts, cfg.level_ratios, cfg.knn, cfg.interp_k)
+    idx = cloud_inputs(pts, cfg)
     C, h, w = cfg.channels, cfg.feature_height, cfg.feature_width
     ex = {
         "image_encoder": {"image": rng.normal(size=(1, 3, cfg.image_height, cfg.image_width)).astype(np.float32)},
@@ -190,7 +192,14 @@ def build_manifest(cfg: Config, specs, out_dir, model_name, training=None):
             "level_sizes_for_num_points": cfg.level_sizes(),
             "level_size_rule": "M_0 = n (points of the cloud), M_l = ceil(M_{l-1} / level_ratios[l-1])",
             "knn": cfg.knn, "knn_rule": "k_l = min(knn[l-1], M_{l-1})", "interp_k": cfg.interp_k,
+            "point_input": cfg.point_input,
+            "normal_k": cfg.normal_k,
             "index_rules": {
+                "normals": "(normal_k > 0) for each input point: kNN(cloud, cloud, min(normal_k, n)) itself "
+                           "included; float64 covariance about their mean (sum of outer products); unit "
+                           "eigenvector of the smallest eigenvalue; negated when n . (-p) < 0 (towards the "
+                           "sensor at the origin); float32. After a rigid move of the cloud the normals are "
+                           "rotated with it, not re-estimated",
                 "squared_distance": "float32, dx*dx + dy*dy + dz*dz evaluated left to right, no FMA",
                 "fps": "start at index 0; keep for each point the min squared distance to the selected set "
                        "(init +inf); next = argmax over all points, ties -> lowest index; m = min(m, n)",
@@ -280,8 +289,7 @@ def write_fixture(net, triplet_dir, out_dir):
     save("Q_sample_idx", sq)
     save("P", P)
     save("Q", Q)
-    idx = {"P": build_indices(P, cfg.level_ratios, cfg.knn, cfg.interp_k),
-           "Q": build_indices(Q, cfg.level_ratios, cfg.knn, cfg.interp_k)}
+    idx = {"P": cloud_inputs(P, cfg), "Q": cloud_inputs(Q, cfg)}
     for c in ("P", "Q"):
         for k, v in idx[c].items():
             save(f"{c}_{k}", v)

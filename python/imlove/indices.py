@@ -21,6 +21,12 @@ same rules (this module is the reference):
 * Feature propagation: interp_l = kNN(level_{l-1}, level_l, 3) (indices into
   level l) for l = 1..L; the interpolation weights 1/(d_sq+1e-8), normalised,
   are computed inside the graph.
+* Normals (models with ``normal_k > 0``, the PPF point input): for each point of the
+  network's cloud, kNN(cloud, cloud, normal_k) (itself included); covariance in float64
+  of those points about their mean (sum of outer products, not divided); the unit
+  eigenvector of the smallest eigenvalue; flipped when it points away from the sensor
+  at the origin (n . (-p) < 0). Normals follow the points through rigid moves (rotated,
+  never re-estimated), so a moved cloud keeps its features.
 * Input sampling (inference): a cloud with more than N points is reduced to
   FPS(cloud, N) (in FPS order); otherwise it is used whole in file order.
 """
@@ -82,9 +88,26 @@ def knn(queries: np.ndarray, sources: np.ndarray, k: int, chunk: int = 1024) -> 
     return out
 
 
+def point_normals(points: np.ndarray, k: int) -> np.ndarray:
+    """float32 [n,3] unit normals by the rule above."""
+    pts = np.asarray(points, np.float32)
+    if len(pts) == 0:
+        return np.zeros((0, 3), np.float32)
+    nb = knn(pts, pts, k)
+    X = pts[nb].astype(np.float64)                          # [n,k,3]
+    Xc = X - X.sum(1, keepdims=True) / X.shape[1]
+    cov = np.einsum("nki,nkj->nij", Xc, Xc)
+    _, vec = np.linalg.eigh(cov)                            # ascending eigenvalues
+    n = vec[:, :, 0]
+    flip = (n * -pts.astype(np.float64)).sum(1) < 0
+    n[flip] = -n[flip]
+    return n.astype(np.float32)
+
+
 def build_indices(points: np.ndarray, level_ratios: Sequence[int], ks: Sequence[int],
-                  interp_k: int = 3) -> Dict[str, np.ndarray]:
-    """All index tensors for one cloud: fps{l} [M_l], group{l} [M_l,k_l], interp{l} [M_{l-1},3]."""
+                  interp_k: int = 3, normal_k: int = 0) -> Dict[str, np.ndarray]:
+    """All index tensors for one cloud: fps{l} [M_l], group{l} [M_l,k_l], interp{l} [M_{l-1},3];
+    with normal_k > 0 also "normals" [N,3] float32 (the point encoder's other computed input)."""
     levels = [np.asarray(points, np.float32)]
     out: Dict[str, np.ndarray] = {}
     m = len(points)
@@ -98,6 +121,27 @@ def build_indices(points: np.ndarray, level_ratios: Sequence[int], ks: Sequence[
         levels.append(cur)
     for l in range(1, len(levels)):
         out[f"interp{l}"] = knn(levels[l - 1], levels[l], interp_k)
+    if normal_k > 0:
+        out["normals"] = point_normals(levels[0], normal_k)
+    return out
+
+
+def cloud_inputs(points: np.ndarray, cfg) -> Dict[str, np.ndarray]:
+    """Everything the point encoder takes besides the points, for a Config `cfg`."""
+    return build_indices(points, cfg.level_ratios, cfg.knn, cfg.interp_k, cfg.normal_k)
+
+
+def encoder_input_names(cfg):
+    """The point encoder's inputs after "points", in graph order."""
+    return (["normals"] if cfg.normal_k > 0 else []) + index_names(len(cfg.level_ratios))
+
+
+def moved_inputs(inputs: Dict[str, np.ndarray], R: np.ndarray) -> Dict[str, np.ndarray]:
+    """`inputs` of a cloud after the rotation R: indices unchanged, normals rotated."""
+    if "normals" not in inputs:
+        return inputs
+    out = dict(inputs)
+    out["normals"] = (inputs["normals"].astype(np.float64) @ np.asarray(R, np.float64).T).astype(np.float32)
     return out
 
 

@@ -26,7 +26,7 @@ import torch
 
 from .config import Config
 from .geometry import inv_T, kabsch_np, make_T, prob1_np, select, transform_np
-from .indices import index_names
+from .indices import encoder_input_names, moved_inputs
 
 
 def _t(x, dtype=torch.float32):
@@ -49,8 +49,8 @@ class TorchRunner:
 
     @torch.no_grad()
     def encode(self, pts, idx):
-        names = index_names(len(self.cfg.level_ratios))
-        return self.net.point_encoder(_t(pts)[None], *[_t(idx[n], torch.int64)[None] for n in names])
+        names = encoder_input_names(self.cfg)
+        return self.net.point_encoder(_t(pts)[None], *[_t(idx[n], torch.float32 if n == "normals" else torch.int64)[None] for n in names])
 
     @torch.no_grad()
     def fuse(self, feats, f2d, f3d):
@@ -97,7 +97,7 @@ def register(net, P: np.ndarray, Q: np.ndarray, idx_P: Dict[str, np.ndarray], id
             if it == 0:
                 fused_s, log_s = enc[s]
             else:
-                fused_s, log_s = run.fuse(run.encode(cur.astype(np.float32), idx_s), f2d, f3d)
+                fused_s, log_s = run.fuse(run.encode(cur.astype(np.float32), moved_inputs(idx_s, T[:3, :3])), f2d, f3d)
             pf_s = prob1_np(log_s)
             S_s = select(pf_s, cfg.frustum_threshold, cfg.min_points_frustum)
             ol_s, ol_t, d_s, d_t = run.overlap(fused_s[:, S_s], fused_t[:, S_t])
@@ -151,8 +151,8 @@ class OnnxRunner:
 
     def encode(self, pts, idx):
         feeds = {"points": np.ascontiguousarray(pts, np.float32)[None]}
-        for n in index_names(len(self.cfg.level_ratios)):
-            feeds[n] = np.ascontiguousarray(idx[n], np.int64)[None]
+        for n in encoder_input_names(self.cfg):
+            feeds[n] = np.ascontiguousarray(idx[n], np.float32 if n == "normals" else np.int64)[None]
         return self.s["point_encoder"].run(["features"], feeds)[0]
 
     def fuse(self, feats, f2d, f3d):

@@ -8,7 +8,7 @@ import torch
 import torch.nn.functional as F
 
 from .geometry import inv_T, kabsch_torch, select
-from .indices import index_names
+from .indices import encoder_input_names, moved_inputs
 
 
 def _stack_idx(samples, key, names):
@@ -33,7 +33,7 @@ def forward_loss(net, samples: List[Dict], rng=None, beta_scale: float = 1.0) ->
     cfg = net.cfg
     rng = rng if rng is not None else np.random.default_rng()
     B = len(samples)
-    names = index_names(len(cfg.level_ratios))
+    names = encoder_input_names(cfg)
     use_img = cfg.use_image
     P = torch.from_numpy(np.stack([s["P"] for s in samples]))
     Q = torch.from_numpy(np.stack([s["Q"] for s in samples]))
@@ -89,7 +89,8 @@ def forward_loss(net, samples: List[Dict], rng=None, beta_scale: float = 1.0) ->
     for it in range(n_it):
         if it > 0:
             pts = torch.stack([d["cur"] for d in dirs])
-            idx = [torch.from_numpy(np.stack([samples[d["b"]][d["idx"]][n] for d in dirs])) for n in names]
+            moved = [moved_inputs(samples[d["b"]][d["idx"]], d["T"][:3, :3].numpy()) for d in dirs]
+            idx = [torch.from_numpy(np.stack([m[n] for m in moved])) for n in names]
             fe = net.point_encoder(pts, *idx)
             if use_img:
                 sel = torch.tensor([d["b"] for d in dirs])

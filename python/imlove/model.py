@@ -41,18 +41,37 @@ def mlp(dims: List[int], last_act: bool = True) -> nn.Sequential:
 # ---------------------------------------------------------------------------
 # 3D encoder: PointNet++ (kNN grouping, indices from imlove.indices)
 # ---------------------------------------------------------------------------
+def point_pair_features(centre, centre_n, nbr, nbr_n, scale: float):
+    """[B,M,K,4]: |d| * scale, n_c . u, n_j . u, n_c . n_j with d = nbr - centre, u = d / |d|
+    (u = 0 for the centre itself). Unchanged by any rotation and translation of the cloud."""
+    d = nbr - centre.unsqueeze(2)
+    dist = torch.sqrt((d * d).sum(-1, keepdim=True) + 1e-12)
+    u = d / dist
+    nc = centre_n.unsqueeze(2)
+    return torch.cat([dist * scale, (nc * u).sum(-1, keepdim=True), (nbr_n * u).sum(-1, keepdim=True),
+                      (nc * nbr_n).sum(-1, keepdim=True)], dim=-1)
+
+
 class SetAbstraction(nn.Module):
-    def __init__(self, cin: int, dims: List[int], rel_scale: float):
+    """Groups of k neighbours around the FPS centres -> shared MLP -> max. A neighbour's geometry is
+    its offset to the centre ("xyz") or its point-pair features with the centre ("ppf")."""
+
+    def __init__(self, cin: int, dims: List[int], rel_scale: float, ppf: bool = False):
         super().__init__()
-        self.mlp = mlp([cin + 3] + dims)
+        self.ppf = ppf
+        self.mlp = mlp([cin + (4 if ppf else 3)] + dims)
         self.rel_scale = rel_scale
 
-    def forward(self, xyz, feats, fps_idx, group_idx):
+    def forward(self, xyz, feats, fps_idx, group_idx, normals=None):
         new_xyz = gather(xyz, fps_idx)                       # [B,M,3]
         nbr_xyz = gather(xyz, group_idx)                     # [B,M,K,3]
-        rel = (nbr_xyz - new_xyz.unsqueeze(2)) * self.rel_scale
+        if self.ppf:
+            geo = point_pair_features(new_xyz, gather(normals, fps_idx), nbr_xyz, gather(normals, group_idx),
+                                      self.rel_scale)
+        else:
+            geo = (nbr_xyz - new_xyz.unsqueeze(2)) * self.rel_scale
         nbr_f = gather(feats, group_idx)                     # [B,M,K,Cin]
-        h = self.mlp(torch.cat([rel, nbr_f], dim=-1))
+        h = self.mlp(torch.cat([geo, nbr_f], dim=-1))
         return new_xyz, h.max(dim=2)[0]
 
 
@@ -71,19 +90,23 @@ class FeaturePropagation(nn.Module):
 
 
 class PointEncoder(nn.Module):
-    """points [B,N,3] + index tensors -> per-point features [B,N,C]."""
+    """points [B,N,3] + (normals [B,N,3] for "ppf") + index tensors -> per-point features [B,N,C].
+    Inputs after the points follow imlove.indices.encoder_input_names."""
 
     def __init__(self, cfg: Config):
         super().__init__()
         c = cfg.channels
         m = cfg.sa_mlps
+        self.ppf = cfg.point_input == "ppf"
+        if cfg.point_input not in ("xyz", "ppf") or (self.ppf and cfg.normal_k <= 0):
+            raise ValueError(f"point_input {cfg.point_input!r} with normal_k {cfg.normal_k}: use xyz, or ppf with normal_k > 0")
         self.num_levels = len(m)
         self.sa = nn.ModuleList()
         # level-0 features: constant ones (3 channels), as PointNet++ without input features. Absolute
         # xyz there made descriptors depend on each cloud's camera frame (first two training attempts).
         cin = 3
         for dims in m:
-            self.sa.append(SetAbstraction(cin, dims, rel_scale=10.0))
+            self.sa.append(SetAbstraction(cin, dims, rel_scale=10.0, ppf=self.ppf))
             cin = dims[-1]
         outs = [3] + [d[-1] for d in m]
         self.fp = nn.ModuleList()
@@ -94,15 +117,19 @@ class PointEncoder(nn.Module):
             coarse = c
         self.out = nn.Linear(c, c)
 
-    def forward(self, points, *idx):
+    def forward(self, points, *inputs):
         L = self.num_levels
+        normals = inputs[0] if self.ppf else None
+        idx = inputs[1:] if self.ppf else inputs
         fps_idx = idx[0:2 * L:2]
         grp_idx = idx[1:2 * L:2]
         itp_idx = idx[2 * L:3 * L]
         xyz = [points]
         feats = [torch.ones_like(points)]
         for l in range(L):
-            nx, nf = self.sa[l](xyz[-1], feats[-1], fps_idx[l], grp_idx[l])
+            nx, nf = self.sa[l](xyz[-1], feats[-1], fps_idx[l], grp_idx[l], normals)
+            if normals is not None:
+                normals = gather(normals, fps_idx[l])
             xyz.append(nx)
             feats.append(nf)
         f = feats[L]

@@ -7,7 +7,7 @@ import torch
 
 from imlove.config import PRESETS
 from imlove.export import build_manifest, check_onnx, export_graphs, graph_specs
-from imlove.indices import build_indices
+from imlove.indices import cloud_inputs
 from imlove.infer import register
 from imlove.model import ImLoveNet
 
@@ -52,7 +52,7 @@ def test_register_identity_and_determinism():
     net = _net(True)
     rng = np.random.default_rng(0)
     P = rng.normal(size=(256, 3)).astype(np.float32)
-    idx = build_indices(P, net.cfg.level_ratios, net.cfg.knn)
+    idx = cloud_inputs(P, net.cfg)
     img = rng.normal(size=(1, 3, net.cfg.image_height, net.cfg.image_width)).astype(np.float32)
     r1 = register(net, P, P, idx, idx, img)
     r2 = register(net, P, P, idx, idx, img)

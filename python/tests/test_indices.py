@@ -75,3 +75,53 @@ def test_build_indices_shapes():
     assert idx["interp1"].shape == (2048, 3) and idx["interp2"].shape == (512, 3)
     assert idx["interp3"].shape == (128, 3)
     assert all(v.dtype == np.int64 for v in idx.values())
+
+
+def test_normals_of_a_plane_face_the_sensor():
+    from imlove.indices import point_normals
+    rng = np.random.default_rng(1)
+    # a tilted plane 2 m in front of the sensor, seen from the origin
+    uv = rng.uniform(-1, 1, size=(300, 2))
+    n_true = np.array([0.0, 0.6, -0.8])              # unit; points towards the origin side
+    a, b = np.array([1.0, 0, 0]), np.cross(n_true, [1.0, 0, 0])
+    pts = (np.array([0, 0, 2.0]) + uv[:, :1] * a + uv[:, 1:] * b).astype(np.float32)
+    n = point_normals(pts, 10)
+    assert n.shape == (300, 3) and n.dtype == np.float32
+    assert np.allclose(np.linalg.norm(n, axis=1), 1.0, atol=1e-5)
+    assert np.min(n @ n_true) > 0.999                  # right direction, and every sign towards the sensor
+
+
+def test_ppf_encoder_is_rotation_invariant():
+    import dataclasses
+    import torch
+    from imlove.config import PRESETS
+    from imlove.geometry import random_rotation
+    from imlove.indices import cloud_inputs, encoder_input_names, moved_inputs
+    from imlove.model import PointEncoder
+    torch.manual_seed(0)
+    cfg = dataclasses.replace(PRESETS["tiny"])
+    assert cfg.point_input == "ppf"
+    enc = PointEncoder(cfg).eval()
+    rng = np.random.default_rng(2)
+    P = (rng.normal(size=(256, 3)) * [1.0, 0.5, 0.3] + [0, 0, 2]).astype(np.float32)
+    R = random_rotation(rng, 60.0)
+    inp = cloud_inputs(P, cfg)
+    moved = moved_inputs(inp, R)
+    names = encoder_input_names(cfg)
+
+    def run(pts, d):
+        t = [torch.from_numpy(np.ascontiguousarray(d[n]))[None] for n in names]
+        with torch.no_grad():
+            return enc(torch.from_numpy(pts)[None], *t)[0].numpy()
+
+    f0 = run(P, inp)
+    f1 = run((P.astype(np.float64) @ R.T + [0.3, -0.2, 0.5]).astype(np.float32), moved)
+    assert np.abs(f0).max() > 1e-2
+    assert np.abs(f0 - f1).max() < 1e-3
+    # the paper's "xyz" grouping is not invariant: the same check fails for it
+    cx = dataclasses.replace(cfg, point_input="xyz", normal_k=0)
+    ex = PointEncoder(cx).eval()
+    ix = cloud_inputs(P, cx)
+    with torch.no_grad():
+        g = lambda pts: ex(torch.from_numpy(pts)[None], *[torch.from_numpy(ix[n])[None] for n in encoder_input_names(cx)])[0].numpy()
+        assert np.abs(g(P) - g((P.astype(np.float64) @ R.T).astype(np.float32))).max() > 1e-2

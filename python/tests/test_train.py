@@ -51,7 +51,7 @@ def test_loss_falls_on_synthetic_triplets(triplets):
     net = ImLoveNet(cfg).train()
     opt = torch.optim.Adam(net.param_groups(cfg))
     losses, sup = [], []
-    for i in range(20):
+    for i in range(30):
         out = forward_loss(net, batch, np.random.default_rng(i))
         opt.zero_grad()
         out["loss"].backward()

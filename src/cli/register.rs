@@ -291,12 +291,13 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
 pub fn describe_model(dir: &Path) -> String {
     match crate::model::Manifest::read(dir) {
         Ok(m) => format!(
-            "{} v{} ({}): N {}, C {}, image {}, {} iterations",
+            "{} v{} ({}): N {}, C {}, point input {}, image {}, {} iterations",
             m.model,
             m.version,
             dir.display(),
             m.points.num_points,
             m.points.channels,
+            if m.points.normal_k > 0 { format!("{} (normals over {} neighbours)", m.points.point_input, m.points.normal_k) } else { m.points.point_input.clone() },
             m.image.as_ref().map_or("none".into(), |i| format!("{}x{}", i.width, i.height)),
             m.inference.iterations
         ),

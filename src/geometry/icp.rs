@@ -2,9 +2,10 @@
 //! principal component analysis of each point's neighbours, over a coarse-to-fine schedule of
 //! correspondence distances.
 
-use nalgebra::{Matrix3, Matrix6, SymmetricEigen, Vector3, Vector6};
+use nalgebra::{Matrix6, Vector3, Vector6};
 
 use crate::geometry::neighbours::NeighbourIndex;
+use crate::geometry::normals::estimate_normals;
 use crate::geometry::se3::{axis_angle, rigid, Rigid, RigidExt};
 
 /// ICP settings.
@@ -31,25 +32,6 @@ pub struct IcpResult {
     pub fitness: f64,
     /// RMS point-to-plane distance of those correspondences.
     pub rmse: f64,
-}
-
-/// Unit normals of `points` by PCA over their `k` nearest neighbours.
-pub fn estimate_normals(points: &[[f32; 3]], index: &NeighbourIndex, k: usize) -> Vec<Vector3<f64>> {
-    points
-        .iter()
-        .map(|p| {
-            let nb = index.knn(p, k);
-            if nb.len() < 3 {
-                return Vector3::z();
-            }
-            let pts: Vec<Vector3<f64>> = nb.iter().map(|&i| Vector3::from(points[i].map(|c| c as f64))).collect();
-            let mean = pts.iter().sum::<Vector3<f64>>() / pts.len() as f64;
-            let cov = pts.iter().fold(Matrix3::zeros(), |acc, x| acc + (x - mean) * (x - mean).transpose());
-            let eig = SymmetricEigen::new(cov);
-            let (imin, _) = eig.eigenvalues.iter().enumerate().fold((0, f64::INFINITY), |b, (i, &v)| if v < b.1 { (i, v) } else { b });
-            eig.eigenvectors.column(imin).into_owned()
-        })
-        .collect()
 }
 
 /// Refines `init` (source to target) by point-to-plane ICP.

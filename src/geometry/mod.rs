@@ -1,4 +1,4 @@
-//! Shared geometry: point clouds, rigid transforms, the pinhole camera, sampling and neighbours.
+//! Shared geometry: point clouds, rigid transforms, the pinhole camera, sampling, neighbours and normals.
 //! One implementation of each piece of math, used by data building, the pipeline and evaluation.
 
 pub mod camera;
@@ -6,6 +6,7 @@ pub mod icp;
 pub mod kabsch;
 pub mod cloud;
 pub mod neighbours;
+pub mod normals;
 pub mod sampling;
 pub mod se3;
 

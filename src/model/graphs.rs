@@ -8,6 +8,7 @@ use ort::session::Session;
 use ort::value::{DynValue, Tensor};
 
 use super::manifest::Manifest;
+use crate::pipeline::indices::EncoderInputs;
 use super::runtime::runtime;
 use super::ModelError;
 
@@ -49,6 +50,14 @@ pub struct OverlapOutput {
     pub logits_q: Vec<[f32; 2]>,
     pub desc_p: Features,
     pub desc_q: Features,
+}
+
+impl OverlapOutput {
+    /// The output for the clouds in the other order. The overlap graph treats its two inputs alike
+    /// (the same cross fusion both ways, shared heads), so this is what it returns for them swapped.
+    pub fn swapped(self) -> OverlapOutput {
+        OverlapOutput { logits_p: self.logits_q, logits_q: self.logits_p, desc_p: self.desc_q, desc_q: self.desc_p }
+    }
 }
 
 /// A model's loaded graphs.
@@ -135,11 +144,19 @@ impl Graphs {
         Ok(Some(ImageFeatures { f2d, f3d_mimic: f3d, shape }))
     }
 
-    /// Per-point features of `points` with their index tensors (name, shape, data).
-    pub fn encode(&mut self, points: &[[f32; 3]], indices: &[(String, Vec<usize>, Vec<i64>)]) -> Result<Features, ModelError> {
+    /// Per-point features of `points` with their index tensors (name, shape, data) and, for a
+    /// model that takes them, normals.
+    pub fn encode(&mut self, points: &[[f32; 3]], inputs: &EncoderInputs) -> Result<Features, ModelError> {
         let n = points.len();
         let mut feed = vec![f32_tensor("points", vec![1, n, 3], points.iter().flatten().copied().collect())?];
-        for (name, shape, data) in indices {
+        if self.manifest.points.normal_k > 0 {
+            let normals = inputs.normals.as_ref().filter(|v| v.len() == n).ok_or_else(|| ModelError::Run {
+                graph: "point_encoder".into(),
+                detail: format!("this model needs one normal per point ({n} points)"),
+            })?;
+            feed.push(f32_tensor("normals", vec![1, n, 3], normals.iter().flatten().copied().collect())?);
+        }
+        for (name, shape, data) in &inputs.indices {
             let mut s = vec![1];
             s.extend_from_slice(shape);
             feed.push(i64_tensor(name, s, data.clone())?);

@@ -60,6 +60,16 @@ pub struct PointSpec {
     pub level_ratios: Vec<usize>,
     pub knn: Vec<usize>,
     pub interp_k: usize,
+    /// What the PointNet++ groups see: "xyz" (offsets) or "ppf" (point-pair features, with normals).
+    #[serde(default = "xyz")]
+    pub point_input: String,
+    /// Neighbours per normal; 0 = the encoder takes no normals.
+    #[serde(default)]
+    pub normal_k: usize,
+}
+
+fn xyz() -> String {
+    "xyz".into()
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -129,6 +139,15 @@ impl Manifest {
         let p = &m.points;
         if p.level_ratios.is_empty() || p.level_ratios.len() != p.knn.len() || p.num_points < 16 || p.interp_k == 0 {
             return Err(err("points: level_ratios and knn must be non-empty and of equal length, num_points >= 16".into()));
+        }
+        let has_normals = m.graphs.get("point_encoder").is_some_and(|g| g.inputs.iter().any(|i| i.name == "normals"));
+        if !matches!(p.point_input.as_str(), "xyz" | "ppf") || (p.point_input == "ppf") != (p.normal_k > 0) || has_normals != (p.normal_k > 0) {
+            return Err(err(format!(
+                "points: point_input '{}' with normal_k {} and a point encoder {} normals do not fit together",
+                p.point_input,
+                p.normal_k,
+                if has_normals { "taking" } else { "without" }
+            )));
         }
         if m.inference.iterations == 0 || !(m.inference.temperature > 0.0) {
             return Err(err("inference: iterations must be >= 1 and temperature > 0".into()));

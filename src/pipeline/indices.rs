@@ -1,14 +1,46 @@
 //! The PointNet++ index tensors the point encoder takes, computed natively with the rules the
 //! Python package shares (`imlove.indices`): per level l, `fps{l}` (FPS of level l-1),
 //! `group{l}` (k nearest of level l-1 around each level-l point) and `interp{l}` (3 nearest
-//! level-l points of each level l-1 point).
+//! level-l points of each level l-1 point); for point-pair-feature models, the sensor-facing
+//! normals too. Together: what the point encoder takes besides the points.
+
+use nalgebra::Rotation3;
 
 use crate::geometry::neighbours::NeighbourIndex;
+use crate::geometry::normals::sensor_facing_normals;
 use crate::geometry::sampling::farthest_point_sampling;
 use crate::model::manifest::PointSpec;
 
 /// One index tensor: name, shape without the batch axis, row-major data.
 pub type IndexTensor = (String, Vec<usize>, Vec<i64>);
+
+/// The point encoder's inputs after `points`: index tensors, and normals when the model takes them.
+#[derive(Debug, Clone)]
+pub struct EncoderInputs {
+    pub indices: Vec<IndexTensor>,
+    pub normals: Option<Vec<[f32; 3]>>,
+}
+
+impl EncoderInputs {
+    /// Computes them for `points` by the manifest's rules.
+    pub fn new(points: &[[f32; 3]], spec: &PointSpec) -> EncoderInputs {
+        let normals = (spec.normal_k > 0).then(|| sensor_facing_normals(points, spec.normal_k));
+        EncoderInputs { indices: pointnet_indices(points, spec), normals }
+    }
+
+    /// The inputs of the same cloud after the rotation `r`: indices kept, normals rotated.
+    pub fn rotated(&self, r: &Rotation3<f64>) -> EncoderInputs {
+        let normals = self.normals.as_ref().map(|ns| {
+            ns.iter()
+                .map(|n| {
+                    let m = r * nalgebra::Vector3::new(n[0] as f64, n[1] as f64, n[2] as f64);
+                    [m.x as f32, m.y as f32, m.z as f32]
+                })
+                .collect()
+        });
+        EncoderInputs { indices: self.indices.clone(), normals }
+    }
+}
 
 fn knn_tensor(name: String, queries: &[[f32; 3]], sources: &[[f32; 3]], k: usize) -> IndexTensor {
     let index = NeighbourIndex::new(sources);

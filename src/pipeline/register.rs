@@ -13,7 +13,7 @@ use crate::geometry::se3::{RigidExt, Rigid};
 use crate::model::graphs::{Features, Graphs, ImageFeatures};
 use crate::model::ModelError;
 use crate::pipeline::correspondence::{mutual_nearest, soft_targets};
-use crate::pipeline::indices::{pointnet_indices, IndexTensor};
+use crate::pipeline::indices::EncoderInputs;
 use crate::pipeline::stages::{probability, select};
 
 /// Correspondences closer than this after the estimate count as inliers for the confidence.
@@ -108,7 +108,7 @@ impl Registration {
 
 struct Cloud<'a> {
     points: &'a [[f32; 3]],
-    indices: Vec<IndexTensor>,
+    inputs: EncoderInputs,
     fused: Features,
     frustum: Vec<f64>,
 }
@@ -118,21 +118,21 @@ fn secs(t: Instant) -> f64 {
 }
 
 /// Registers `p` to `q` (both already sampled to at most the model's N points) with the
-/// normalised image tensor (`None` for an image-less model). `indices` may pass precomputed
-/// index tensors (e.g. from a parity fixture); otherwise they are computed here.
+/// normalised image tensor (`None` for an image-less model). `inputs` may pass precomputed
+/// encoder inputs (e.g. from a parity fixture); otherwise they are computed here.
 pub fn register(
     graphs: &mut Graphs,
     p: &[[f32; 3]],
     q: &[[f32; 3]],
     image: Option<&[f32]>,
-    indices: Option<(Vec<IndexTensor>, Vec<IndexTensor>)>,
+    inputs: Option<(EncoderInputs, EncoderInputs)>,
 ) -> Result<Registration, ModelError> {
     let mut tm = Timings::default();
     let inf = graphs.manifest.inference.clone();
     let t0 = Instant::now();
-    let (ip, iq) = match indices {
+    let (ip, iq) = match inputs {
         Some(x) => x,
-        None => (pointnet_indices(p, &graphs.manifest.points), pointnet_indices(q, &graphs.manifest.points)),
+        None => (EncoderInputs::new(p, &graphs.manifest.points), EncoderInputs::new(q, &graphs.manifest.points)),
     };
     tm.indices = secs(t0);
     let t0 = Instant::now();
@@ -144,7 +144,7 @@ pub fn register(
         None => None,
     };
     tm.image_encoder = secs(t0);
-    let encode_fuse = |g: &mut Graphs, pts: &[[f32; 3]], idx: &[IndexTensor], tm: &mut Timings| -> Result<(Features, Vec<f64>), ModelError> {
+    let encode_fuse = |g: &mut Graphs, pts: &[[f32; 3]], idx: &EncoderInputs, tm: &mut Timings| -> Result<(Features, Vec<f64>), ModelError> {
         let t0 = Instant::now();
         let f = g.encode(pts, idx)?;
         tm.point_encoder += secs(t0);
@@ -156,14 +156,21 @@ pub fn register(
     let (fp, prp) = encode_fuse(graphs, p, &ip, &mut tm)?;
     let (fq, prq) = encode_fuse(graphs, q, &iq, &mut tm)?;
     let clouds = [
-        Cloud { points: p, indices: ip, fused: fp, frustum: prp },
-        Cloud { points: q, indices: iq, fused: fq, frustum: prq },
+        Cloud { points: p, inputs: ip, fused: fp, frustum: prp },
+        Cloud { points: q, inputs: iq, fused: fq, frustum: prq },
     ];
+    // The first iteration of both directions sees the same two stage-1 sets, so one overlap call
+    // serves both (its outputs swapped for Q→P).
+    let stage1: Vec<Vec<usize>> = clouds.iter().map(|c| select(&c.frustum, inf.stage1.threshold, inf.stage1.min_points)).collect();
+    let t0 = Instant::now();
+    let first_overlap = graphs.overlap(&clouds[0].fused.select(&stage1[0]), &clouds[1].fused.select(&stage1[1]))?;
+    tm.overlap += secs(t0);
+    let mut first_overlap = Some(first_overlap);
     let mut directions = Vec::new();
     for (dir, s, t) in [(Direction::PToQ, 0usize, 1usize), (Direction::QToP, 1, 0)] {
         let (src, tgt) = (&clouds[s], &clouds[t]);
         let tgt_pts: Vec<[f64; 3]> = tgt.points.iter().map(|x| x.map(|c| c as f64)).collect();
-        let s_t = select(&tgt.frustum, inf.stage1.threshold, inf.stage1.min_points);
+        let s_t = stage1[t].clone();
         let fused_t = tgt.fused.select(&s_t);
         let mut cur: Vec<[f64; 3]> = src.points.iter().map(|x| x.map(|c| c as f64)).collect();
         let mut total = Rigid::identity();
@@ -174,12 +181,19 @@ pub fn register(
                 (src.fused.clone(), src.frustum.clone())
             } else {
                 let pts32: Vec<[f32; 3]> = cur.iter().map(|x| x.map(|c| c as f32)).collect();
-                encode_fuse(graphs, &pts32, &src.indices, &mut tm)?
+                encode_fuse(graphs, &pts32, &src.inputs.rotated(&total.rotation.to_rotation_matrix()), &mut tm)?
             };
             let s_s = select(&prob_s, inf.stage1.threshold, inf.stage1.min_points);
-            let t0 = Instant::now();
-            let ov = graphs.overlap(&fused_s.select(&s_s), &fused_t)?;
-            tm.overlap += secs(t0);
+            let ov = if it == 0 {
+                let ov = if dir == Direction::PToQ { first_overlap.clone() } else { first_overlap.take() };
+                let ov = ov.expect("computed above");
+                if dir == Direction::PToQ { ov } else { ov.swapped() }
+            } else {
+                let t0 = Instant::now();
+                let ov = graphs.overlap(&fused_s.select(&s_s), &fused_t)?;
+                tm.overlap += secs(t0);
+                ov
+            };
             let t0 = Instant::now();
             if it == 0 {
                 matches = mutual_nearest(&ov.desc_p, &ov.desc_q)
