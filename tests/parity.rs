@@ -148,3 +148,29 @@ fn full_registration_matches_pytorch_within_1e3() {
     let (dr, dt) = isotropic_errors(&r.transform, &rigid("infer.T.npy"));
     assert!(dr < 1e-3 && dt < 1e-3, "final T: {dr:.2e} deg, {dt:.2e} m");
 }
+
+/// The shipped model's point input is rotation invariant: registering P rotated about the sensor
+/// (its normals rotated with it, indices kept, as `EncoderInputs::rotated` gives them) and Q yields
+/// the same alignment, T' · R = T, through the ONNX graphs. The paper's "xyz" input fails this.
+#[test]
+fn rotated_source_gives_the_same_alignment() {
+    let mut graphs = Graphs::load(&model_dir(), 1).unwrap();
+    assert_eq!(graphs.manifest.points.point_input, "ppf", "the shipped model should take point-pair features");
+    let image = graphs.manifest.uses_image.then(|| f32s("image.npy").0);
+    let (p, q) = (points("P.npy"), points("Q.npy"));
+    let spec = graphs.manifest.points.clone();
+    let base = register(&mut graphs, &p, &q, image.as_deref(), None).unwrap();
+    let r = imlove::geometry::se3::axis_angle([0.3, -1.0, 0.5], 50f64.to_radians());
+    let rot = imlove::geometry::se3::rigid(r, nalgebra::Vector3::zeros());
+    let p_rot: Vec<[f32; 3]> = p.iter().map(|x| {
+        let m = rot * nalgebra::Point3::new(x[0] as f64, x[1] as f64, x[2] as f64);
+        [m.x as f32, m.y as f32, m.z as f32]
+    }).collect();
+    let inputs = (EncoderInputs::new(&p, &spec).rotated(&r), EncoderInputs::new(&q, &spec));
+    let moved = register(&mut graphs, &p_rot, &q, image.as_deref(), Some(inputs)).unwrap();
+    let (dr, dt) = isotropic_errors(&(moved.transform * rot), &base.transform);
+    assert!(dr < 1e-2 && dt < 1e-3, "T' R vs T: {dr:.2e} deg, {dt:.2e} m");
+    // and the rotation is not absorbed trivially: the two estimates differ by about 50 degrees
+    let (d_raw, _) = isotropic_errors(&moved.transform, &base.transform);
+    assert!((d_raw - 50.0).abs() < 1.0, "{d_raw}");
+}

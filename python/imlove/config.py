@@ -30,6 +30,7 @@ class Config:
     attn_heads: int = 4
     freeze_backbone_blocks: int = 5   # stem + first 5 MBConv blocks frozen
     use_image: bool = True
+    overlap_evidence: bool = False    # overlap head also sees each point's best descriptor match (ours)
     # --- inference rules ---------------------------------------------------
     frustum_threshold: float = 0.5
     overlap_threshold: float = 0.5
@@ -43,6 +44,7 @@ class Config:
     gamma: float = 1.0                # auxiliary descriptor matching CE (not in the paper)
     corr_radius: float = 0.1          # positive radius for the auxiliary matching loss
     train_iterations: int = 2         # iterations unrolled in training (weights shared)
+    detach_pose_weights: bool = False  # L_T2 trains the correspondences, not the overlap scores used as weights
     pose_warmup: float = 0.3          # L_T2 weight is 0 for this fraction of training, then ramps up over 0.1
     train_max_stage1: int = 384       # training only: random subset of the stage-1 sets (compute cap)
     # --- optimisation ------------------------------------------------------
@@ -97,7 +99,8 @@ def level_sizes(n: int, ratios) -> List[int]:
 PRESETS = {
     # sized for a 2-core CPU. With the rotation-invariant "ppf" input a rigidly moved source gives
     # the same features, so further iterations would repeat the first: one iteration.
-    "cpu": Config(point_input="ppf", normal_k=10, iterations=1, train_iterations=1, train_sampling="fps"),
+    "cpu": Config(point_input="ppf", normal_k=10, iterations=1, train_iterations=1, train_sampling="fps",
+                  overlap_evidence=True, detach_pose_weights=True),
     # sizes of the paper (GPU)
     "paper": Config(name="paper", num_points=6000, channels=256, image_width=640, image_height=480,
                     sa_mlps=[[64, 128], [128, 256], [256, 512]], attn_heads=8,
@@ -106,7 +109,7 @@ PRESETS = {
     "tiny": Config(name="tiny", num_points=256, channels=32, image_width=64, image_height=48,
                    sa_mlps=[[16, 32], [32, 32], [32, 64]], knn=[8, 8, 8], attn_heads=2,
                    min_points_frustum=32, min_points_overlap=16, batch_size=2,
-                   point_input="ppf", normal_k=8),
+                   point_input="ppf", normal_k=8, overlap_evidence=True),
 }
 
 

@@ -133,7 +133,7 @@ def forward_loss(net, samples: List[Dict], rng=None, beta_scale: float = 1.0) ->
             else:
                 L_corr = torch.zeros(())
             src_pts = d["cur"][S_s_t[ls]].double()
-            R, t = kabsch_torch(src_pts, target, ps[ls])
+            R, t = kabsch_torch(src_pts, target, ps[ls].detach() if cfg.detach_pose_weights else ps[ls])
             Tstep = torch.eye(4, dtype=torch.float64)
             Tstep = torch.cat([torch.cat([R, t[:, None]], 1), Tstep[3:]], 0)
             Tnew = Tstep @ d["T"].detach()

@@ -299,21 +299,37 @@ class Fusion(nn.Module):
 
 
 class OverlapModule(nn.Module):
-    """Cross fusion of the stage-1 points of P and Q, overlap heads and descriptors."""
+    """Cross fusion of the stage-1 points of P and Q, overlap heads and descriptors.
+
+    With cfg.overlap_evidence the overlap head also sees, for each point, how well its descriptor
+    is matched in the other cloud: the best cosine similarity and a soft maximum over all of them
+    (a point in the overlap has a counterpart there)."""
 
     def __init__(self, cfg: Config):
         super().__init__()
         c = cfg.channels
+        self.evidence = cfg.overlap_evidence
+        self.temperature = cfg.temperature
         self.cross = FusionBlock(c, cfg.attn_heads)
-        self.overlap = head(c, 2)
+        self.overlap = head(c + (2 if self.evidence else 0), 2)
         self.desc = nn.Sequential(nn.Linear(c, c), nn.ReLU(), nn.Linear(c, c))
+
+    def _evidence(self, sim):
+        """[B,Ns,Nt] similarities -> [B,Ns,2]: max_j s_ij and T * logsumexp_j(s_ij / T)."""
+        best = sim.max(dim=2, keepdim=True)[0]
+        soft = self.temperature * torch.logsumexp(sim / self.temperature, dim=2, keepdim=True)
+        return torch.cat([best, soft - best], dim=-1)
 
     def forward(self, fused_p, fused_q):
         p2 = self.cross(fused_p, fused_q)
         q2 = self.cross(fused_q, fused_p)
         dp = F.normalize(self.desc(p2), dim=-1, eps=1e-6)
         dq = F.normalize(self.desc(q2), dim=-1, eps=1e-6)
-        return self.overlap(p2), self.overlap(q2), dp, dq
+        if not self.evidence:
+            return self.overlap(p2), self.overlap(q2), dp, dq
+        sim = torch.matmul(dp, dq.transpose(1, 2))
+        ep, eq = self._evidence(sim), self._evidence(sim.transpose(1, 2))
+        return self.overlap(torch.cat([p2, ep], -1)), self.overlap(torch.cat([q2, eq], -1)), dp, dq
 
 
 class ImLoveNet(nn.Module):

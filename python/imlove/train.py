@@ -106,6 +106,9 @@ def main(argv=None):
     ap.add_argument("--minutes", type=float, default=None, help="wall-clock training budget")
     ap.add_argument("--max-steps", type=int, default=None)
     ap.add_argument("--resume", action="store_true")
+    ap.add_argument("--init", default=None,
+                    help="start from this checkpoint's weights (tensors whose name and shape match; the rest "
+                         "keep their fresh initialisation), with a fresh optimiser and schedule")
     ap.add_argument("--no-image", action="store_true", help="ablation B: no image branch")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--val-every", type=int, default=1, help="validate every K epochs")
@@ -147,6 +150,15 @@ def main(argv=None):
         rng = np.random.default_rng(cfg.seed + 1000 * state["epoch"])
         torch.manual_seed(cfg.seed + state["epoch"])
         print(f"resumed from epoch {state['epoch']} step {state['step']}", flush=True)
+    elif args.init:
+        ck = torch.load(args.init, weights_only=False)
+        own = net.state_dict()
+        take = {k: v for k, v in ck["model"].items() if k in own and own[k].shape == v.shape}
+        net.load_state_dict(take, strict=False)
+        rng = np.random.default_rng(cfg.seed + 1)   # not the first stage's sample order again
+        fresh = sorted(set(own) - set(take))
+        print(f"initialised {len(take)} of {len(own)} tensors from {args.init}"
+              + (f"; fresh: {', '.join(fresh)}" if fresh else ""), flush=True)
     ident = identity_metrics(val_samples)
     print("identity:", fmt(ident), flush=True)
     cfg.save(os.path.join(args.out, "config.json"))
