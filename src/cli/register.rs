@@ -18,7 +18,7 @@ use crate::io::ply::write_ply_with_scalars;
 use crate::model::Graphs;
 use crate::pipeline::prepare::{image_tensor, resize_image, sample_cloud};
 use crate::pipeline::register::{register, Direction, Registration, INLIER_DISTANCE};
-use crate::pipeline::robust::{inlier_weight, ransac_kabsch, RobustOptions};
+use crate::pipeline::robust::{compatible_ransac_kabsch, inlier_weight, ransac_kabsch, RobustOptions};
 
 /// The model used when `--model` is not given.
 pub const DEFAULT_MODEL: &str = "imlove-kitchen";
@@ -163,7 +163,7 @@ pub fn register_pair(
             let opts = RobustOptions { threshold: INLIER_DISTANCE, ..RobustOptions::default() };
             let soft = ransac_kabsch(&last.corr_src, &last.corr_tgt, &last.weights, &opts)
                 .map(|(t, _)| if registration.chosen == Direction::PToQ { t } else { t.inverse() });
-            let hard = ransac_kabsch(&ms, &mq, &ones, &RobustOptions { iterations: 5000, ..opts }).map(|(t, _)| t);
+            let hard = compatible_ransac_kabsch(&ms, &mq, &ones, &RobustOptions { iterations: 5000, ..opts }).map(|(t, _)| t);
             for t in [soft, hard].into_iter().flatten() {
                 let s = score(&t);
                 if s > confidence {
@@ -196,14 +196,18 @@ pub fn register_pair(
     })
 }
 
-/// The first-iteration mutual descriptor matches of both directions, as (P points, Q points).
+/// The first-iteration mutual descriptor matches of both directions, as (P points, Q points),
+/// each pair once (both directions find the same pairs when their stage-1 sets agree).
 fn pooled_matches(reg: &Registration) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
     let (mut ps, mut qs) = (Vec::new(), Vec::new());
+    let mut seen = std::collections::HashSet::new();
     for d in &reg.directions {
         for (s, t, _) in &d.matches {
             let (p, q) = if d.direction == Direction::PToQ { (s, t) } else { (t, s) };
-            ps.push(*p);
-            qs.push(*q);
+            if seen.insert([p, q].map(|x| x.map(f64::to_bits))) {
+                ps.push(*p);
+                qs.push(*q);
+            }
         }
     }
     (ps, qs)

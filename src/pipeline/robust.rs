@@ -1,7 +1,8 @@
 //! A robust estimate from the network's final soft correspondences, for pairs where the
 //! weighted SVD alone is pulled off by wrong matches: weighted RANSAC over 3-point samples, then
-//! iteratively reweighted Kabsch on the inliers. The caller keeps whichever candidate (network
-//! or robust) explains more correspondence weight.
+//! iteratively reweighted Kabsch on the inliers; or RANSAC whose samples are drawn among
+//! length-consistent correspondences (for hard matches with few inliers). The caller keeps
+//! whichever candidate (network or robust) explains more correspondence weight.
 
 use nalgebra::Point3;
 
@@ -62,8 +63,69 @@ pub fn ransac_kabsch(src: &[[f64; 3]], dst: &[[f64; 3]], w: &[f64], opts: &Robus
             best = Some((t, score));
         }
     }
-    let (mut t, _) = best?;
-    // Reweighted refinement: Geman-McClure-like weights on the residuals.
+    let (t, _) = best?;
+    Some(refine(t, src, dst, w, opts))
+}
+
+/// Pairwise length consistency of correspondences: `i` and `j` are compatible when the distance
+/// between their source points and between their target points differ by less than `tolerance`
+/// (a rigid motion keeps lengths) and the points are at least `tolerance` apart. Row-major `n x n`.
+pub fn compatibility(src: &[[f64; 3]], dst: &[[f64; 3]], tolerance: f64) -> Vec<bool> {
+    let n = src.len();
+    let len = |a: &[f64; 3], b: &[f64; 3]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+    let mut c = vec![false; n * n];
+    for i in 0..n {
+        for j in i + 1..n {
+            let (ls, ld) = (len(&src[i], &src[j]), len(&dst[i], &dst[j]));
+            let ok = ls > tolerance && (ls - ld).abs() < tolerance;
+            c[i * n + j] = ok;
+            c[j * n + i] = ok;
+        }
+    }
+    c
+}
+
+/// RANSAC whose 3-point samples are drawn from mutually compatible correspondences (see
+/// [`compatibility`], with twice the inlier threshold as tolerance): a random first
+/// correspondence, a second compatible with it, a third compatible with both. With few inliers
+/// among many matches this finds them where uniform samples almost never do. Scored and refined
+/// as [`ransac_kabsch`].
+pub fn compatible_ransac_kabsch(src: &[[f64; 3]], dst: &[[f64; 3]], w: &[f64], opts: &RobustOptions) -> Option<(Rigid, f64)> {
+    let n = src.len();
+    if n < 3 {
+        return None;
+    }
+    let comp = compatibility(src, dst, 2.0 * opts.threshold);
+    let partners: Vec<Vec<usize>> = (0..n).map(|i| (0..n).filter(|&j| comp[i * n + j]).collect()).collect();
+    let seeds: Vec<usize> = (0..n).filter(|&i| partners[i].len() >= 2).collect();
+    if seeds.is_empty() {
+        return ransac_kabsch(src, dst, w, opts);
+    }
+    let mut rng = Rng::new(opts.seed);
+    let mut best: Option<(Rigid, f64)> = None;
+    let mut third = Vec::new();
+    for _ in 0..opts.iterations {
+        let a = seeds[rng.index(seeds.len())];
+        let b = partners[a][rng.index(partners[a].len())];
+        third.clear();
+        third.extend(partners[a].iter().copied().filter(|&c| comp[b * n + c]));
+        if third.is_empty() {
+            continue;
+        }
+        let c = third[rng.index(third.len())];
+        let Ok(t) = weighted_kabsch(&[src[a], src[b], src[c]], &[dst[a], dst[b], dst[c]], &[1.0; 3]) else { continue };
+        let score = inlier_weight(&t, src, dst, w, opts.threshold);
+        if best.as_ref().is_none_or(|b| score > b.1) {
+            best = Some((t, score));
+        }
+    }
+    let (t, _) = best?;
+    Some(refine(t, src, dst, w, opts))
+}
+
+/// Reweighted Kabsch from `t` (Geman-McClure-like weights on the residuals), and its score.
+fn refine(mut t: Rigid, src: &[[f64; 3]], dst: &[[f64; 3]], w: &[f64], opts: &RobustOptions) -> (Rigid, f64) {
+    let n = src.len();
     for _ in 0..5 {
         let mut ww = Vec::with_capacity(n);
         for i in 0..n {
@@ -78,7 +140,7 @@ pub fn ransac_kabsch(src: &[[f64; 3]], dst: &[[f64; 3]], w: &[f64], opts: &Robus
         }
     }
     let score = inlier_weight(&t, src, dst, w, opts.threshold);
-    Some((t, score))
+    (t, score)
 }
 
 #[cfg(test)]
@@ -110,5 +172,32 @@ mod tests {
         let (rre, rte) = isotropic_errors(&t, &gt);
         assert!(rre < 0.01 && rte < 1e-3, "{rre} {rte}");
         assert!((score - 0.5).abs() < 0.05);
+    }
+
+    #[test]
+    fn compatible_sampling_finds_five_percent_inliers() {
+        // 15 true matches among 300: uniform 3-point samples are all inliers once in ~8000 draws.
+        let gt = rigid(axis_angle([0.2, 1.0, -0.4], 0.7), Vector3::new(-0.4, 0.2, 0.6));
+        let mut rng = Rng::new(4);
+        let mut src = Vec::new();
+        let mut dst = Vec::new();
+        for i in 0..300 {
+            let p = [rng.range(-2.0, 2.0), rng.range(-2.0, 2.0), rng.range(0.5, 4.0)];
+            src.push(p);
+            if i % 20 == 0 {
+                let m = gt * Point3::from(p);
+                dst.push([m.x + rng.range(-0.02, 0.02), m.y, m.z]);
+            } else {
+                dst.push([rng.range(-3.0, 3.0), rng.range(-3.0, 3.0), rng.range(0.0, 5.0)]);
+            }
+        }
+        let w = vec![1.0; 300];
+        let opts = RobustOptions { iterations: 2000, threshold: 0.1, seed: 1 };
+        let (t, score) = compatible_ransac_kabsch(&src, &dst, &w, &opts).unwrap();
+        let (rre, rte) = isotropic_errors(&t, &gt);
+        assert!(rre < 1.0 && rte < 0.05, "{rre} {rte}");
+        assert!(score >= 14.0 / 300.0, "{score}");
+        let (u, _) = ransac_kabsch(&src, &dst, &w, &opts).unwrap();
+        assert!(isotropic_errors(&u, &gt).0 > 5.0, "uniform sampling was expected to miss at this budget");
     }
 }
