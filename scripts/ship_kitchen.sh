@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# After scripts/train_kitchen.sh: export the last checkpoints (end of the learning-rate schedule;
-# validation during training scores the soft-SVD path only, which stays near 0% recall) of runs/kitchen-full and
-# runs/kitchen-b to models/imlove-kitchen and models/imlove-kitchen-b, record the parity fixture
+# After scripts/train_kitchen.sh: export the selected checkpoints (selected.pt, chosen by
+# scripts/select_checkpoint.sh on the validation split) of runs/kitchen-full and runs/kitchen-b
+# to models/imlove-kitchen and models/imlove-kitchen-b, record the parity fixture
 # of the shipped model, score both exported models on the held-out test split with onnxruntime,
 # and write both model cards (every number read from the files these steps write).
 set -euo pipefail
@@ -11,7 +11,7 @@ export PYTHONPATH=python
 mkdir -p runs
 for m in full b; do
   name=imlove-kitchen; [ $m = b ] && name=imlove-kitchen-b
-  $PY -m imlove.export --checkpoint runs/kitchen-$m/last.pt --out models/$name \
+  $PY -m imlove.export --checkpoint runs/kitchen-$m/selected.pt --out models/$name \
     --metrics runs/kitchen-$m/metrics.json --threads 2
   $PY -m imlove.evaluate --model models/$name --data data/redkitchen-test --out runs/kitchen-$m/test.json --threads 2
   for split in val test; do
@@ -20,13 +20,13 @@ for m in full b; do
       --output runs/kitchen-$m/cli-$split > /dev/null
   done
 done
-bash scripts/parity_fixture.sh runs/kitchen-full/last.pt models/imlove-kitchen
+bash scripts/parity_fixture.sh runs/kitchen-full/selected.pt models/imlove-kitchen
 card() {  # card NAME RUN OTHER_NAME OTHER_RUN; python/cards/NAME.md (hand-written notes, no numbers) is appended
   NOTES=python/cards/$1.md; [ -f "$NOTES" ] || NOTES=
   $PY -m imlove.card --model models/$1 --metrics runs/$2/metrics.json --compare "$3=runs/$4/metrics.json" \
     --test runs/$2/test.json --test-compare "$3=runs/$4/test.json" \
     --cli-eval "validation=runs/$2/cli-val/summary.json" --cli-eval "test=runs/$2/cli-test/summary.json" \
-    --checkpoint-kind last --export-command "bash scripts/ship_kitchen.sh" ${NOTES:+--notes "$NOTES"}
+    --checkpoint-kind selected --selection "runs/$2/selection.json" --export-command "bash scripts/ship_kitchen.sh" ${NOTES:+--notes "$NOTES"}
 }
 card imlove-kitchen kitchen-full imlove-kitchen-b kitchen-b
 card imlove-kitchen-b kitchen-b imlove-kitchen kitchen-full

@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # Train ImLoveNet (full) and the image-less ablation B on 7-Scenes redkitchen triplets, in parallel,
-# one torch thread each (2-core CPU), then export both to models/ and write the model cards.
-# Usage: scripts/train_kitchen.sh [FULL_MINUTES] [B_MINUTES]     (defaults 55 and the same; data: scripts/make_splits.sh)
+# one torch thread each (2-core CPU), keeping every epoch's weights; choose each run's checkpoint
+# by the CLI's registration recall on the validation split (scripts/select_checkpoint.sh); then
+# export both to models/ and write the model cards (scripts/ship_kitchen.sh).
+# Usage: scripts/train_kitchen.sh [FULL_MINUTES] [B_MINUTES]     (defaults 40 and the same; data: scripts/make_splits.sh)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
-FULL_MIN=${1:-55}
+FULL_MIN=${1:-40}
 B_MIN=${2:-$FULL_MIN}
 bash scripts/make_splits.sh
 DATA=(--data data/redkitchen-train)
@@ -15,11 +17,13 @@ done
 mkdir -p runs
 export PYTHONPATH=python
 nohup $PY -m imlove.train --config cpu "${DATA[@]}" --val data/redkitchen-val --out runs/kitchen-full \
-  --minutes "$FULL_MIN" --threads 1 > runs/kitchen-full.log 2>&1 &
+  --minutes "$FULL_MIN" --threads 1 --keep-every 1 > runs/kitchen-full.log 2>&1 &
 P1=$!
 nohup $PY -m imlove.train --config cpu --no-image "${DATA[@]}" --val data/redkitchen-val --out runs/kitchen-b \
-  --minutes "$B_MIN" --threads 1 > runs/kitchen-b.log 2>&1 &
+  --minutes "$B_MIN" --threads 1 --keep-every 1 > runs/kitchen-b.log 2>&1 &
 P2=$!
 echo "training pids $P1 $P2 (logs runs/kitchen-full.log runs/kitchen-b.log)"
 wait $P1 $P2
+bash scripts/select_checkpoint.sh runs/kitchen-full
+bash scripts/select_checkpoint.sh runs/kitchen-b
 bash scripts/ship_kitchen.sh

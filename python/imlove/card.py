@@ -80,19 +80,31 @@ def main(argv=None):
     ap.add_argument("--test-compare", action="append", default=[], help="NAME=imlove.evaluate JSON")
     ap.add_argument("--cli-eval", action="append", default=[],
                     help="LABEL=summary.json written by `imlove eval --output` (the Rust CLI on the exported graphs)")
-    ap.add_argument("--checkpoint-kind", choices=["best", "last"], default="best",
-                    help="which checkpoint was exported: best.pt (validation-selected) or last.pt (end of schedule)")
+    ap.add_argument("--checkpoint-kind", choices=["best", "last", "selected"], default="best",
+                    help="which checkpoint was exported: best.pt (validation-selected), last.pt (end of schedule) "
+                         "or selected.pt (scripts/select_checkpoint.sh: best CLI validation recall)")
+    ap.add_argument("--selection", default=None, help="selection.json written by scripts/select_checkpoint.sh")
     args = ap.parse_args(argv)
 
     m = json.load(open(args.metrics))
     man = json.load(open(os.path.join(args.model, "manifest.json")))
     name = man["model"]
-    def pick(metrics):
-        if args.checkpoint_kind == "last" and metrics.get("last"):
+    sel = json.load(open(args.selection)) if args.selection else None
+
+    def pick(metrics, own=False):
+        if args.checkpoint_kind == "selected":
+            want = sel["epoch"] if own and sel else None
+            hist = [h for h in metrics.get("history", []) if h.get("val")]
+            if want is None and metrics.get("selected_epoch"):
+                want = metrics["selected_epoch"]
+            for h in hist:
+                if h["epoch"] == want:
+                    return dict(h["val"], epoch=want)
+        if args.checkpoint_kind in ("last", "selected") and metrics.get("last"):
             return dict(metrics["last"], epoch=metrics["epochs"])
         return metrics.get("best")
 
-    best, ident = pick(m), m["identity"]
+    best, ident = pick(m, own=True), m["identity"]
     others = [(k, pick(o) or {}) for k, o in _named_json(args.compare)]
     mach = m.get("machine", {})
     L = [f"# {name}", ""]
@@ -110,7 +122,12 @@ def main(argv=None):
               f"batch {m['config']['batch_size']} (finished {m['finished_utc']})",
           f"- machine: {mach.get('cpu_count')}-core CPU ({mach.get('platform')}), no GPU (cuda available: "
           f"{mach.get('cuda')}), {mach.get('torch_threads')} torch thread(s)",
-          (f"- exported checkpoint: epoch {best.get('epoch')}, the last (end of the learning-rate schedule)"
+          (f"- exported checkpoint: epoch {best.get('epoch')} of {m['epochs']}, chosen by "
+           f"`scripts/select_checkpoint.sh`: the highest registration recall of `imlove eval` (the Rust CLI, robust "
+           f"estimator) on the validation split among the per-epoch checkpoints"
+           + (f" ({', '.join(f'epoch {c['epoch']}: {100 * c['rr']:.1f}%' for c in sel['candidates'])})" if sel else "")
+           if args.checkpoint_kind == "selected" else
+           f"- exported checkpoint: epoch {best.get('epoch')}, the last (end of the learning-rate schedule)"
            if args.checkpoint_kind == "last" else
            f"- exported checkpoint: epoch {best.get('epoch')} (best validation registration recall, then lowest "
            f"MIE(R))"),

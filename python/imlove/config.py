@@ -99,8 +99,10 @@ def level_sizes(n: int, ratios) -> List[int]:
 PRESETS = {
     # sized for a 2-core CPU. With the rotation-invariant "ppf" input a rigidly moved source gives
     # the same features, so further iterations would repeat the first: one iteration.
+    # L_T2 is off (beta 0): in a 60-minute run its switching on at 18 minutes was followed by the
+    # CLI's validation recall falling from 64.7% (15 min) to 47.1% (60 min).
     "cpu": Config(point_input="ppf", normal_k=10, iterations=1, train_iterations=1, train_sampling="fps",
-                  overlap_evidence=True, detach_pose_weights=True),
+                  overlap_evidence=True, detach_pose_weights=True, beta=0.0),
     # sizes of the paper (GPU)
     "paper": Config(name="paper", num_points=6000, channels=256, image_width=640, image_height=480,
                     sa_mlps=[[64, 128], [128, 256], [256, 512]], attn_heads=8,

@@ -115,6 +115,8 @@ def main(argv=None):
     ap.add_argument("--steps-per-epoch", type=int, default=None,
                     help="steps per epoch (default: one pass over the training triplets)")
     ap.add_argument("--limit", type=int, default=None, help="use only the first K triplets per set")
+    ap.add_argument("--keep-every", type=int, default=0,
+                    help="also keep the weights of every K-th epoch as epN.pt (for scripts/select_checkpoint.sh)")
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)
 
@@ -251,6 +253,9 @@ def main(argv=None):
                 state["best"] = dict(val, epoch=state["epoch"])
                 is_best = True
         save(tag_best=is_best, final=done or state["epoch"] >= cfg.epochs, val=val)
+        if args.keep_every and state["epoch"] % args.keep_every == 0:
+            torch.save({"model": net.state_dict(), "config": cfg.to_dict(), "state": state},
+                       os.path.join(args.out, f"ep{state['epoch']}.pt"))
     print("done", flush=True)
 
 
