@@ -29,6 +29,24 @@ else
 fi
 echo "== test split: $(ls "$T" | grep -c _) triplets"
 $B eval --compare "$OUT/identity" "$OUT/imlove-soft" "$OUT/imlove" "$OUT/imlove-icp" "$OUT/imlove-b" "${PEERS[@]}" --output "$OUT"
+# The validation split (frames 250-399, gap 100, stride 3), where issue 4 compares recall with
+# Open3D: the same methods on the same triplets.
+V=$OUT/redkitchen-val
+[ -f "$V/manifest.json" ] || $B -q make-triplets --root $R --out "$V" --frames 250..399 --gap 100 --stride 3
+EV="$B -q eval --dataset triplets --root $V --resume"
+$EV --method identity --label identity --output "$OUT/val/identity" >/dev/null
+$EV --model models/imlove-kitchen --output "$OUT/val/imlove" >/dev/null
+$EV --model models/imlove-kitchen --refine icp --output "$OUT/val/imlove-icp" >/dev/null
+$EV --model models/imlove-kitchen-b --output "$OUT/val/imlove-b" >/dev/null
+VPEERS=()
+if $PY -c "import open3d" 2>/dev/null; then
+  [ -f "$OUT/o3d-val/fpfh_ransac_icp.jsonl" ] || $PY scripts/peers_open3d.py --root "$V" --out "$OUT/o3d-val"
+  $EV --method estimates --estimates "$OUT/o3d-val/fpfh_ransac.jsonl" --output "$OUT/val/o3d-ransac" >/dev/null
+  $EV --method estimates --estimates "$OUT/o3d-val/fpfh_ransac_icp.jsonl" --output "$OUT/val/o3d-ransac-icp" >/dev/null
+  VPEERS=("$OUT/val/o3d-ransac" "$OUT/val/o3d-ransac-icp")
+fi
+echo "== validation split: $(ls "$V" | grep -c _) triplets"
+$B eval --compare "$OUT/val/identity" "$OUT/val/imlove" "$OUT/val/imlove-icp" "$OUT/val/imlove-b" "${VPEERS[@]}"
 # Overlap sweep: high-overlap pairs (gap 20) with overlap points removed down to 20%..80%.
 S="$B -q eval --dataset 7scenes --root $R --frames 850..999 --gap 20 --stride 10 --resume"
 for target in 0.2 0.3 0.4 0.5 0.6 0.7 0.8; do

@@ -50,13 +50,25 @@ pub fn ransac_kabsch(src: &[[f64; 3]], dst: &[[f64; 3]], w: &[f64], opts: &Robus
     if n < 3 {
         return None;
     }
+    ransac_with(src, dst, w, opts, |rng| {
+        let (a, b, c) = (rng.index(n), rng.index(n), rng.index(n));
+        (a != b && b != c && a != c).then_some([a, b, c])
+    })
+}
+
+/// The RANSAC loop shared by both samplers: `sample` proposes three correspondences (or none);
+/// each hypothesis is scored by [`inlier_weight`]; the best one is refined.
+fn ransac_with(
+    src: &[[f64; 3]],
+    dst: &[[f64; 3]],
+    w: &[f64],
+    opts: &RobustOptions,
+    mut sample: impl FnMut(&mut Rng) -> Option<[usize; 3]>,
+) -> Option<(Rigid, f64)> {
     let mut rng = Rng::new(opts.seed);
     let mut best: Option<(Rigid, f64)> = None;
     for _ in 0..opts.iterations {
-        let (a, b, c) = (rng.index(n), rng.index(n), rng.index(n));
-        if a == b || b == c || a == c {
-            continue;
-        }
+        let Some([a, b, c]) = sample(&mut rng) else { continue };
         let Ok(t) = weighted_kabsch(&[src[a], src[b], src[c]], &[dst[a], dst[b], dst[c]], &[1.0; 3]) else { continue };
         let score = inlier_weight(&t, src, dst, w, opts.threshold);
         if best.as_ref().is_none_or(|b| score > b.1) {
@@ -101,26 +113,14 @@ pub fn compatible_ransac_kabsch(src: &[[f64; 3]], dst: &[[f64; 3]], w: &[f64], o
     if seeds.is_empty() {
         return ransac_kabsch(src, dst, w, opts);
     }
-    let mut rng = Rng::new(opts.seed);
-    let mut best: Option<(Rigid, f64)> = None;
     let mut third = Vec::new();
-    for _ in 0..opts.iterations {
+    ransac_with(src, dst, w, opts, |rng| {
         let a = seeds[rng.index(seeds.len())];
         let b = partners[a][rng.index(partners[a].len())];
         third.clear();
         third.extend(partners[a].iter().copied().filter(|&c| comp[b * n + c]));
-        if third.is_empty() {
-            continue;
-        }
-        let c = third[rng.index(third.len())];
-        let Ok(t) = weighted_kabsch(&[src[a], src[b], src[c]], &[dst[a], dst[b], dst[c]], &[1.0; 3]) else { continue };
-        let score = inlier_weight(&t, src, dst, w, opts.threshold);
-        if best.as_ref().is_none_or(|b| score > b.1) {
-            best = Some((t, score));
-        }
-    }
-    let (t, _) = best?;
-    Some(refine(t, src, dst, w, opts))
+        (!third.is_empty()).then(|| [a, b, third[rng.index(third.len())]])
+    })
 }
 
 /// Reweighted Kabsch from `t` (Geman-McClure-like weights on the residuals), and its score.
