@@ -76,6 +76,9 @@ pub struct PipelineArgs {
     /// Voxel size (metres) of the clouds ICP runs on (0 = every point).
     #[arg(long, default_value_t = 0.01)]
     pub icp_voxel: f32,
+    /// RANSAC hypotheses over the descriptor matches (robust estimator).
+    #[arg(long, default_value_t = 50_000)]
+    pub ransac_iterations: usize,
 }
 
 #[derive(clap::Args, Debug, Clone)]
@@ -140,7 +143,7 @@ pub fn register_pair(
     image: Option<&image::RgbImage>,
     opts: &PipelineArgs,
 ) -> anyhow::Result<PairResult> {
-    let PipelineArgs { voxel, estimator, refine, icp_voxel } = opts.clone();
+    let PipelineArgs { voxel, estimator, refine, icp_voxel, ransac_iterations } = opts.clone();
     let t0 = Instant::now();
     let n = graphs.manifest.points.num_points;
     let (sp, sq) = (sample_cloud(p, voxel, n), sample_cloud(q, voxel, n));
@@ -153,7 +156,7 @@ pub fn register_pair(
     let (mut network_t, mut confidence, mut robust_kept) = (registration.transform, registration.confidence, false);
     if estimator == Estimator::Robust {
         // Every candidate is scored on one yardstick: the fraction of the mutual descriptor
-        // matches of both directions (as P point, Q point) that it brings within INLIER_DISTANCE.
+        // matches (all network points of P and Q) that it brings within INLIER_DISTANCE.
         let (ms, mq) = pooled_matches(&registration);
         if ms.len() >= 3 {
             let ones = vec![1.0; ms.len()];
@@ -163,7 +166,7 @@ pub fn register_pair(
             let opts = RobustOptions { threshold: INLIER_DISTANCE, ..RobustOptions::default() };
             let soft = ransac_kabsch(&last.corr_src, &last.corr_tgt, &last.weights, &opts)
                 .map(|(t, _)| if registration.chosen == Direction::PToQ { t } else { t.inverse() });
-            let hard = compatible_ransac_kabsch(&ms, &mq, &ones, &RobustOptions { iterations: 5000, ..opts }).map(|(t, _)| t);
+            let hard = compatible_ransac_kabsch(&ms, &mq, &ones, &RobustOptions { iterations: ransac_iterations, ..opts }).map(|(t, _)| t);
             for t in [soft, hard].into_iter().flatten() {
                 let s = score(&t);
                 if s > confidence {
@@ -196,21 +199,9 @@ pub fn register_pair(
     })
 }
 
-/// The first-iteration mutual descriptor matches of both directions, as (P points, Q points),
-/// each pair once (both directions find the same pairs when their stage-1 sets agree).
+/// The network's mutual descriptor matches, as (P points, Q points).
 fn pooled_matches(reg: &Registration) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
-    let (mut ps, mut qs) = (Vec::new(), Vec::new());
-    let mut seen = std::collections::HashSet::new();
-    for d in &reg.directions {
-        for (s, t, _) in &d.matches {
-            let (p, q) = if d.direction == Direction::PToQ { (s, t) } else { (t, s) };
-            if seen.insert([p, q].map(|x| x.map(f64::to_bits))) {
-                ps.push(*p);
-                qs.push(*q);
-            }
-        }
-    }
-    (ps, qs)
+    reg.matches.iter().map(|(p, q, _)| (*p, *q)).unzip()
 }
 
 /// The `--json` report.

@@ -63,10 +63,6 @@ pub struct DirectionResult {
     pub transform: Rigid,
     pub residual: f64,
     pub iterations: Vec<Iteration>,
-    /// Mutual nearest neighbours in descriptor space between the stage-1 points of the source
-    /// (in its own frame) and of the target, from the first iteration: `(src, tgt, similarity)`.
-    #[serde(skip)]
-    pub matches: Vec<([f64; 3], [f64; 3], f64)>,
 }
 
 /// Seconds spent in each stage.
@@ -97,6 +93,11 @@ pub struct Registration {
     pub estimated_overlap: (f64, f64),
     /// Weighted fraction of the final correspondences within [`INLIER_DISTANCE`].
     pub confidence: f64,
+    /// Mutual nearest neighbours in descriptor space `(P point, Q point, similarity)`, each in its
+    /// own frame: between all network points of P and of Q (the overlap graph run on the whole
+    /// clouds: where stage 1 keeps few points, few true matches would remain), and between the
+    /// stage-1 points.
+    pub matches: Vec<([f64; 3], [f64; 3], f64)>,
     pub timings: Timings,
 }
 
@@ -166,6 +167,20 @@ pub fn register(
     let first_overlap = graphs.overlap(&clouds[0].fused.select(&stage1[0]), &clouds[1].fused.select(&stage1[1]))?;
     tm.overlap += secs(t0);
     let mut first_overlap = Some(first_overlap);
+    let t0 = Instant::now();
+    let whole = graphs.overlap(&clouds[0].fused, &clouds[1].fused)?;
+    tm.overlap += secs(t0);
+    let t0 = Instant::now();
+    let as64 = |x: &[f32; 3]| x.map(|c| c as f64);
+    let mut matches: Vec<([f64; 3], [f64; 3], f64)> =
+        mutual_nearest(&whole.desc_p, &whole.desc_q).into_iter().map(|(i, j, sim)| (as64(&p[i]), as64(&q[j]), sim)).collect();
+    // and those among the stage-1 points (the first iteration's overlap call); a pair found by both
+    // appears twice, so it counts double when hypotheses are scored.
+    let ov1 = first_overlap.as_ref().expect("computed above");
+    matches.extend(
+        mutual_nearest(&ov1.desc_p, &ov1.desc_q).into_iter().map(|(i, j, sim)| (as64(&p[stage1[0][i]]), as64(&q[stage1[1][j]]), sim)),
+    );
+    tm.correspondence_kabsch += secs(t0);
     let mut directions = Vec::new();
     for (dir, s, t) in [(Direction::PToQ, 0usize, 1usize), (Direction::QToP, 1, 0)] {
         let (src, tgt) = (&clouds[s], &clouds[t]);
@@ -175,7 +190,6 @@ pub fn register(
         let mut cur: Vec<[f64; 3]> = src.points.iter().map(|x| x.map(|c| c as f64)).collect();
         let mut total = Rigid::identity();
         let mut iters = Vec::new();
-        let mut matches = Vec::new();
         for it in 0..inf.iterations {
             let (fused_s, prob_s) = if it == 0 {
                 (src.fused.clone(), src.frustum.clone())
@@ -195,12 +209,6 @@ pub fn register(
                 ov
             };
             let t0 = Instant::now();
-            if it == 0 {
-                matches = mutual_nearest(&ov.desc_p, &ov.desc_q)
-                    .into_iter()
-                    .map(|(i, j, sim)| (cur[s_s[i]], tgt_pts[s_t[j]], sim))
-                    .collect();
-            }
             let po_s: Vec<f64> = ov.logits_p.iter().map(probability).collect();
             let po_t: Vec<f64> = ov.logits_q.iter().map(probability).collect();
             let ls = select(&po_s, inf.stage2.threshold, inf.stage2.min_points);
@@ -248,7 +256,7 @@ pub fn register(
             });
         }
         let residual = iters.last().expect("at least one iteration").residual;
-        directions.push(DirectionResult { direction: dir, transform: total, residual, iterations: iters, matches });
+        directions.push(DirectionResult { direction: dir, transform: total, residual, iterations: iters });
     }
     let chosen = if directions[0].residual <= directions[1].residual { Direction::PToQ } else { Direction::QToP };
     let best = directions.iter().find(|d| d.direction == chosen).unwrap();
@@ -283,6 +291,7 @@ pub fn register(
         estimated_overlap,
         confidence,
         directions,
+        matches,
         timings: tm,
     })
 }

@@ -98,7 +98,7 @@ pub fn compatibility(src: &[[f64; 3]], dst: &[[f64; 3]], tolerance: f64) -> Vec<
 }
 
 /// RANSAC whose 3-point samples are drawn from mutually compatible correspondences (see
-/// [`compatibility`], with twice the inlier threshold as tolerance): a random first
+/// [`compatibility`], with the inlier threshold as tolerance): a random first
 /// correspondence, a second compatible with it, a third compatible with both. With few inliers
 /// among many matches this finds them where uniform samples almost never do. Scored and refined
 /// as [`ransac_kabsch`].
@@ -107,7 +107,7 @@ pub fn compatible_ransac_kabsch(src: &[[f64; 3]], dst: &[[f64; 3]], w: &[f64], o
     if n < 3 {
         return None;
     }
-    let comp = compatibility(src, dst, 2.0 * opts.threshold);
+    let comp = compatibility(src, dst, opts.threshold);
     let partners: Vec<Vec<usize>> = (0..n).map(|i| (0..n).filter(|&j| comp[i * n + j]).collect()).collect();
     let seeds: Vec<usize> = (0..n).filter(|&i| partners[i].len() >= 2).collect();
     if seeds.is_empty() {
