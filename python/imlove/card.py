@@ -125,7 +125,8 @@ def main(argv=None):
           (f"- exported checkpoint: epoch {best.get('epoch')} of {m['epochs']}, chosen by "
            f"`scripts/select_checkpoint.sh`: the highest registration recall of `imlove eval` (the Rust CLI, robust "
            f"estimator) on the validation split among the per-epoch checkpoints"
-           + (f" ({', '.join(f'epoch {c['epoch']}: {100 * c['rr']:.1f}%' for c in sel['candidates'])})" if sel else "")
+           + (" (" + ", ".join("epoch %d: %.1f%%" % (c["epoch"], 100 * c["rr"]) for c in sel["candidates"]) + ")"
+              if sel else "")
            if args.checkpoint_kind == "selected" else
            f"- exported checkpoint: epoch {best.get('epoch')}, the last (end of the learning-rate schedule)"
            if args.checkpoint_kind == "last" else
