@@ -79,6 +79,10 @@ pub struct PipelineArgs {
     /// RANSAC hypotheses over the descriptor matches (robust estimator).
     #[arg(long, default_value_t = 50_000)]
     pub ransac_iterations: usize,
+    /// The robust estimator considers only rotations up to this many degrees between P and Q
+    /// (scans along one walk-through rarely turn further; 180 = any rotation).
+    #[arg(long, default_value_t = 90.0)]
+    pub max_rotation: f64,
 }
 
 #[derive(clap::Args, Debug, Clone)]
@@ -143,7 +147,7 @@ pub fn register_pair(
     image: Option<&image::RgbImage>,
     opts: &PipelineArgs,
 ) -> anyhow::Result<PairResult> {
-    let PipelineArgs { voxel, estimator, refine, icp_voxel, ransac_iterations } = opts.clone();
+    let PipelineArgs { voxel, estimator, refine, icp_voxel, ransac_iterations, max_rotation } = opts.clone();
     let t0 = Instant::now();
     let n = graphs.manifest.points.num_points;
     let (sp, sq) = (sample_cloud(p, voxel, n), sample_cloud(q, voxel, n));
@@ -162,15 +166,18 @@ pub fn register_pair(
             let ones = vec![1.0; ms.len()];
             let score = |t: &crate::geometry::Rigid| inlier_weight(t, &ms, &mq, &ones, INLIER_DISTANCE);
             confidence = score(&network_t);
+            // A network estimate outside the allowed rotations gives way to any robust one.
+            let network_allowed = network_t.rotation.angle().to_degrees() <= max_rotation;
+            let mut best_score = if network_allowed { confidence } else { f64::NEG_INFINITY };
             let last = registration.chosen_result().iterations.last().expect("an iteration");
-            let opts = RobustOptions { threshold: INLIER_DISTANCE, ..RobustOptions::default() };
+            let opts = RobustOptions { threshold: INLIER_DISTANCE, max_rotation_deg: max_rotation, ..RobustOptions::default() };
             let soft = ransac_kabsch(&last.corr_src, &last.corr_tgt, &last.weights, &opts)
                 .map(|(t, _)| if registration.chosen == Direction::PToQ { t } else { t.inverse() });
             let hard = compatible_ransac_kabsch(&ms, &mq, &ones, &RobustOptions { iterations: ransac_iterations, ..opts }).map(|(t, _)| t);
             for t in [soft, hard].into_iter().flatten() {
                 let s = score(&t);
-                if s > confidence {
-                    (network_t, confidence, robust_kept) = (t, s, true);
+                if s > best_score {
+                    (network_t, confidence, best_score, robust_kept) = (t, s, s, true);
                 }
             }
         }

@@ -17,11 +17,13 @@ pub struct RobustOptions {
     /// Inlier distance (metres).
     pub threshold: f64,
     pub seed: u64,
+    /// Hypotheses that rotate by more than this (degrees) are not considered (180 = no limit).
+    pub max_rotation_deg: f64,
 }
 
 impl Default for RobustOptions {
     fn default() -> Self {
-        RobustOptions { iterations: 1000, threshold: 0.1, seed: 0 }
+        RobustOptions { iterations: 1000, threshold: 0.1, seed: 0, max_rotation_deg: 180.0 }
     }
 }
 
@@ -70,13 +72,18 @@ fn ransac_with(
     for _ in 0..opts.iterations {
         let Some([a, b, c]) = sample(&mut rng) else { continue };
         let Ok(t) = weighted_kabsch(&[src[a], src[b], src[c]], &[dst[a], dst[b], dst[c]], &[1.0; 3]) else { continue };
+        if t.rotation.angle().to_degrees() > opts.max_rotation_deg {
+            continue;
+        }
         let score = inlier_weight(&t, src, dst, w, opts.threshold);
         if best.as_ref().is_none_or(|b| score > b.1) {
             best = Some((t, score));
         }
     }
     let (t, _) = best?;
-    Some(refine(t, src, dst, w, opts))
+    let (r, score) = refine(t, src, dst, w, opts);
+    // The refinement may not leave the allowed rotations either.
+    Some(if r.rotation.angle().to_degrees() > opts.max_rotation_deg { (t, inlier_weight(&t, src, dst, w, opts.threshold)) } else { (r, score) })
 }
 
 /// Pairwise length consistency of correspondences: `i` and `j` are compatible when the distance
@@ -192,7 +199,7 @@ mod tests {
             }
         }
         let w = vec![1.0; 300];
-        let opts = RobustOptions { iterations: 2000, threshold: 0.1, seed: 1 };
+        let opts = RobustOptions { iterations: 2000, threshold: 0.1, seed: 1, max_rotation_deg: 180.0 };
         let (t, score) = compatible_ransac_kabsch(&src, &dst, &w, &opts).unwrap();
         let (rre, rte) = isotropic_errors(&t, &gt);
         assert!(rre < 1.0 && rte < 0.05, "{rre} {rte}");
