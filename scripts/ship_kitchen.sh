@@ -26,7 +26,7 @@ card() {  # card NAME RUN OTHER_NAME OTHER_RUN; python/cards/NAME.md (hand-writt
   $PY -m imlove.card --model models/$1 --metrics runs/$2/metrics.json --compare "$3=runs/$4/metrics.json" \
     --test runs/$2/test.json --test-compare "$3=runs/$4/test.json" \
     --cli-eval "validation=runs/$2/cli-val/summary.json" --cli-eval "test=runs/$2/cli-test/summary.json" \
-    --checkpoint-kind selected --selection "runs/$2/selection.json" --export-command "bash scripts/ship_kitchen.sh" ${NOTES:+--notes "$NOTES"}
+    --checkpoint-kind selected --export-command "bash scripts/ship_kitchen.sh" ${NOTES:+--notes "$NOTES"}
 }
 card imlove-kitchen kitchen-full imlove-kitchen-b kitchen-b
 card imlove-kitchen-b kitchen-b imlove-kitchen kitchen-full

@@ -83,29 +83,32 @@ def main(argv=None):
     ap.add_argument("--checkpoint-kind", choices=["best", "last", "selected"], default="best",
                     help="which checkpoint was exported: best.pt (validation-selected), last.pt (end of schedule) "
                          "or selected.pt (scripts/select_checkpoint.sh: best CLI validation recall)")
-    ap.add_argument("--selection", default=None, help="selection.json written by scripts/select_checkpoint.sh")
     args = ap.parse_args(argv)
 
     m = json.load(open(args.metrics))
     man = json.load(open(os.path.join(args.model, "manifest.json")))
     name = man["model"]
-    sel = json.load(open(args.selection)) if args.selection else None
+    def selection(metrics_path):
+        """selection.json that scripts/select_checkpoint.sh wrote beside a run's metrics.json."""
+        path = os.path.join(os.path.dirname(metrics_path), "selection.json")
+        return json.load(open(path)) if args.checkpoint_kind == "selected" and os.path.exists(path) else None
 
-    def pick(metrics, own=False):
-        if args.checkpoint_kind == "selected":
-            want = sel["epoch"] if own and sel else None
-            hist = [h for h in metrics.get("history", []) if h.get("val")]
-            if want is None and metrics.get("selected_epoch"):
-                want = metrics["selected_epoch"]
-            for h in hist:
-                if h["epoch"] == want:
-                    return dict(h["val"], epoch=want)
+    sel = selection(args.metrics)
+
+    def pick(metrics, sel=None):
+        if sel:
+            for h in metrics.get("history", []):
+                if h["epoch"] == sel["epoch"] and h.get("val"):
+                    return dict(h["val"], epoch=sel["epoch"])
         if args.checkpoint_kind in ("last", "selected") and metrics.get("last"):
             return dict(metrics["last"], epoch=metrics["epochs"])
         return metrics.get("best")
 
-    best, ident = pick(m, own=True), m["identity"]
-    others = [(k, pick(o) or {}) for k, o in _named_json(args.compare)]
+    best, ident = pick(m, sel), m["identity"]
+    others = []
+    for spec in args.compare:
+        k, path = spec.split("=", 1)
+        others.append((k, pick(json.load(open(path)), selection(path)) or {}))
     mach = m.get("machine", {})
     L = [f"# {name}", ""]
     L += [f"ImLoveNet (Chen et al., SIGGRAPH 2022) {'with' if man['uses_image'] else 'WITHOUT'} the image branch, "

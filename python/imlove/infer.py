@@ -50,7 +50,7 @@ class TorchRunner:
     @torch.no_grad()
     def encode(self, pts, idx):
         names = encoder_input_names(self.cfg)
-        return self.net.point_encoder(_t(pts)[None], *[_t(idx[n], torch.float32 if n == "normals" else torch.int64)[None] for n in names])
+        return self.net.point_encoder(_t(pts)[None], *[torch.from_numpy(np.ascontiguousarray(idx[n]))[None] for n in names])
 
     @torch.no_grad()
     def fuse(self, feats, f2d, f3d):
@@ -152,7 +152,7 @@ class OnnxRunner:
     def encode(self, pts, idx):
         feeds = {"points": np.ascontiguousarray(pts, np.float32)[None]}
         for n in encoder_input_names(self.cfg):
-            feeds[n] = np.ascontiguousarray(idx[n], np.float32 if n == "normals" else np.int64)[None]
+            feeds[n] = np.ascontiguousarray(idx[n])[None]
         return self.s["point_encoder"].run(["features"], feeds)[0]
 
     def fuse(self, feats, f2d, f3d):

@@ -166,11 +166,10 @@ pub fn register_pair(
             let ones = vec![1.0; ms.len()];
             let score = |t: &crate::geometry::Rigid| inlier_weight(t, &ms, &mq, &ones, INLIER_DISTANCE);
             confidence = score(&network_t);
-            // A network estimate outside the allowed rotations gives way to any robust one.
-            let network_allowed = network_t.rotation.angle().to_degrees() <= max_rotation;
-            let mut best_score = if network_allowed { confidence } else { f64::NEG_INFINITY };
             let last = registration.chosen_result().iterations.last().expect("an iteration");
             let opts = RobustOptions { threshold: INLIER_DISTANCE, max_rotation_deg: max_rotation, ..RobustOptions::default() };
+            // A network estimate outside the allowed rotations gives way to any robust one.
+            let mut best_score = if opts.allows(&network_t) { confidence } else { f64::NEG_INFINITY };
             let soft = ransac_kabsch(&last.corr_src, &last.corr_tgt, &last.weights, &opts)
                 .map(|(t, _)| if registration.chosen == Direction::PToQ { t } else { t.inverse() });
             let hard = compatible_ransac_kabsch(&ms, &mq, &ones, &RobustOptions { iterations: ransac_iterations, ..opts }).map(|(t, _)| t);

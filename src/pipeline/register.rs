@@ -166,7 +166,6 @@ pub fn register(
     let t0 = Instant::now();
     let first_overlap = graphs.overlap(&clouds[0].fused.select(&stage1[0]), &clouds[1].fused.select(&stage1[1]))?;
     tm.overlap += secs(t0);
-    let mut first_overlap = Some(first_overlap);
     let t0 = Instant::now();
     let whole = graphs.overlap(&clouds[0].fused, &clouds[1].fused)?;
     tm.overlap += secs(t0);
@@ -176,17 +175,20 @@ pub fn register(
         mutual_nearest(&whole.desc_p, &whole.desc_q).into_iter().map(|(i, j, sim)| (as64(&p[i]), as64(&q[j]), sim)).collect();
     // and those among the stage-1 points (the first iteration's overlap call); a pair found by both
     // appears twice, so it counts double when hypotheses are scored.
-    let ov1 = first_overlap.as_ref().expect("computed above");
     matches.extend(
-        mutual_nearest(&ov1.desc_p, &ov1.desc_q).into_iter().map(|(i, j, sim)| (as64(&p[stage1[0][i]]), as64(&q[stage1[1][j]]), sim)),
+        mutual_nearest(&first_overlap.desc_p, &first_overlap.desc_q)
+            .into_iter()
+            .map(|(i, j, sim)| (as64(&p[stage1[0][i]]), as64(&q[stage1[1][j]]), sim)),
     );
     tm.correspondence_kabsch += secs(t0);
+    // The first iteration's overlap output for each source cloud, taken by its direction.
+    let mut first_by_src = [Some(first_overlap.clone()), Some(first_overlap.swapped())];
     let mut directions = Vec::new();
     for (dir, s, t) in [(Direction::PToQ, 0usize, 1usize), (Direction::QToP, 1, 0)] {
         let (src, tgt) = (&clouds[s], &clouds[t]);
         let tgt_pts: Vec<[f64; 3]> = tgt.points.iter().map(|x| x.map(|c| c as f64)).collect();
-        let s_t = stage1[t].clone();
-        let fused_t = tgt.fused.select(&s_t);
+        let s_t = &stage1[t];
+        let fused_t = tgt.fused.select(s_t);
         let mut cur: Vec<[f64; 3]> = src.points.iter().map(|x| x.map(|c| c as f64)).collect();
         let mut total = Rigid::identity();
         let mut iters = Vec::new();
@@ -199,9 +201,7 @@ pub fn register(
             };
             let s_s = select(&prob_s, inf.stage1.threshold, inf.stage1.min_points);
             let ov = if it == 0 {
-                let ov = if dir == Direction::PToQ { first_overlap.clone() } else { first_overlap.take() };
-                let ov = ov.expect("computed above");
-                if dir == Direction::PToQ { ov } else { ov.swapped() }
+                first_by_src[s].take().expect("one first iteration per direction")
             } else {
                 let t0 = Instant::now();
                 let ov = graphs.overlap(&fused_s.select(&s_s), &fused_t)?;

@@ -21,6 +21,13 @@ pub struct RobustOptions {
     pub max_rotation_deg: f64,
 }
 
+impl RobustOptions {
+    /// Whether `t` turns by no more than `max_rotation_deg`.
+    pub fn allows(&self, t: &Rigid) -> bool {
+        t.rotation.angle().to_degrees() <= self.max_rotation_deg
+    }
+}
+
 impl Default for RobustOptions {
     fn default() -> Self {
         RobustOptions { iterations: 1000, threshold: 0.1, seed: 0, max_rotation_deg: 180.0 }
@@ -72,7 +79,7 @@ fn ransac_with(
     for _ in 0..opts.iterations {
         let Some([a, b, c]) = sample(&mut rng) else { continue };
         let Ok(t) = weighted_kabsch(&[src[a], src[b], src[c]], &[dst[a], dst[b], dst[c]], &[1.0; 3]) else { continue };
-        if t.rotation.angle().to_degrees() > opts.max_rotation_deg {
+        if !opts.allows(&t) {
             continue;
         }
         let score = inlier_weight(&t, src, dst, w, opts.threshold);
@@ -80,10 +87,10 @@ fn ransac_with(
             best = Some((t, score));
         }
     }
-    let (t, _) = best?;
-    let (r, score) = refine(t, src, dst, w, opts);
+    let (t, score) = best?;
+    let refined = refine(t, src, dst, w, opts);
     // The refinement may not leave the allowed rotations either.
-    Some(if r.rotation.angle().to_degrees() > opts.max_rotation_deg { (t, inlier_weight(&t, src, dst, w, opts.threshold)) } else { (r, score) })
+    Some(if opts.allows(&refined.0) { refined } else { (t, score) })
 }
 
 /// Pairwise length consistency of correspondences: `i` and `j` are compatible when the distance
