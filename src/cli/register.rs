@@ -9,14 +9,14 @@ use serde_json::json;
 use super::inputs::load_cloud;
 use super::Log;
 use crate::geometry::icp::{point_to_plane, IcpOptions};
-use crate::geometry::sampling::voxel_downsample;
+use crate::geometry::sampling::{farthest_point_sampling_from, voxel_downsample};
 use crate::geometry::se3::RigidExt;
 use crate::geometry::PointCloud;
 use crate::io::image::read_rgb;
 use crate::io::matrix::format_rigid_short;
 use crate::io::ply::write_ply_with_scalars;
 use crate::model::Graphs;
-use crate::pipeline::prepare::{image_tensor, resize_image, sample_cloud};
+use crate::pipeline::prepare::{image_tensor, resize_image, sample_cloud, Sampled};
 use crate::pipeline::register::{register, Direction, Registration, INLIER_DISTANCE};
 use crate::pipeline::robust::{compatible_ransac_kabsch, inlier_weight, ransac_kabsch, RobustOptions};
 
@@ -83,6 +83,10 @@ pub struct PipelineArgs {
     /// (scans along one walk-through rarely turn further; 180 = any rotation).
     #[arg(long, default_value_t = 90.0)]
     pub max_rotation: f64,
+    /// Samples of each cloud the descriptors are matched on (robust estimator): the network's
+    /// sample plus this many minus one further farthest-point samples from other start points.
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=16))]
+    pub match_samples: u32,
 }
 
 #[derive(clap::Args, Debug, Clone)]
@@ -136,6 +140,8 @@ pub struct PairResult {
     pub q_points: Vec<[f32; 3]>,
     pub seconds_total: f64,
     pub seconds_prepare: f64,
+    /// The robust estimator's RANSAC runs and scoring.
+    pub seconds_robust: f64,
     pub seconds_icp: f64,
 }
 
@@ -147,17 +153,19 @@ pub fn register_pair(
     image: Option<&image::RgbImage>,
     opts: &PipelineArgs,
 ) -> anyhow::Result<PairResult> {
-    let PipelineArgs { voxel, estimator, refine, icp_voxel, ransac_iterations, max_rotation } = opts.clone();
+    let PipelineArgs { voxel, estimator, refine, icp_voxel, ransac_iterations, max_rotation, match_samples } = opts.clone();
     let t0 = Instant::now();
     let n = graphs.manifest.points.num_points;
-    let (sp, sq) = (sample_cloud(p, voxel, n), sample_cloud(q, voxel, n));
+    let (sp, sq) = rayon::join(|| sample_cloud(p, voxel, n), || sample_cloud(q, voxel, n));
     let tensor = match (&graphs.manifest.image, image) {
         (Some(spec), Some(img)) if graphs.manifest.uses_image => Some(image_tensor(&resize_image(img, spec), spec)),
         _ => None,
     };
+    let extra = if estimator == Estimator::Robust { further_samples(&sp, &sq, n, match_samples as usize) } else { Vec::new() };
     let seconds_prepare = t0.elapsed().as_secs_f64();
-    let registration = register(graphs, &sp.points, &sq.points, tensor.as_deref(), None)?;
+    let registration = register(graphs, &sp.points, &sq.points, tensor.as_deref(), None, &extra)?;
     let (mut network_t, mut confidence, mut robust_kept) = (registration.transform, registration.confidence, false);
+    let t_robust = Instant::now();
     if estimator == Estimator::Robust {
         // Every candidate is scored on one yardstick: the fraction of the mutual descriptor
         // matches (all network points of P and Q) that it brings within INLIER_DISTANCE.
@@ -181,6 +189,7 @@ pub fn register_pair(
             }
         }
     }
+    let seconds_robust = t_robust.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let (transform, refined) = match refine {
         Refine::None => (network_t, None),
@@ -200,9 +209,24 @@ pub fn register_pair(
         q_points: sq.points,
         seconds_total: t0.elapsed().as_secs_f64(),
         seconds_prepare,
+        seconds_robust,
         seconds_icp,
         registration,
     })
+}
+
+/// `count - 1` further samples of both voxelised clouds (when they hold more than `n` points):
+/// farthest point sampling from start points spread evenly through each cloud.
+fn further_samples(p: &Sampled, q: &Sampled, n: usize, count: usize) -> Vec<(Vec<[f32; 3]>, Vec<[f32; 3]>)> {
+    let resample = |s: &Sampled, k: usize| -> Vec<[f32; 3]> {
+        let pts = &s.voxelised.points;
+        farthest_point_sampling_from(pts, n, k * pts.len() / count).into_iter().map(|i| pts[i]).collect()
+    };
+    if p.voxelised.len() <= n || q.voxelised.len() <= n {
+        return Vec::new();
+    }
+    use rayon::prelude::*;
+    (1..count).into_par_iter().map(|k| (resample(p, k), resample(q, k))).collect()
 }
 
 /// The network's mutual descriptor matches, as (P points, Q points).
@@ -225,7 +249,7 @@ pub fn report_json(r: &PairResult) -> serde_json::Value {
         "confidence": r.confidence,
         "directions": reg.directions,
         "refine": r.refined.as_ref().map(|x| json!({"method": "icp", "fitness": x.fitness, "rmse": x.rmse})),
-        "timings_s": {"total": r.seconds_total, "prepare": r.seconds_prepare, "network": &reg.timings, "icp": r.seconds_icp},
+        "timings_s": {"total": r.seconds_total, "prepare": r.seconds_prepare, "network": &reg.timings, "robust": r.seconds_robust, "icp": r.seconds_icp},
     })
 }
 

@@ -62,9 +62,15 @@ pub fn dist_sq(a: &[f32; 3], b: &[f32; 3]) -> f32 {
     dx * dx + dy * dy + dz * dz
 }
 
-/// Indices of `m` points chosen by farthest point sampling (all indices, in order, when
-/// `m >= points.len()`).
+/// Indices of `m` points chosen by farthest point sampling from point 0 (all indices, in order,
+/// when `m >= points.len()`).
 pub fn farthest_point_sampling(points: &[[f32; 3]], m: usize) -> Vec<usize> {
+    farthest_point_sampling_from(points, m, 0)
+}
+
+/// Farthest point sampling from point `start` (taken modulo the cloud size); ties go to the
+/// lowest index.
+pub fn farthest_point_sampling_from(points: &[[f32; 3]], m: usize, start: usize) -> Vec<usize> {
     let n = points.len();
     if m >= n {
         return (0..n).collect();
@@ -74,19 +80,17 @@ pub fn farthest_point_sampling(points: &[[f32; 3]], m: usize) -> Vec<usize> {
         return chosen;
     }
     let mut best = vec![f32::INFINITY; n];
-    let mut current = 0usize;
+    let mut current = start % n;
     for _ in 0..m {
         chosen.push(current);
         let c = points[current];
         let mut next = 0usize;
         let mut next_d = -1.0f32;
-        for (i, p) in points.iter().enumerate() {
-            let d = dist_sq(p, &c);
-            if d < best[i] {
-                best[i] = d;
-            }
-            if best[i] > next_d {
-                next_d = best[i];
+        for (i, (p, b)) in points.iter().zip(best.iter_mut()).enumerate() {
+            // Branch-free minimum: the update is taken for about half the points.
+            *b = b.min(dist_sq(p, &c));
+            if *b > next_d {
+                next_d = *b;
                 next = i;
             }
         }
@@ -121,5 +125,14 @@ mod tests {
         // Identical points: all distances 0, ties to the lowest index after the start.
         let same = vec![[1.0f32, 1.0, 1.0]; 4];
         assert_eq!(farthest_point_sampling(&same, 3), vec![0, 0, 0]);
+    }
+
+    #[test]
+    fn fps_from_another_start_point() {
+        let pts: Vec<[f32; 3]> = (0..5).map(|i| [i as f32, 0.0, 0.0]).collect();
+        // From 2, points 0 and 4 are equally far: the lower index first; then 1 and 3 tie too.
+        assert_eq!(farthest_point_sampling_from(&pts, 4, 2), vec![2, 0, 4, 1]);
+        assert_eq!(farthest_point_sampling_from(&pts, 3, 7), vec![2, 0, 4], "start taken modulo the size");
+        assert_eq!(farthest_point_sampling_from(&pts, 3, 0), farthest_point_sampling(&pts, 3));
     }
 }

@@ -37,15 +37,21 @@ pub fn soft_targets(desc_src: &Features, desc_tgt: &Features, tgt: &[[f64; 3]], 
 }
 
 /// Pairs `(i, j, similarity)` where row `j` of `desc_tgt` is the most similar to row `i` of
-/// `desc_src` and row `i` the most similar to row `j` (ties: the lowest index).
+/// `desc_src` and row `i` the most similar to row `j` (ties: the lowest index). The similarity
+/// matrix is one f32 matrix product.
 pub fn mutual_nearest(desc_src: &Features, desc_tgt: &Features) -> Vec<(usize, usize, f64)> {
+    use ndarray::ArrayView2;
+    if desc_src.n == 0 || desc_tgt.n == 0 {
+        return Vec::new();
+    }
+    let a = ArrayView2::from_shape((desc_src.n, desc_src.c), &desc_src.data).expect("n x c rows");
+    let b = ArrayView2::from_shape((desc_tgt.n, desc_tgt.c), &desc_tgt.data).expect("n x c rows");
+    let sim = a.dot(&b.t());
     // One pass over the similarity matrix gives each row's and each column's best.
-    let mut row_best = vec![(0usize, f64::NEG_INFINITY); desc_src.n];
-    let mut col_best = vec![(0usize, f64::NEG_INFINITY); desc_tgt.n];
-    for (i, rb) in row_best.iter_mut().enumerate() {
-        let a = desc_src.row(i);
-        for (j, cb) in col_best.iter_mut().enumerate() {
-            let s = dot(a, desc_tgt.row(j));
+    let mut row_best = vec![(0usize, f32::NEG_INFINITY); desc_src.n];
+    let mut col_best = vec![(0usize, f32::NEG_INFINITY); desc_tgt.n];
+    for (i, (row, rb)) in sim.rows().into_iter().zip(row_best.iter_mut()).enumerate() {
+        for (j, (&s, cb)) in row.iter().zip(col_best.iter_mut()).enumerate() {
             if s > rb.1 {
                 *rb = (j, s);
             }
@@ -57,8 +63,8 @@ pub fn mutual_nearest(desc_src: &Features, desc_tgt: &Features) -> Vec<(usize, u
     row_best
         .iter()
         .enumerate()
-        .filter(|&(i, &(j, s))| s > f64::NEG_INFINITY && col_best.get(j).is_some_and(|c| c.0 == i))
-        .map(|(i, &(j, s))| (i, j, s))
+        .filter(|&(i, &(j, s))| s > f32::NEG_INFINITY && col_best[j].0 == i)
+        .map(|(i, &(j, s))| (i, j, s as f64))
         .collect()
 }
 

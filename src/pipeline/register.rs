@@ -121,12 +121,17 @@ fn secs(t: Instant) -> f64 {
 /// Registers `p` to `q` (both already sampled to at most the model's N points) with the
 /// normalised image tensor (`None` for an image-less model). `inputs` may pass precomputed
 /// encoder inputs (e.g. from a parity fixture); otherwise they are computed here.
+/// `match_samples` are further samples `(P', Q')` of the same two clouds, sampled like `p` and
+/// `q`: each pair is encoded, fused and matched as the whole clouds are, and its mutual matches
+/// join [`Registration::matches`] (more candidate matches at the density the network was trained
+/// on). They do not change the network's own estimate.
 pub fn register(
     graphs: &mut Graphs,
     p: &[[f32; 3]],
     q: &[[f32; 3]],
     image: Option<&[f32]>,
     inputs: Option<(EncoderInputs, EncoderInputs)>,
+    match_samples: &[(Vec<[f32; 3]>, Vec<[f32; 3]>)],
 ) -> Result<Registration, ModelError> {
     let mut tm = Timings::default();
     let inf = graphs.manifest.inference.clone();
@@ -181,6 +186,19 @@ pub fn register(
             .map(|(i, j, sim)| (as64(&p[stage1[0][i]]), as64(&q[stage1[1][j]]), sim)),
     );
     tm.correspondence_kabsch += secs(t0);
+    for (ps, qs) in match_samples {
+        let t0 = Instant::now();
+        let (ips, iqs) = (EncoderInputs::new(ps, &graphs.manifest.points), EncoderInputs::new(qs, &graphs.manifest.points));
+        tm.indices += secs(t0);
+        let (fps_, _) = encode_fuse(graphs, ps, &ips, &mut tm)?;
+        let (fqs, _) = encode_fuse(graphs, qs, &iqs, &mut tm)?;
+        let t0 = Instant::now();
+        let ov = graphs.overlap(&fps_, &fqs)?;
+        tm.overlap += secs(t0);
+        let t0 = Instant::now();
+        matches.extend(mutual_nearest(&ov.desc_p, &ov.desc_q).into_iter().map(|(i, j, sim)| (as64(&ps[i]), as64(&qs[j]), sim)));
+        tm.correspondence_kabsch += secs(t0);
+    }
     // The first iteration's overlap output for each source cloud, taken by its direction.
     let mut first_by_src = [Some(first_overlap.clone()), Some(first_overlap.swapped())];
     let mut directions = Vec::new();

@@ -59,35 +59,50 @@ pub fn ransac_kabsch(src: &[[f64; 3]], dst: &[[f64; 3]], w: &[f64], opts: &Robus
     if n < 3 {
         return None;
     }
-    ransac_with(src, dst, w, opts, |rng| {
+    ransac_with(src, dst, w, opts, |rng, _| {
         let (a, b, c) = (rng.index(n), rng.index(n), rng.index(n));
         (a != b && b != c && a != c).then_some([a, b, c])
     })
 }
 
-/// The RANSAC loop shared by both samplers: `sample` proposes three correspondences (or none);
-/// each hypothesis is scored by [`inlier_weight`]; the best one is refined.
+/// Hypotheses are drawn in this many independent chunks (each with its own seed, run in
+/// parallel), so the result does not depend on the number of threads.
+const RANSAC_CHUNKS: u64 = 8;
+
+/// The RANSAC loop shared by both samplers: `sample` proposes three correspondences (or none),
+/// given a generator and a scratch buffer; each hypothesis is scored by [`inlier_weight`]; the
+/// best one (ties: the earliest chunk) is refined.
 fn ransac_with(
     src: &[[f64; 3]],
     dst: &[[f64; 3]],
     w: &[f64],
     opts: &RobustOptions,
-    mut sample: impl FnMut(&mut Rng) -> Option<[usize; 3]>,
+    sample: impl Fn(&mut Rng, &mut Vec<usize>) -> Option<[usize; 3]> + Sync,
 ) -> Option<(Rigid, f64)> {
-    let mut rng = Rng::new(opts.seed);
-    let mut best: Option<(Rigid, f64)> = None;
-    for _ in 0..opts.iterations {
-        let Some([a, b, c]) = sample(&mut rng) else { continue };
-        let Ok(t) = weighted_kabsch(&[src[a], src[b], src[c]], &[dst[a], dst[b], dst[c]], &[1.0; 3]) else { continue };
-        if !opts.allows(&t) {
-            continue;
+    use rayon::prelude::*;
+    let per_chunk = opts.iterations.div_ceil(RANSAC_CHUNKS as usize);
+    let best_of_chunk = |chunk: u64| -> Option<(Rigid, f64)> {
+        let mut rng = Rng::new(opts.seed.wrapping_mul(RANSAC_CHUNKS).wrapping_add(chunk));
+        let mut scratch = Vec::new();
+        let mut best: Option<(Rigid, f64)> = None;
+        for _ in 0..per_chunk {
+            let Some([a, b, c]) = sample(&mut rng, &mut scratch) else { continue };
+            let Ok(t) = weighted_kabsch(&[src[a], src[b], src[c]], &[dst[a], dst[b], dst[c]], &[1.0; 3]) else { continue };
+            if !opts.allows(&t) {
+                continue;
+            }
+            let score = inlier_weight(&t, src, dst, w, opts.threshold);
+            if best.as_ref().is_none_or(|b| score > b.1) {
+                best = Some((t, score));
+            }
         }
-        let score = inlier_weight(&t, src, dst, w, opts.threshold);
-        if best.as_ref().is_none_or(|b| score > b.1) {
-            best = Some((t, score));
-        }
-    }
-    let (t, score) = best?;
+        best
+    };
+    let chunks: Vec<Option<(Rigid, f64)>> = (0..RANSAC_CHUNKS).into_par_iter().map(best_of_chunk).collect();
+    let (t, score) = chunks.into_iter().flatten().fold(None, |acc: Option<(Rigid, f64)>, c| match acc {
+        Some(a) if a.1 >= c.1 => Some(a),
+        _ => Some(c),
+    })?;
     let refined = refine(t, src, dst, w, opts);
     // The refinement may not leave the allowed rotations either.
     Some(if opts.allows(&refined.0) { refined } else { (t, score) })
@@ -127,8 +142,7 @@ pub fn compatible_ransac_kabsch(src: &[[f64; 3]], dst: &[[f64; 3]], w: &[f64], o
     if seeds.is_empty() {
         return ransac_kabsch(src, dst, w, opts);
     }
-    let mut third = Vec::new();
-    ransac_with(src, dst, w, opts, |rng| {
+    ransac_with(src, dst, w, opts, |rng, third| {
         let a = seeds[rng.index(seeds.len())];
         let b = partners[a][rng.index(partners[a].len())];
         third.clear();
@@ -213,5 +227,27 @@ mod tests {
         assert!(score >= 14.0 / 300.0, "{score}");
         let (u, _) = ransac_kabsch(&src, &dst, &w, &opts).unwrap();
         assert!(isotropic_errors(&u, &gt).0 > 5.0, "uniform sampling was expected to miss at this budget");
+    }
+
+    #[test]
+    fn the_result_does_not_depend_on_the_thread_count() {
+        let mut rng = Rng::new(12);
+        let gt = rigid(axis_angle([1.0, 0.2, 0.0], 0.3), Vector3::new(0.1, -0.2, 0.3));
+        let src: Vec<[f64; 3]> = (0..120).map(|_| [rng.range(-2.0, 2.0), rng.range(-2.0, 2.0), rng.range(0.5, 4.0)]).collect();
+        let dst: Vec<[f64; 3]> = src
+            .iter()
+            .enumerate()
+            .map(|(i, p)| if i % 3 == 0 { (gt * Point3::from(*p)).coords.into() } else { [rng.range(-3.0, 3.0), rng.range(-3.0, 3.0), rng.range(0.0, 5.0)] })
+            .collect();
+        let w = vec![1.0; src.len()];
+        let opts = RobustOptions { iterations: 500, ..RobustOptions::default() };
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| compatible_ransac_kabsch(&src, &dst, &w, &opts).unwrap())
+        };
+        let (a, b) = (run(1), run(3));
+        assert_eq!(a.0.to_homogeneous(), b.0.to_homogeneous());
+        assert_eq!(a.1, b.1);
+        assert!(isotropic_errors(&a.0, &gt).0 < 0.1);
     }
 }
