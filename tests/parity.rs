@@ -10,6 +10,7 @@ use imlove::geometry::se3::isotropic_errors;
 use imlove::io::npy;
 use imlove::io::ply::read_ply;
 use imlove::model::Graphs;
+use imlove::pipeline::aligned::nearest_distances;
 use imlove::pipeline::indices::{pointnet_indices, EncoderInputs, IndexTensor};
 use imlove::pipeline::prepare::{image_tensor, resize_image, sample_cloud};
 use imlove::pipeline::register::{register, Direction};
@@ -122,6 +123,32 @@ fn graph_outputs_match_pytorch_within_1e4() {
         let got: Vec<f32> = logits.iter().flatten().copied().collect();
         let worst = got.iter().zip(&want).map(|(a, b)| (a - b).abs()).fold(0f32, f32::max);
         assert!(worst <= 1e-4, "{c} frustum logits differ by {worst}");
+    }
+}
+
+/// The after-registration overlap head: the distances under the fixture's estimate (Rust's
+/// `nearest_distances` against Python's) and the graph's logits on them.
+#[test]
+fn aligned_overlap_matches_pytorch_within_1e4() {
+    let mut graphs = Graphs::load(&model_dir(), 1).unwrap();
+    assert!(graphs.has_aligned_overlap(), "the shipped model should have the after-registration overlap head");
+    let (near_p, near_q) = nearest_distances(&points("P.npy"), &points("Q.npy"), &rigid("infer.T.npy"));
+    for (got, file) in [(&near_p, "aligned_overlap.near_p.npy"), (&near_q, "aligned_overlap.near_q.npy")] {
+        let (want, _) = f32s(file);
+        let worst = got.iter().zip(&want).map(|(a, b)| (a - b).abs()).fold(0f32, f32::max);
+        assert!(worst <= 1e-5, "{file}: distances differ by {worst}");
+    }
+    let fused = |c: &str| {
+        let (data, shape) = f32s(&format!("fusion.fused_{c}.npy"));
+        imlove::model::graphs::Features { data, n: shape[1], c: shape[2] }
+    };
+    let (lp, lq) = graphs.aligned_overlap(&fused("P"), &fused("Q"), &near_p, &near_q).unwrap().unwrap();
+    for (got, file) in [(&lp, "aligned_overlap.aligned_logits_p.npy"), (&lq, "aligned_overlap.aligned_logits_q.npy")] {
+        let (want, _) = f32s(file);
+        let got: Vec<f32> = got.iter().flatten().copied().collect();
+        assert_eq!(got.len(), want.len());
+        let worst = got.iter().zip(&want).map(|(a, b)| (a - b).abs()).fold(0f32, f32::max);
+        assert!(worst <= 1e-4, "{file}: logits differ by {worst}");
     }
 }
 

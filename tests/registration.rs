@@ -1,12 +1,13 @@
 //! The shipped model registers real held-out redkitchen triplets (frames 850-898, gap 100: none
-//! of them was used for training or checkpoint selection).
+//! of them was used for training or checkpoint selection), and predicts their overlap after
+//! registration.
 
 mod common;
 
 use common::*;
 
 /// Registration recall and per-pair records of `imlove eval` on 13 test triplets.
-fn eval_test_triplets(extra: &[&str]) -> (f64, Vec<imlove::eval::records::PairRecord>) {
+fn eval_test_triplets(extra: &[&str]) -> (f64, serde_json::Value, Vec<imlove::eval::records::PairRecord>) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     let root = redkitchen();
@@ -19,17 +20,21 @@ fn eval_test_triplets(extra: &[&str]) -> (f64, Vec<imlove::eval::records::PairRe
     assert!(o.status.success(), "{}", stderr(&o));
     let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     let rr = summary["summary"]["registration_recall"].as_f64().expect("recall in summary.json");
-    (rr, imlove::eval::records::read_records(&out.join("pairs.jsonl")).unwrap())
+    (rr, summary, imlove::eval::records::read_records(&out.join("pairs.jsonl")).unwrap())
 }
 
 #[test]
 fn real_data_shipped_model_registers_held_out_triplets() {
-    let (rr, recs) = eval_test_triplets(&[]);
+    let (rr, summary, recs) = eval_test_triplets(&[]);
     assert_eq!(recs.len(), 13);
     assert!(recs.iter().all(|r| r.error.is_none()), "every pair gives a transform");
     // 10 of 13 on a 2-core CPU on 2026-12-14 (8 of 13 with `--match-samples 1`); the identity
     // gets none (the pairs are 35-42 degrees apart).
     assert!(rr >= 0.7, "registration recall {rr}");
-    let (rr_identity, _) = eval_test_triplets(&["--method", "identity"]);
+    // The after-registration overlap head: 74.5% precision there against a label rate of 40.8%.
+    let masks = &summary["overlap_masks"];
+    let (precision, label_rate) = (masks["precision"].as_f64().unwrap(), masks["label_rate"].as_f64().unwrap());
+    assert!(precision >= 0.65 && precision > label_rate + 0.2, "overlap precision {precision}, label rate {label_rate}");
+    let (rr_identity, _, _) = eval_test_triplets(&["--method", "identity"]);
     assert_eq!(rr_identity, 0.0);
 }

@@ -68,6 +68,58 @@ def _split(dirs):
     return out
 
 
+OVERLAP_ROWS = [("precision", "Overlap precision (after registration)"),
+                ("recall", "Overlap recall (after registration)")]
+
+
+def _pipeline_section(name, evals, identities):
+    """The Rust CLI's scores (`imlove eval` summary.json) per split beside the identity's on the same
+    split, the predicted overlap after registration against its label rate, and which metrics are
+    not better than identity on each split."""
+    L = ["## Metrics of the shipped pipeline (the Rust CLI)", "",
+         "`imlove eval --dataset triplets --model models/" + name + "` (default robust estimator, see the "
+         "repository README) and `imlove eval --method identity` on the same triplets, copied from each run's "
+         "`summary.json`. Overlap: the after-registration head's prediction (p > 0.5) on the network points of P "
+         "and Q against their labels (a point is in the overlap when the ground truth brings it within 5 cm of the "
+         "other cloud); its baseline predicts every point (precision = label rate).", ""]
+    hdr, cols = ["metric"], []
+    for label, j in evals:
+        ident = identities.get(label)
+        hdr += [f"**{label}**"] + ([f"{label}: identity / all points"] if ident else [])
+        cols.append((j, ident))
+    hdr.append("paper (BundleFusion)")
+    rows = [["pairs (failures)"] + sum([[f"{j['summary']['pairs']} ({j['summary']['failures']})"]
+                                        + ([f"{i['summary']['pairs']}"] if i else []) for j, i in cols], [])
+            + ["–"]]
+    for key, label, kind in ROWS:
+        if not all(key in j["summary"] for j, _ in cols):
+            continue
+        rows.append([label] + sum([[_f(j["summary"][key], kind)] + ([_f(i["summary"][key], kind)] if i else [])
+                                   for j, i in cols], []) + ["–"])
+    if all(j.get("overlap_masks") for j, _ in cols):
+        for key, label in OVERLAP_ROWS:
+            base = lambda j: j["overlap_masks"]["label_rate"] if key == "precision" else 1.0
+            rows.append([label] + sum([[_f(j["overlap_masks"][key], "pct")] + ([_f(base(j), "pct")] if i else [])
+                                       for j, i in cols], [])
+                        + [_f(PAPER["overlap_precision"], "pct") if key == "precision" else "–"])
+    rows.append(["seconds per pair"] + sum([[f"{j['summary']['seconds_per_pair']:.2f}"] + (["–"] if i else [])
+                                            for j, i in cols], []) + ["–"])
+    L += _table(hdr, rows) + [""]
+    higher = {"registration_recall"}
+    for (label, j), (_, ident) in zip(evals, cols):
+        if not ident:
+            continue
+        worse = [lab for key, lab, _ in ROWS if key in j["summary"] and key in ident["summary"]
+                 and ((j["summary"][key] <= ident["summary"][key]) if key in higher
+                      else (j["summary"][key] >= ident["summary"][key]))]
+        om = j.get("overlap_masks")
+        if om and om["precision"] <= om["label_rate"]:
+            worse.append("overlap precision")
+        L += [f"- {label}: " + ("better than identity / all points on every metric (recall of the overlap excepted)."
+                                if not worse else "**not better than identity on:** " + "; ".join(worse))]
+    return L + [""]
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m imlove.card")
     ap.add_argument("--model", required=True)
@@ -80,6 +132,10 @@ def main(argv=None):
     ap.add_argument("--test-compare", action="append", default=[], help="NAME=imlove.evaluate JSON")
     ap.add_argument("--cli-eval", action="append", default=[],
                     help="LABEL=summary.json written by `imlove eval --output` (the Rust CLI on the exported graphs)")
+    ap.add_argument("--cli-identity", action="append", default=[],
+                    help="LABEL=summary.json of `imlove eval --method identity` on the same split as --cli-eval LABEL")
+    ap.add_argument("--head-metrics", default=None,
+                    help="metrics.json of the after-registration overlap head's run (train --train-only aligned_overlap)")
     ap.add_argument("--checkpoint-kind", choices=["best", "last", "selected"], default="best",
                     help="which checkpoint was exported: best.pt (validation-selected), last.pt (end of schedule) "
                          "or selected.pt (scripts/select_checkpoint.sh: best CLI validation recall)")
@@ -140,9 +196,22 @@ def main(argv=None):
           f"{man['points']['level_sizes_for_num_points']}, k={m['config']['knn']}, "
           f"{m['config']['train_iterations']} unrolled iterations in training, {m['config']['iterations']} at inference",
           ""]
-    L += ["## Validation metrics", "",
+    if args.head_metrics:
+        h = json.load(open(args.head_metrics))
+        L += ["After-registration overlap head, trained on top of the exported checkpoint with everything else "
+              "frozen (its last weights are shipped; its validation is not used to choose anything):", "",
+              "```", h["command"], "```", "",
+              f"- time: {h['elapsed_s'] / 60:.1f} min wall clock, {h['epochs']} epochs, {h['steps']} steps of batch "
+              f"{h['config']['batch_size']} (finished {h['finished_utc']}); estimates simulated from the ground truth "
+              f"(rotation |N(0, {h['config']['aligned_rot_deg']} deg)| about the overlap centre, translation "
+              f"N(0, {h['config']['aligned_trans_m']} m), {100 * h['config']['aligned_bad_fraction']:.0f}% wrong ones)",
+              ""]
+    if args.cli_eval:
+        L += _pipeline_section(name, _named_json(args.cli_eval), dict(_named_json(args.cli_identity)))
+    L += ["## Validation metrics of the paper's soft-SVD path", "",
           f"Measured by `imlove.train` on the {m['val_triplets']} validation triplets with the inference path of "
-          f"`imlove.infer.register` (the paper's soft-SVD estimate, the Rust CLI's `--estimator soft`), copied from `metrics.json`.", ""]
+          f"`imlove.infer.register` (the paper's soft-SVD estimate, the Rust CLI's `--estimator soft`), copied from `metrics.json`. "
+          f"The frustum and overlap rows are the stage-1 and stage-2 heads before registration.", ""]
     hdr = ["metric", f"**{name}**"] + [k for k, _ in others] + ["identity / all-points baseline",
                                                                   "paper (BundleFusion)"]
     L += _table(hdr, [[label, _f(best.get(key), kind)] + [_f(o.get(key), kind) for _, o in others]
@@ -173,16 +242,6 @@ def main(argv=None):
                           + [_f(te["identity"].get(key), kind), _f(PAPER.get(key), kind) if key in PAPER else "–"]
                           for key, label, kind in ROWS])
         L += [""]
-    if args.cli_eval:
-        cols = [(k, j["summary"]) for k, j in _named_json(args.cli_eval)]
-        L += ["## The Rust CLI on the exported graphs", "",
-              "`imlove eval --dataset triplets --model models/" + name + "` (default robust estimator, see the "
-              "repository README), copied from each run's `summary.json`:", ""]
-        rows = [["pairs (failures)"] + [f"{c['pairs']} ({c['failures']})" for _, c in cols]]
-        rows += [[label] + [_f(c[key], kind) for _, c in cols]
-                 for key, label, kind in ROWS if all(key in c for _, c in cols)]
-        rows += [["seconds per pair"] + [f"{c['seconds_per_pair']:.2f}" for _, c in cols]]
-        L += _table(["metric"] + [k for k, _ in cols], rows) + [""]
     L += ["Per-epoch validation history: `history` in the training `metrics.json` (not committed; summary in "
           "`manifest.json` → `training`).", ""]
     if args.notes:

@@ -31,6 +31,14 @@ class Config:
     freeze_backbone_blocks: int = 5   # stem + first 5 MBConv blocks frozen
     use_image: bool = True
     overlap_evidence: bool = False    # overlap head also sees each point's best descriptor match (ours)
+    # A second overlap head for after registration (ours): it also sees each point's distance to
+    # the other cloud's nearest point under the pipeline's estimate. Trained on estimates made by
+    # perturbing the ground truth: small errors about the overlap's centre, and a share of wrong ones.
+    aligned_overlap: bool = False
+    aligned_rot_deg: float = 3.0      # good estimates: rotation angle ~ |N(0, this)| about the overlap centre
+    aligned_trans_m: float = 0.05     # ... and translation ~ N(0, this) per axis
+    aligned_bad_fraction: float = 0.25  # wrong estimates: angle U(5, 40) deg, translation U(-0.5, 0.5) m
+    aligned_weight: float = 1.0       # weight of its cross-entropy in the loss
     # --- inference rules ---------------------------------------------------
     frustum_threshold: float = 0.5
     overlap_threshold: float = 0.5
@@ -102,7 +110,7 @@ PRESETS = {
     # L_T2 is off (beta 0): in a 60-minute run its switching on at 18 minutes was followed by the
     # CLI's validation recall falling from 64.7% (15 min) to 47.1% (60 min).
     "cpu": Config(point_input="ppf", normal_k=10, iterations=1, train_iterations=1, train_sampling="fps",
-                  overlap_evidence=True, detach_pose_weights=True, beta=0.0),
+                  overlap_evidence=True, detach_pose_weights=True, beta=0.0, aligned_overlap=True),
     # sizes of the paper (GPU)
     "paper": Config(name="paper", num_points=6000, channels=256, image_width=640, image_height=480,
                     sa_mlps=[[64, 128], [128, 256], [256, 512]], attn_heads=8,
@@ -111,7 +119,7 @@ PRESETS = {
     "tiny": Config(name="tiny", num_points=256, channels=32, image_width=64, image_height=48,
                    sa_mlps=[[16, 32], [32, 32], [32, 64]], knn=[8, 8, 8], attn_heads=2,
                    min_points_frustum=32, min_points_overlap=16, batch_size=2,
-                   point_input="ppf", normal_k=8, overlap_evidence=True),
+                   point_input="ppf", normal_k=8, overlap_evidence=True, aligned_overlap=True),
 }
 
 

@@ -36,25 +36,7 @@ def main(argv=None):
     t0 = time.time()
     samples = [make_sample(Triplet(f, cfg), cfg, None, train=False) for d in args.data for f in list_triplets(d)]
 
-    class _Net:  # train.evaluate expects an object with .cfg / .eval() / .train()
-        def __init__(self):
-            self.cfg = cfg
-
-        def eval(self):
-            return self
-
-        def train(self):
-            return self
-
-    import imlove.infer as infer_mod
-    orig = infer_mod.register
-
-    def reg(net, *a, **k):
-        return orig(net, *a, runner=runner, **k)
-
-    train.register = reg
-    m = train.evaluate(_Net(), samples)
-    train.register = orig
+    m = train.evaluate(None, samples, runner=runner)
     out = {"source": args.model or args.checkpoint, "backend": "onnxruntime" if args.model else "torch",
            "data": args.data, "n": len(samples), "metrics": m, "identity": train.identity_metrics(samples),
            "seconds": time.time() - t0}

@@ -19,6 +19,7 @@ import torch.nn as nn
 from .config import Config
 from .data import load_image, normalise_image
 from .indices import cloud_inputs, index_names, sample_input
+from .geometry import nearest_distances
 from .infer import register
 from .model import IMAGENET_MEAN, IMAGENET_STD, ImLoveNet
 from .ply import read_ply
@@ -63,6 +64,15 @@ class _Overlap(nn.Module):
         return self.m(fused_p, fused_q)
 
 
+class _AlignedOverlap(nn.Module):
+    def __init__(self, net):
+        super().__init__()
+        self.m = net.overlap
+
+    def forward(self, fused_p, fused_q, near_p, near_q):
+        return self.m.aligned_logits(fused_p, fused_q, near_p, near_q)
+
+
 def graph_specs(cfg: Config):
     """name -> (file, inputs [(name, dtype, shape)], outputs [(name, dtype, shape)])."""
     C, H, W = cfg.channels, cfg.image_height, cfg.image_width
@@ -88,6 +98,12 @@ def graph_specs(cfg: Config):
     specs["overlap"] = ("overlap.onnx", [("fused_p", "float32", [1, "Np", C]), ("fused_q", "float32", [1, "Nq", C])],
                         [("overlap_logits_p", "float32", [1, "Np", 2]), ("overlap_logits_q", "float32", [1, "Nq", 2]),
                          ("desc_p", "float32", [1, "Np", C]), ("desc_q", "float32", [1, "Nq", C])])
+    if cfg.aligned_overlap:
+        specs["aligned_overlap"] = ("aligned_overlap.onnx",
+                                    [("fused_p", "float32", [1, "Np", C]), ("fused_q", "float32", [1, "Nq", C]),
+                                     ("near_p", "float32", [1, "Np", 1]), ("near_q", "float32", [1, "Nq", 1])],
+                                    [("aligned_logits_p", "float32", [1, "Np", 2]),
+                                     ("aligned_logits_q", "float32", [1, "Nq", 2])])
     return specs
 
 
@@ -106,7 +122,13 @@ def example_inputs(cfg: Config, n=None, seed=0):
                    "f3d_mimic": rng.normal(size=(1, C, h, w)).astype(np.float32)},
         "overlap": {"fused_p": rng.normal(size=(1, n // 3, C)).astype(np.float32),
                     "fused_q": rng.normal(size=(1, n // 4, C)).astype(np.float32)},
+        "aligned_overlap": {"fused_p": rng.normal(size=(1, n // 3, C)).astype(np.float32),
+                            "fused_q": rng.normal(size=(1, n // 4, C)).astype(np.float32),
+                            "near_p": np.abs(rng.normal(scale=0.2, size=(1, n // 3, 1))).astype(np.float32),
+                            "near_q": np.abs(rng.normal(scale=0.2, size=(1, n // 4, 1))).astype(np.float32)},
     }
+    if not cfg.aligned_overlap:
+        del ex["aligned_overlap"]
     if not cfg.use_image:
         del ex["image_encoder"]
         ex["fusion"] = {"point_features": ex["fusion"]["point_features"]}
@@ -115,6 +137,8 @@ def example_inputs(cfg: Config, n=None, seed=0):
 
 def wrappers(net):
     w = {"point_encoder": _Points(net), "fusion": _Fusion(net), "overlap": _Overlap(net)}
+    if net.cfg.aligned_overlap:
+        w["aligned_overlap"] = _AlignedOverlap(net)
     if net.cfg.use_image:
         w["image_encoder"] = _Image(net)
     return w
@@ -238,6 +262,11 @@ def build_manifest(cfg: Config, specs, out_dir, model_name, training=None):
             "directions": "both P->Q (src P, tgt Q) and Q->P (src Q, tgt P); the one with the lower residual "
                           "wins (ties -> P->Q); for Q->P the result is inv(T)",
             "output": "T (4x4) with T . P ~ Q",
+            "aligned_overlap": None if not cfg.aligned_overlap else (
+                "after the pipeline's final estimate T (T . P ~ Q): near_p_i = min_j |T p_i - q_j| and "
+                "near_q_j = min_i |q_j - T p_i| over the network points of both clouds (float64, then float32); "
+                "aligned_overlap.onnx(fused P, fused Q of all network points (fusion outputs), near_p, near_q) -> "
+                "p_overlap per point; predicted overlap: p > stage2.threshold"),
         },
         "config": cfg.to_dict(),
         "training": training,
@@ -321,6 +350,14 @@ def write_fixture(net, triplet_dir, out_dir):
     o = torch_outputs(net, "overlap", {"fused_p": fp, "fused_q": fq})
     for k, v in o.items():
         save(f"overlap.{k}", v)
+    if cfg.aligned_overlap:
+        near_p, near_q = nearest_distances(P, Q, r["T"])
+        feeds = {"fused_p": fused["P"]["fused"], "fused_q": fused["Q"]["fused"],
+                 "near_p": near_p[None, :, None], "near_q": near_q[None, :, None]}
+        save("aligned_overlap.near_p", feeds["near_p"])
+        save("aligned_overlap.near_q", feeds["near_q"])
+        for k, v in torch_outputs(net, "aligned_overlap", feeds).items():
+            save(f"aligned_overlap.{k}", v)
     summary = {"direction": r["direction"], "directions": {}}
     for dname, d in r["directions"].items():
         its = []
@@ -345,7 +382,9 @@ def write_fixture(net, triplet_dir, out_dir):
                       "names": "'<graph>.<output>' = PyTorch output of that graph for the saved inputs; "
                                "'infer.<direction>.it<k>.*' = full inference, iteration k (1-based)",
                       "overlap_inputs": "overlap.fused_p/q = fusion.fused_P/Q at infer.p_to_q.it1.stage1_src / "
-                                        "infer.p_to_q.stage1_tgt"}}
+                                        "infer.p_to_q.stage1_tgt",
+                      "aligned_overlap_inputs": "fusion.fused_P/Q (all points) and aligned_overlap.near_p/q, "
+                                                "the distances under infer.T"}}
     with open(os.path.join(out_dir, "fixture.json"), "w") as f:
         json.dump(meta, f, indent=2)
     return meta
@@ -357,6 +396,8 @@ def main(argv=None):
     ap.add_argument("--out", help="model folder, e.g. models/imlove-kitchen")
     ap.add_argument("--name", help="model name (default: basename of --out)")
     ap.add_argument("--metrics", help="training metrics.json to embed as the training summary")
+    ap.add_argument("--head-metrics", help="metrics.json of the after-registration overlap head's training "
+                                           "(train --train-only aligned_overlap), embedded beside it")
     ap.add_argument("--parity-fixture", help="triplet folder to build a parity fixture from")
     ap.add_argument("--fixture-out", help="where to write the parity fixture")
     ap.add_argument("--threads", type=int, default=1)
@@ -372,7 +413,16 @@ def main(argv=None):
             training = {k: m.get(k) for k in ("command", "train_data", "val_data", "train_triplets", "val_triplets",
                                               "machine", "elapsed_s", "epochs", "steps", "finished_utc",
                                               "identity", "best", "last")}
-            training["checkpoint_epoch"] = ck.get("state", {}).get("epoch")
+            st = ck.get("state", {})
+            # a head trained on top of a checkpoint (train --init) carries that checkpoint's epoch
+            training["checkpoint_epoch"] = st["init"]["epoch"] if st.get("init") else st.get("epoch")
+        if args.head_metrics:
+            with open(args.head_metrics) as f:
+                m = json.load(f)
+            training = training or {}
+            training["aligned_overlap_head"] = {k: m.get(k) for k in ("command", "train_data", "val_data", "machine",
+                                                                      "elapsed_s", "epochs", "steps", "finished_utc",
+                                                                      "last")}
         diffs = check_onnx(net, args.out)
         man = build_manifest(net.cfg, specs, args.out, args.name or os.path.basename(args.out.rstrip("/")), training)
         man["export_check"] = {"max_abs_diff_onnxruntime_vs_torch": diffs}

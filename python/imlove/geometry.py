@@ -111,3 +111,31 @@ def random_rotation(rng, max_deg):
     axis /= np.linalg.norm(axis) + 1e-12
     ang = np.radians(rng.uniform(0, max_deg))
     return Rotation.from_rotvec(axis * ang).as_matrix()
+
+
+def nearest_distances(src, tgt, T):
+    """Distances under the estimate T (T·src ≈ tgt): for each source point, from T·src_i to its
+    nearest target point, and for each target point, to its nearest moved source point (the
+    after-registration overlap head's geometric input; Rust's `pipeline::aligned` twin)."""
+    moved = transform_np(T, np.asarray(src, np.float64))
+    d = np.sqrt(((moved[:, None, :] - np.asarray(tgt, np.float64)[None, :, :]) ** 2).sum(-1))
+    return d.min(1).astype(np.float32), d.min(0).astype(np.float32)
+
+
+def simulated_estimate(rng, T_gt, src, overlap_mask, cfg):
+    """An estimate as the pipeline might make it, for training the after-registration overlap head:
+    with probability 1 - cfg.aligned_bad_fraction a small error (angle |N(0, aligned_rot_deg)| about
+    the centre of the source's overlap points, translation N(0, aligned_trans_m) per axis), else a
+    wrong one (angle U(5, 40) deg, translation U(-0.5, 0.5) m)."""
+    moved = transform_np(T_gt, np.asarray(src, np.float64))
+    m = np.asarray(overlap_mask, bool)
+    centre = moved[m].mean(0) if m.sum() >= 3 else moved.mean(0)
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis) + 1e-12
+    if rng.uniform() < cfg.aligned_bad_fraction:
+        ang, t = rng.uniform(5.0, 40.0), rng.uniform(-0.5, 0.5, size=3)
+    else:
+        ang, t = abs(rng.normal(0.0, cfg.aligned_rot_deg)), rng.normal(0.0, cfg.aligned_trans_m, size=3)
+    R = Rotation.from_rotvec(axis * np.radians(ang)).as_matrix()
+    noise = make_T(R, centre - R @ centre + t)
+    return noise @ np.asarray(T_gt, np.float64)

@@ -25,7 +25,7 @@ import numpy as np
 import torch
 
 from .config import Config
-from .geometry import inv_T, kabsch_np, make_T, prob1_np, select, transform_np
+from .geometry import inv_T, kabsch_np, make_T, nearest_distances, prob1_np, select, transform_np
 from .indices import encoder_input_names, moved_inputs
 
 
@@ -62,6 +62,11 @@ class TorchRunner:
         lp, lq, dp, dq = self.net.overlap(_t(fp), _t(fq))
         return lp[0].numpy(), lq[0].numpy(), dp[0].numpy(), dq[0].numpy()
 
+    @torch.no_grad()
+    def aligned(self, fp, fq, near_p, near_q):
+        lp, lq = self.net.overlap.aligned_logits(_t(fp), _t(fq), _t(near_p)[None, :, None], _t(near_q)[None, :, None])
+        return lp[0].numpy(), lq[0].numpy()
+
 
 def soft_targets(desc_s, desc_t, tgt_pts, temperature):
     sim = desc_s.astype(np.float64) @ desc_t.astype(np.float64).T / temperature
@@ -69,6 +74,15 @@ def soft_targets(desc_s, desc_t, tgt_pts, temperature):
     a = np.exp(sim)
     a /= a.sum(axis=1, keepdims=True)
     return a @ np.asarray(tgt_pts, np.float64)
+
+
+def aligned_overlap(run, fused_p, fused_q, P, Q, T):
+    """After registration (T·P ≈ Q, e.g. the pipeline's final estimate): per-point overlap
+    probabilities of all points of P and Q from the after-registration head, given each point's
+    distance to the other cloud under T (`nearest_distances`)."""
+    near_p, near_q = nearest_distances(P, Q, T)
+    lp, lq = run.aligned(fused_p, fused_q, near_p, near_q)
+    return prob1_np(lp), prob1_np(lq)
 
 
 def register(net, P: np.ndarray, Q: np.ndarray, idx_P: Dict[str, np.ndarray], idx_Q: Dict[str, np.ndarray],
@@ -126,6 +140,8 @@ def register(net, P: np.ndarray, Q: np.ndarray, idx_P: Dict[str, np.ndarray], id
         out["direction"], out["T"] = "q_to_p", inv_T(qp["T"])
     out["frustum_prob_p"] = prob1_np(enc["p"][1])
     out["frustum_prob_q"] = prob1_np(enc["q"][1])
+    if details:
+        out["fused_p"], out["fused_q"] = enc["p"][0], enc["q"][0]
     return out
 
 
@@ -165,4 +181,10 @@ class OnnxRunner:
     def overlap(self, fp, fq):
         out = self.s["overlap"].run(["overlap_logits_p", "overlap_logits_q", "desc_p", "desc_q"],
                                     {"fused_p": np.ascontiguousarray(fp), "fused_q": np.ascontiguousarray(fq)})
+        return tuple(o[0] for o in out)
+
+    def aligned(self, fp, fq, near_p, near_q):
+        out = self.s["aligned_overlap"].run(["aligned_logits_p", "aligned_logits_q"], {
+            "fused_p": np.ascontiguousarray(fp), "fused_q": np.ascontiguousarray(fq),
+            "near_p": np.asarray(near_p, np.float32)[None, :, None], "near_q": np.asarray(near_q, np.float32)[None, :, None]})
         return tuple(o[0] for o in out)

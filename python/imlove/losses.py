@@ -1,4 +1,5 @@
-"""Training forward pass and loss: L = L_F + alpha L_C + beta L_T2 (+ gamma L_corr, ours)."""
+"""Training forward pass and loss: L = L_F + alpha L_C + beta L_T2 (+ gamma L_corr and the
+after-registration overlap head's cross-entropy L_A, ours)."""
 from __future__ import annotations
 
 from typing import Dict, List
@@ -7,7 +8,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from .geometry import inv_T, kabsch_torch, select
+from .geometry import inv_T, kabsch_torch, nearest_distances, select, simulated_estimate
 from .indices import encoder_input_names, moved_inputs
 
 
@@ -27,6 +28,42 @@ def _cap(idx, m, rng):
     if m and len(idx) > m:
         return np.sort(rng.choice(idx, m, replace=False))
     return idx
+
+
+def aligned_loss(net, samples: List[Dict], fusedP, fusedQ, rng) -> torch.Tensor:
+    """L_A: cross-entropy of the after-registration overlap head on every point of P and Q, with
+    distances under an estimate simulated from the ground truth (`simulated_estimate`)."""
+    near_p, near_q = [], []
+    for s in samples:
+        T_est = simulated_estimate(rng, s["T"], s["P"], s["P_overlap"], net.cfg)
+        dp, dq = nearest_distances(s["P"], s["Q"], T_est)
+        near_p.append(dp)
+        near_q.append(dq)
+    lp, lq = net.overlap.aligned_logits(fusedP, fusedQ, torch.from_numpy(np.stack(near_p))[..., None],
+                                        torch.from_numpy(np.stack(near_q))[..., None])
+    yp = torch.from_numpy(np.stack([s["P_overlap"] for s in samples]))
+    yq = torch.from_numpy(np.stack([s["Q_overlap"] for s in samples]))
+    return F.cross_entropy(lp.reshape(-1, 2), yp.reshape(-1)) + F.cross_entropy(lq.reshape(-1, 2), yq.reshape(-1))
+
+
+def aligned_only_loss(net, samples: List[Dict], rng=None) -> Dict[str, torch.Tensor]:
+    """The loss of `train --train-only aligned_overlap`: L_A alone, everything before the head
+    frozen (run without gradients)."""
+    rng = rng if rng is not None else np.random.default_rng()
+    names = encoder_input_names(net.cfg)
+    B = len(samples)
+    with torch.no_grad():
+        P = torch.from_numpy(np.stack([s["P"] for s in samples]))
+        Q = torch.from_numpy(np.stack([s["Q"] for s in samples]))
+        idx = _cat_idx([_stack_idx(samples, "idx_P", names), _stack_idx(samples, "idx_Q", names)])
+        feats = net.point_encoder(torch.cat([P, Q], 0), *idx)
+        if net.cfg.use_image:
+            f2d, f3d = net.image_encoder(torch.from_numpy(np.stack([s["image"] for s in samples])))
+            fused, _ = net.fusion(feats, torch.cat([f2d, f2d]), torch.cat([f3d, f3d]))
+        else:
+            fused, _ = net.fusion(feats)
+    L_A = aligned_loss(net, samples, fused[:B], fused[B:], rng)
+    return {"loss": L_A, "L_A": float(L_A.detach())}
 
 
 def forward_loss(net, samples: List[Dict], rng=None, beta_scale: float = 1.0) -> Dict[str, torch.Tensor]:
@@ -159,6 +196,11 @@ def forward_loss(net, samples: List[Dict], rng=None, beta_scale: float = 1.0) ->
         for k, v in zip(("ce_frustum_src", "ce_overlap", "pose", "corr"), parts):
             stats.setdefault(k, []).append(float(v))
     loss = L_F + torch.stack(per_sample).mean()
-    out = {"loss": loss, "L_F": float(L_F.detach())}
+    out = {"L_F": float(L_F.detach())}
+    if cfg.aligned_overlap:
+        L_A = aligned_loss(net, samples, fusedP, fusedQ, rng)
+        loss = loss + cfg.aligned_weight * L_A
+        out["L_A"] = float(L_A.detach())
+    out["loss"] = loss
     out.update({k: float(np.mean(v)) for k, v in stats.items()})
     return out

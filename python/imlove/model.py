@@ -298,12 +298,22 @@ class Fusion(nn.Module):
         return fused, self.frustum(fused)
 
 
+def distance_evidence(near):
+    """[B,N,1] distances (m) to the other cloud under an estimate -> [B,N,3]: two Gaussian
+    closeness scores (5 cm and 15 cm) and the distance clipped at 1 m."""
+    return torch.cat([torch.exp(-(near / 0.05) ** 2), torch.exp(-(near / 0.15) ** 2), near.clamp(0.0, 1.0)], dim=-1)
+
+
 class OverlapModule(nn.Module):
     """Cross fusion of the stage-1 points of P and Q, overlap heads and descriptors.
 
     With cfg.overlap_evidence the overlap head also sees, for each point, how well its descriptor
     is matched in the other cloud: the best cosine similarity and a soft maximum over all of them
-    (a point in the overlap has a counterpart there)."""
+    (a point in the overlap has a counterpart there).
+
+    With cfg.aligned_overlap a second head (`aligned_logits`) classifies the overlap after
+    registration: the same inputs plus each point's distance to the other cloud under the
+    pipeline's estimate (`distance_evidence`)."""
 
     def __init__(self, cfg: Config):
         super().__init__()
@@ -311,8 +321,10 @@ class OverlapModule(nn.Module):
         self.evidence = cfg.overlap_evidence
         self.temperature = cfg.temperature
         self.cross = FusionBlock(c, cfg.attn_heads)
-        self.overlap = head(c + (2 if self.evidence else 0), 2)
+        c_head = c + (2 if self.evidence else 0)
+        self.overlap = head(c_head, 2)
         self.desc = nn.Sequential(nn.Linear(c, c), nn.ReLU(), nn.Linear(c, c))
+        self.aligned_head = head(c_head + 3, 2) if cfg.aligned_overlap else None
 
     def _evidence(self, sim):
         """[B,Ns,Nt] similarities -> [B,Ns,2]: max_j s_ij and T * logsumexp_j(s_ij / T)."""
@@ -320,16 +332,27 @@ class OverlapModule(nn.Module):
         soft = self.temperature * torch.logsumexp(sim / self.temperature, dim=2, keepdim=True)
         return torch.cat([best, soft - best], dim=-1)
 
-    def forward(self, fused_p, fused_q):
+    def _head_inputs(self, fused_p, fused_q):
+        """The overlap heads' inputs of both clouds, and the descriptors."""
         p2 = self.cross(fused_p, fused_q)
         q2 = self.cross(fused_q, fused_p)
         dp = F.normalize(self.desc(p2), dim=-1, eps=1e-6)
         dq = F.normalize(self.desc(q2), dim=-1, eps=1e-6)
         if not self.evidence:
-            return self.overlap(p2), self.overlap(q2), dp, dq
+            return p2, q2, dp, dq
         sim = torch.matmul(dp, dq.transpose(1, 2))
         ep, eq = self._evidence(sim), self._evidence(sim.transpose(1, 2))
-        return self.overlap(torch.cat([p2, ep], -1)), self.overlap(torch.cat([q2, eq], -1)), dp, dq
+        return torch.cat([p2, ep], -1), torch.cat([q2, eq], -1), dp, dq
+
+    def forward(self, fused_p, fused_q):
+        hp, hq, dp, dq = self._head_inputs(fused_p, fused_q)
+        return self.overlap(hp), self.overlap(hq), dp, dq
+
+    def aligned_logits(self, fused_p, fused_q, near_p, near_q):
+        """Overlap logits after registration; near_* [B,N,1]: distances to the other cloud."""
+        hp, hq, _, _ = self._head_inputs(fused_p, fused_q)
+        return (self.aligned_head(torch.cat([hp, distance_evidence(near_p)], -1)),
+                self.aligned_head(torch.cat([hq, distance_evidence(near_q)], -1)))
 
 
 class ImLoveNet(nn.Module):

@@ -18,8 +18,9 @@ import torch
 from .config import load_config
 from .data import Triplet, list_triplets, make_sample
 from .geometry import registration_metrics
-from .infer import register
-from .losses import forward_loss
+from .geometry import simulated_estimate
+from .infer import TorchRunner, aligned_overlap, register
+from .losses import aligned_only_loss, forward_loss
 from .model import ImLoveNet
 
 
@@ -29,33 +30,48 @@ def _pr(pred, gt):
     return tp, float(pred.sum()), float(gt.sum())
 
 
-def evaluate(net, val_samples):
-    net.eval()
+def evaluate(net, val_samples, runner=None):
+    """Validation metrics of the inference path (imlove.infer.register); with an after-registration
+    overlap head, also its precision and recall at estimates simulated from the ground truth (a fixed
+    seed, so every epoch sees the same ones)."""
+    if net is not None:
+        net.eval()
+    run = runner or TorchRunner(net)
+    cfg = run.cfg
+    al = np.zeros(3)
+    sim_rng = np.random.default_rng(12345)
     Ts, Gs = [], []
     fr = np.zeros(3)
     ov = np.zeros(3)
     dirs = {"p_to_q": 0, "q_to_p": 0}
     for s in val_samples:
-        r = register(net, s["P"], s["Q"], s["idx_P"], s["idx_Q"], s["image"][None] if net.cfg.use_image else None,
-                     details=True)
+        r = register(net, s["P"], s["Q"], s["idx_P"], s["idx_Q"], s["image"][None] if cfg.use_image else None,
+                     runner=run, details=True)
+        if cfg.aligned_overlap:
+            T_est = simulated_estimate(sim_rng, s["T"], s["P"], s["P_overlap"], cfg)
+            pp, pq = aligned_overlap(run, r["fused_p"], r["fused_q"], s["P"], s["Q"], T_est)
+            al += _pr(pp > cfg.overlap_threshold, s["P_overlap"])
+            al += _pr(pq > cfg.overlap_threshold, s["Q_overlap"])
         Ts.append(r["T"])
         Gs.append(s["T"])
         dirs[r["direction"]] += 1
-        fr += _pr(r["frustum_prob_p"] > net.cfg.frustum_threshold, s["P_frustum"])
-        fr += _pr(r["frustum_prob_q"] > net.cfg.frustum_threshold, s["Q_frustum"])
+        fr += _pr(r["frustum_prob_p"] > cfg.frustum_threshold, s["P_frustum"])
+        fr += _pr(r["frustum_prob_q"] > cfg.frustum_threshold, s["Q_frustum"])
         it0 = r["directions"]["p_to_q"]["iterations"][0]
         for key, lab, stage1 in (("overlap_prob_src", s["P_overlap"], it0["stage1_src"]),
                                  ("overlap_prob_tgt", s["Q_overlap"], it0["stage1_tgt"])):
             pred = np.zeros(len(lab), bool)
-            pred[stage1[it0[key] > net.cfg.overlap_threshold]] = True
+            pred[stage1[it0[key] > cfg.overlap_threshold]] = True
             ov += _pr(pred, lab)
     m = registration_metrics(Ts, Gs)
     m["frustum_precision"] = fr[0] / max(fr[1], 1)
     m["frustum_recall"] = fr[0] / max(fr[2], 1)
     m["overlap_precision"] = ov[0] / max(ov[1], 1)
     m["overlap_recall"] = ov[0] / max(ov[2], 1)
+    if cfg.aligned_overlap:
+        m["aligned_overlap_precision"] = al[0] / max(al[1], 1)
+        m["aligned_overlap_recall"] = al[0] / max(al[2], 1)
     m["chosen_directions"] = dirs
-    net.train()
     return m
 
 
@@ -79,7 +95,9 @@ def identity_metrics(val_samples):
 def fmt(m):
     return (f"RRE {m['mie_rot_deg']:.2f}deg RTE {m['mie_trans_m']:.3f}m recall {m['registration_recall']:.3f} "
             f"frP {m['frustum_precision']:.3f} frR {m['frustum_recall']:.3f} "
-            f"ovP {m['overlap_precision']:.3f} ovR {m['overlap_recall']:.3f}")
+            f"ovP {m['overlap_precision']:.3f} ovR {m['overlap_recall']:.3f}"
+            + (f" aligned ovP {m['aligned_overlap_precision']:.3f} ovR {m['aligned_overlap_recall']:.3f}"
+               if "aligned_overlap_precision" in m else ""))
 
 
 def load_sets(dirs, cfg, limit=None):
@@ -117,6 +135,9 @@ def main(argv=None):
     ap.add_argument("--limit", type=int, default=None, help="use only the first K triplets per set")
     ap.add_argument("--keep-every", type=int, default=0,
                     help="also keep the weights of every K-th epoch as epN.pt (for scripts/select_checkpoint.sh)")
+    ap.add_argument("--train-only", choices=["aligned_overlap"], default=None,
+                    help="train only this part (with --init): aligned_overlap = the after-registration overlap "
+                         "head on its loss L_A, everything else frozen")
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)
 
@@ -140,6 +161,17 @@ def main(argv=None):
           flush=True)
 
     net = ImLoveNet(cfg)
+    if args.train_only:
+        if not (cfg.aligned_overlap and args.init):
+            ap.error("--train-only aligned_overlap needs a config with aligned_overlap and --init")
+        for n, p in net.named_parameters():
+            p.requires_grad = n.startswith("overlap.aligned_head.")
+
+    def train_mode():
+        net.train()
+        if args.train_only:   # frozen parts keep their batch-norm statistics; the head has none
+            net.eval()
+
     opt = torch.optim.AdamW(net.param_groups(cfg), weight_decay=cfg.weight_decay)
     base_lrs = [g["lr"] for g in opt.param_groups]
     state = {"epoch": 0, "step": 0, "elapsed_s": 0.0, "history": [], "best": None}
@@ -158,6 +190,7 @@ def main(argv=None):
         take = {k: v for k, v in ck["model"].items() if k in own and own[k].shape == v.shape}
         net.load_state_dict(take, strict=False)
         rng = np.random.default_rng(cfg.seed + 1)   # not the first stage's sample order again
+        state["init"] = {"path": args.init, "epoch": ck.get("state", {}).get("epoch")}
         fresh = sorted(set(own) - set(take))
         print(f"initialised {len(take)} of {len(own)} tensors from {args.init}"
               + (f"; fresh: {', '.join(fresh)}" if fresh else ""), flush=True)
@@ -189,7 +222,7 @@ def main(argv=None):
         with open(os.path.join(args.out, "metrics.json"), "w") as f:
             json.dump(metrics, f, indent=2)
 
-    net.train()
+    train_mode()
     done = False
     while state["epoch"] < cfg.epochs and not done:
         order = rng.permutation(len(train_set))
@@ -213,7 +246,7 @@ def main(argv=None):
             else:
                 prog = state["epoch"] / max(cfg.epochs, 1)
             beta_scale = float(np.clip((prog - cfg.pose_warmup) / 0.1, 0.0, 1.0)) if cfg.pose_warmup > 0 else 1.0
-            out = forward_loss(net, batch, rng, beta_scale)
+            out = aligned_only_loss(net, batch, rng) if args.train_only else forward_loss(net, batch, rng, beta_scale)
             out["beta_scale"] = beta_scale
             loss = out["loss"]
             opt.zero_grad()
@@ -242,6 +275,7 @@ def main(argv=None):
         val = None
         if state["epoch"] % args.val_every == 0 or done:
             val = evaluate(net, val_samples)
+            train_mode()
             print(f"epoch {state['epoch']} val: {fmt(val)}  ({state['elapsed_s'] / 60:.1f} min)", flush=True)
         state["history"].append({"epoch": state["epoch"], "step": state["step"], "elapsed_s": state["elapsed_s"],
                                  "train": train_summary, "val": val})

@@ -30,8 +30,8 @@ def test_onnx_matches_torch(tmp_path, use_image):
     net = _net(use_image)
     specs = export_graphs(net, str(tmp_path))
     names = set(specs)
-    assert names == ({"image_encoder", "point_encoder", "fusion", "overlap"} if use_image
-                     else {"point_encoder", "fusion", "overlap"})
+    assert names == ({"image_encoder", "point_encoder", "fusion", "overlap", "aligned_overlap"} if use_image
+                     else {"point_encoder", "fusion", "overlap", "aligned_overlap"})
     diffs = check_onnx(net, str(tmp_path), n_values=(None, 300))  # two different point counts (dynamic dims)
     assert len(diffs) == sum(len(s[2]) for s in specs.values())
     for k, d in diffs.items():

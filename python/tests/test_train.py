@@ -80,9 +80,42 @@ def test_train_cli_resume_and_export(triplets, tmp_path):
     export.main(["--checkpoint", os.path.join(run, "last.pt"), "--out", out, "--metrics",
                  os.path.join(run, "metrics.json"), "--parity-fixture", first, "--fixture-out", str(tmp_path / "fx")])
     man = json.load(open(os.path.join(out, "manifest.json")))
-    assert set(man["graphs"]) == {"image_encoder", "point_encoder", "fusion", "overlap"}
+    assert set(man["graphs"]) == {"image_encoder", "point_encoder", "fusion", "overlap", "aligned_overlap"}
     assert os.path.exists(tmp_path / "fx" / "fixture.json")
     shutil.rmtree(run)
+
+
+def test_after_registration_head_learns_alone(triplets, tmp_path):
+    """train --train-only aligned_overlap changes the head's weights and nothing else, and its loss
+    L_A falls on a fixed batch with fixed simulated estimates."""
+    from imlove import train
+    from imlove.data import Triplet, list_triplets, make_sample
+    from imlove.losses import aligned_only_loss
+    from imlove.model import ImLoveNet
+
+    base, head = str(tmp_path / "base"), str(tmp_path / "head")
+    common = ["--config", "tiny", "--data", triplets, "--val", triplets, "--limit", "4", "--quiet"]
+    train.main(common + ["--out", base, "--max-steps", "1"])
+    train.main(common + ["--out", head, "--max-steps", "3", "--init", os.path.join(base, "last.pt"),
+                         "--train-only", "aligned_overlap"])
+    a = torch.load(os.path.join(base, "last.pt"), weights_only=False)["model"]
+    b = torch.load(os.path.join(head, "last.pt"), weights_only=False)["model"]
+    changed = {k for k in a if not torch.equal(a[k], b[k])}
+    assert changed and all(k.startswith("overlap.aligned_head.") for k in changed), changed
+
+    torch.manual_seed(0)
+    cfg = PRESETS["tiny"]
+    batch = [make_sample(Triplet(f, cfg), cfg, np.random.default_rng(0), train=True) for f in list_triplets(triplets)[:2]]
+    net = ImLoveNet(cfg).eval()
+    opt = torch.optim.Adam(net.overlap.aligned_head.parameters(), lr=1e-2)
+    losses = []
+    for _ in range(60):
+        out = aligned_only_loss(net, batch, np.random.default_rng(1))
+        opt.zero_grad()
+        out["loss"].backward()
+        opt.step()
+        losses.append(float(out["loss"].detach()))
+    assert np.mean(losses[-4:]) < 0.8 * np.mean(losses[:4]), losses
 
 
 def list_first(root):

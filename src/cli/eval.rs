@@ -11,9 +11,9 @@ use super::make_triplets::{parse_range, resolve_intrinsics};
 use super::register::{register_pair, Estimator, ModelArgs, PipelineArgs, Refine};
 use super::Log;
 use crate::data::triplets::Protocol;
-use crate::eval::datasets::{reduce_overlap, Dataset, DatasetKind, ImagePosition, Split};
-use crate::eval::metrics::{pair_errors, Recall};
-use crate::eval::records::{done_names, read_records, summarise_by_overlap, summarise_records, table, PairRecord, RecordFile};
+use crate::eval::datasets::{reduce_overlap, sample_overlap_labels, Dataset, DatasetKind, ImagePosition, Split};
+use crate::eval::metrics::{pair_errors, MaskCounts, Recall};
+use crate::eval::records::{done_names, overlap_mask_totals, read_records, summarise_by_overlap, summarise_records, table, PairRecord, RecordFile};
 use crate::geometry::se3::RigidExt;
 use crate::geometry::Rigid;
 
@@ -160,6 +160,7 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
             overlap: None,
             estimated_overlap: None,
             confidence: None,
+            overlap_masks: None,
         };
         let mut extra_seconds = None;
         let outcome = (|| -> anyhow::Result<(Rigid, Rigid, Option<(f64, f64)>)> {
@@ -171,7 +172,13 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
             let est = match graphs.as_mut() {
                 Some(g) => {
                     let r = register_pair(g, &pair.p, &pair.q, Some(&pair.image), &a.pipeline)?;
-                    let ov = r.registration.estimated_overlap.0;
+                    let ov = r.estimated_overlap().0;
+                    let (lp, lq) = sample_overlap_labels(&pair, &r.p_points, &r.q_points);
+                    let (pp, pq) = r.overlap_probs();
+                    let threshold = g.manifest.inference.stage2.threshold;
+                    let mut counts = MaskCounts::of(pp, threshold, &lp);
+                    counts.add(&MaskCounts::of(pq, threshold, &lq));
+                    rec.overlap_masks = Some(counts);
                     (r.transform, Some((ov, r.confidence)))
                 }
                 None => match &estimates {
@@ -214,7 +221,17 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     for ((lo, hi), s) in &bins {
         rows.push((format!("  overlap {:.0}-{:.0}%", lo * 100.0, hi.min(1.0) * 100.0), s.clone()));
     }
-    let text = table(&rows);
+    let mut text = table(&rows);
+    let masks = overlap_mask_totals(&records);
+    if let Some(m) = &masks {
+        let (precision, recall, rate) = m.rates();
+        text += &format!(
+            "predicted overlap of the network points: precision {:.1}%, recall {:.1}% (label rate {:.1}%)\n",
+            precision * 100.0,
+            recall * 100.0,
+            rate * 100.0
+        );
+    }
     match &a.output {
         Some(dir) => {
             print!("{text}");
@@ -224,6 +241,10 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
                 "root": root.display().to_string(),
                 "recall_thresholds": recall,
                 "summary": summary,
+                "overlap_masks": masks.map(|m| {
+                    let (precision, recall, label_rate) = m.rates();
+                    json!({"counts": m, "precision": precision, "recall": recall, "label_rate": label_rate})
+                }),
                 "by_overlap": bins.iter().map(|((lo, hi), s)| json!({"overlap": [lo, hi], "summary": s})).collect::<Vec<_>>(),
             });
             crate::io::write_atomic(&dir.join("summary.json"), serde_json::to_string_pretty(&j)?.as_bytes())?;

@@ -16,6 +16,7 @@ use crate::io::image::read_rgb;
 use crate::io::matrix::format_rigid_short;
 use crate::io::ply::write_ply_with_scalars;
 use crate::model::Graphs;
+use crate::pipeline::aligned::{aligned_overlap, AlignedOverlap};
 use crate::pipeline::prepare::{image_tensor, resize_image, sample_cloud, Sampled};
 use crate::pipeline::register::{register, Direction, Registration, INLIER_DISTANCE};
 use crate::pipeline::robust::{compatible_ransac_kabsch, inlier_weight, ransac_kabsch, RobustOptions};
@@ -136,6 +137,8 @@ pub struct PairResult {
     pub confidence: f64,
     pub transform: crate::geometry::Rigid,
     pub refined: Option<crate::geometry::icp::IcpResult>,
+    /// The after-registration overlap head's probabilities under `transform` (models with it).
+    pub overlap: Option<AlignedOverlap>,
     pub p_points: Vec<[f32; 3]>,
     pub q_points: Vec<[f32; 3]>,
     pub seconds_total: f64,
@@ -143,6 +146,23 @@ pub struct PairResult {
     /// The robust estimator's RANSAC runs and scoring.
     pub seconds_robust: f64,
     pub seconds_icp: f64,
+    pub seconds_overlap: f64,
+}
+
+impl PairResult {
+    /// Fractions of P's and Q's network points predicted in the overlap: after registration
+    /// where the model has that head, else the last stage-2 selection's.
+    pub fn estimated_overlap(&self) -> (f64, f64) {
+        self.overlap.as_ref().map_or(self.registration.estimated_overlap, |o| o.ratios())
+    }
+
+    /// Per network point of P and of Q: the overlap probabilities shown in outputs.
+    pub fn overlap_probs(&self) -> (&[f64], &[f64]) {
+        match &self.overlap {
+            Some(o) => (&o.prob_p, &o.prob_q),
+            None => (&self.registration.overlap_prob_p, &self.registration.overlap_prob_q),
+        }
+    }
 }
 
 /// Registers one pair from already loaded inputs.
@@ -200,7 +220,12 @@ pub fn register_pair(
         }
     };
     let seconds_icp = t1.elapsed().as_secs_f64();
+    let t2 = Instant::now();
+    let overlap = aligned_overlap(graphs, &registration, &sp.points, &sq.points, &transform)?;
+    let seconds_overlap = t2.elapsed().as_secs_f64();
     Ok(PairResult {
+        overlap,
+        seconds_overlap,
         transform,
         robust_kept,
         confidence,
@@ -245,11 +270,12 @@ pub fn report_json(r: &PairResult) -> serde_json::Value {
         "network_T": reg.transform.to_rows(),
         "direction": reg.chosen,
         "estimator_kept": if r.robust_kept { "robust" } else { "soft" },
-        "estimated_overlap": {"p": reg.estimated_overlap.0, "q": reg.estimated_overlap.1},
+        "estimated_overlap": {"p": r.estimated_overlap().0, "q": r.estimated_overlap().1,
+            "from": if r.overlap.is_some() { "after registration" } else { "stage 2" }},
         "confidence": r.confidence,
         "directions": reg.directions,
         "refine": r.refined.as_ref().map(|x| json!({"method": "icp", "fitness": x.fitness, "rmse": x.rmse})),
-        "timings_s": {"total": r.seconds_total, "prepare": r.seconds_prepare, "network": &reg.timings, "robust": r.seconds_robust, "icp": r.seconds_icp},
+        "timings_s": {"total": r.seconds_total, "prepare": r.seconds_prepare, "network": &reg.timings, "robust": r.seconds_robust, "icp": r.seconds_icp, "overlap_after": r.seconds_overlap},
     })
 }
 
@@ -261,7 +287,8 @@ fn write_outputs(a: &Args, r: &PairResult) -> anyhow::Result<()> {
         pts.extend_from_slice(&r.q_points);
         let mut colors = Vec::with_capacity(pts.len());
         let mut overlap = Vec::with_capacity(pts.len());
-        for (k, pr) in reg.overlap_prob_p.iter().chain(&reg.overlap_prob_q).enumerate() {
+        let (op, oq) = r.overlap_probs();
+        for (k, pr) in op.iter().chain(oq).enumerate() {
             let from_p = k < r.p_points.len();
             let v = (*pr as f32).clamp(0.0, 1.0);
             // P in blue, Q in yellow; predicted overlap points brighten to red.
@@ -276,8 +303,8 @@ fn write_outputs(a: &Args, r: &PairResult) -> anyhow::Result<()> {
     if let Some(dir) = &a.masks {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         for (name, pts, fr, ov) in [
-            ("P_masks.ply", &r.p_points, &reg.frustum_prob_p, &reg.overlap_prob_p),
-            ("Q_masks.ply", &r.q_points, &reg.frustum_prob_q, &reg.overlap_prob_q),
+            ("P_masks.ply", &r.p_points, &reg.frustum_prob_p, r.overlap_probs().0),
+            ("Q_masks.ply", &r.q_points, &reg.frustum_prob_q, r.overlap_probs().1),
         ] {
             let f: Vec<f32> = fr.iter().map(|&x| x as f32).collect();
             let o: Vec<f32> = ov.iter().map(|&x| x as f32).collect();
@@ -299,8 +326,8 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     log.info(format!(
         "direction {:?}, estimated overlap P {:.2} Q {:.2}, confidence {:.2}, {:.0} ms",
         reg.chosen,
-        reg.estimated_overlap.0,
-        reg.estimated_overlap.1,
+        r.estimated_overlap().0,
+        r.estimated_overlap().1,
         r.confidence,
         r.seconds_total * 1e3
     ));

@@ -181,6 +181,15 @@ pub fn overlap_ratio(p: &PointCloud, q: &PointCloud, gt: &Rigid) -> f64 {
     ratio(&overlap_labels(&pv.points, gt, &index, OVERLAP_RADIUS))
 }
 
+/// Overlap labels of points sampled from P and from Q (e.g. the network's points): 1 where the
+/// ground truth brings the point within the overlap radius of the other cloud (on 2.5 cm voxels,
+/// as [`overlap_ratio`]).
+pub fn sample_overlap_labels(pair: &PairData, p_points: &[[f32; 3]], q_points: &[[f32; 3]]) -> (Vec<u8>, Vec<u8>) {
+    let (pv, qv) = (voxel_downsample(&pair.p, OVERLAP_VOXEL), voxel_downsample(&pair.q, OVERLAP_VOXEL));
+    let (pi, qi) = (NeighbourIndex::new(&pv.points), NeighbourIndex::new(&qv.points));
+    (overlap_labels(p_points, &pair.gt, &qi, OVERLAP_RADIUS), overlap_labels(q_points, &pair.gt.inverse(), &pi, OVERLAP_RADIUS))
+}
+
 /// BundleFusion's split over the sequence folders of `root`, sorted by name: 0-3 train,
 /// 4 validation, 5-6 test.
 fn bundlefusion_split(root: &Path, split: Split) -> Result<Vec<PathBuf>> {

@@ -51,6 +51,45 @@ impl Recall {
     }
 }
 
+/// Counts of a predicted per-point mask against labels: true positives, predicted, labelled,
+/// all points. Summed over pairs they give micro-averaged precision and recall.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct MaskCounts {
+    pub true_positive: u64,
+    pub predicted: u64,
+    pub labelled: u64,
+    pub points: u64,
+}
+
+impl MaskCounts {
+    /// Counts of `prob > threshold` against `labels` (1 = positive).
+    pub fn of(prob: &[f64], threshold: f64, labels: &[u8]) -> MaskCounts {
+        assert_eq!(prob.len(), labels.len(), "one label per point");
+        let mut c = MaskCounts { points: prob.len() as u64, ..MaskCounts::default() };
+        for (&p, &l) in prob.iter().zip(labels) {
+            let (pred, lab) = (p > threshold, l > 0);
+            c.predicted += pred as u64;
+            c.labelled += lab as u64;
+            c.true_positive += (pred && lab) as u64;
+        }
+        c
+    }
+
+    pub fn add(&mut self, o: &MaskCounts) {
+        self.true_positive += o.true_positive;
+        self.predicted += o.predicted;
+        self.labelled += o.labelled;
+        self.points += o.points;
+    }
+
+    /// Precision (0 when nothing is predicted), recall, and the label rate (the precision of
+    /// predicting every point).
+    pub fn rates(&self) -> (f64, f64, f64) {
+        let div = |a: u64, b: u64| if b == 0 { 0.0 } else { a as f64 / b as f64 };
+        (div(self.true_positive, self.predicted), div(self.true_positive, self.labelled), div(self.labelled, self.points))
+    }
+}
+
 /// The metrics over a set of pairs. `failures` are pairs without an estimate (errors); they count
 /// as unregistered in the recall and are left out of the error statistics.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -115,6 +154,18 @@ pub fn summarise(errors: &[PairErrors], failures: usize, seconds: &[f64], recall
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn mask_counts_by_hand() {
+        let mut c = MaskCounts::of(&[0.9, 0.6, 0.2, 0.7, 0.5], 0.5, &[1, 0, 1, 1, 0]);
+        assert_eq!(c, MaskCounts { true_positive: 2, predicted: 3, labelled: 3, points: 5 });
+        let (p, r, rate) = c.rates();
+        assert!((p - 2.0 / 3.0).abs() < 1e-12 && (r - 2.0 / 3.0).abs() < 1e-12 && (rate - 0.6).abs() < 1e-12);
+        // Nothing predicted: precision 0, not NaN; counts add up over pairs.
+        c.add(&MaskCounts::of(&[0.1, 0.2], 0.5, &[1, 1]));
+        assert_eq!(c, MaskCounts { true_positive: 2, predicted: 3, labelled: 5, points: 7 });
+        assert_eq!(MaskCounts::of(&[0.1], 0.5, &[1]).rates().0, 0.0);
+    }
     use crate::geometry::se3::{axis_angle, rigid};
     use nalgebra::Vector3;
 

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::eval::metrics::{summarise, PairErrors, Recall, Summary};
+use crate::eval::metrics::{summarise, MaskCounts, PairErrors, Recall, Summary};
 
 /// One evaluated pair.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -27,6 +27,9 @@ pub struct PairRecord {
     pub overlap: Option<f64>,
     pub estimated_overlap: Option<f64>,
     pub confidence: Option<f64>,
+    /// The predicted overlap of the network points of P and Q against their labels.
+    #[serde(default)]
+    pub overlap_masks: Option<MaskCounts>,
 }
 
 /// A JSONL record file opened for appending.
@@ -89,6 +92,15 @@ pub fn summarise_records(records: &[PairRecord], recall: &Recall) -> Summary {
     summarise(&errors, failures, &secs, recall)
 }
 
+/// The predicted-overlap counts of all records that have them, summed (`None` when none has).
+pub fn overlap_mask_totals(records: &[PairRecord]) -> Option<MaskCounts> {
+    let mut total: Option<MaskCounts> = None;
+    for c in records.iter().filter_map(|r| r.overlap_masks.as_ref()) {
+        total.get_or_insert_with(MaskCounts::default).add(c);
+    }
+    total
+}
+
 /// Overlap bins used in reports: [lo, hi) in ratio.
 pub const OVERLAP_BINS: [(f64, f64); 5] = [(0.0, 0.2), (0.2, 0.3), (0.3, 0.4), (0.4, 0.6), (0.6, 1.01)];
 
@@ -146,6 +158,7 @@ mod tests {
             overlap: Some(0.25),
             estimated_overlap: None,
             confidence: None,
+            overlap_masks: None,
         }
     }
 

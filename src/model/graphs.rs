@@ -7,7 +7,7 @@ use ort::session::builder::GraphOptimizationLevel;
 use ort::session::Session;
 use ort::value::{DynValue, Tensor};
 
-use super::manifest::Manifest;
+use super::manifest::{Manifest, ALIGNED_OVERLAP};
 use crate::pipeline::indices::EncoderInputs;
 use super::runtime::runtime;
 use super::ModelError;
@@ -67,6 +67,7 @@ pub struct Graphs {
     points: Session,
     fusion: Session,
     overlap: Session,
+    aligned_overlap: Option<Session>,
 }
 
 fn open(path: &Path, threads: usize) -> Result<Session, ModelError> {
@@ -126,6 +127,10 @@ impl Graphs {
             points: open(&path("point_encoder"), threads)?,
             fusion: open(&path("fusion"), threads)?,
             overlap: open(&path("overlap"), threads)?,
+            aligned_overlap: match manifest.graphs.contains_key(ALIGNED_OVERLAP) {
+                true => Some(open(&path(ALIGNED_OVERLAP), threads)?),
+                false => None,
+            },
             image,
             manifest,
         })
@@ -196,5 +201,26 @@ impl Graphs {
             desc_p: Features { data: dp, n: sp[1], c: sp[2] },
             desc_q: Features { data: dq, n: sq[1], c: sq[2] },
         })
+    }
+
+    /// Whether the model has the after-registration overlap head.
+    pub fn has_aligned_overlap(&self) -> bool {
+        self.aligned_overlap.is_some()
+    }
+
+    /// The after-registration overlap head on all network points of both clouds: `near_*` is
+    /// each point's distance to the other cloud under the estimate. `None` for models without it.
+    pub fn aligned_overlap(&mut self, fused_p: &Features, fused_q: &Features, near_p: &[f32], near_q: &[f32]) -> Result<Option<(Vec<[f32; 2]>, Vec<[f32; 2]>)>, ModelError> {
+        let Some(session) = self.aligned_overlap.as_mut() else { return Ok(None) };
+        let feed = vec![
+            f32_tensor("fused_p", vec![1, fused_p.n, fused_p.c], fused_p.data.clone())?,
+            f32_tensor("fused_q", vec![1, fused_q.n, fused_q.c], fused_q.data.clone())?,
+            f32_tensor("near_p", vec![1, near_p.len(), 1], near_p.to_vec())?,
+            f32_tensor("near_q", vec![1, near_q.len(), 1], near_q.to_vec())?,
+        ];
+        let mut out = run(session, ALIGNED_OVERLAP, feed, &["aligned_logits_p", "aligned_logits_q"])?;
+        let (_, lq) = out.pop().unwrap();
+        let (_, lp) = out.pop().unwrap();
+        Ok(Some((logits(&lp), logits(&lq))))
     }
 }

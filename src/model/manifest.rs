@@ -89,6 +89,9 @@ pub struct InferenceSpec {
 /// The graphs every model has; `image_encoder` too when `uses_image`.
 pub const GRAPHS: [&str; 3] = ["point_encoder", "fusion", "overlap"];
 
+/// The after-registration overlap head (`inference.aligned_overlap`), in the models that have one.
+pub const ALIGNED_OVERLAP: &str = "aligned_overlap";
+
 impl Manifest {
     /// Reads and checks `dir/manifest.json`: format and version, the graphs listed and present,
     /// their checksums, and sizes that fit together.
@@ -120,6 +123,9 @@ impl Manifest {
             if m.image.is_none() {
                 return Err(err("uses_image is true but there is no 'image' section".into()));
             }
+        }
+        if m.graphs.contains_key(ALIGNED_OVERLAP) {
+            needed.push(ALIGNED_OVERLAP);
         }
         for g in needed {
             let spec = m.graphs.get(g).ok_or_else(|| err(format!("graph '{g}' is not listed")))?;

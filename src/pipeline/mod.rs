@@ -1,7 +1,9 @@
 //! Inference: from two clouds and an image to T. Input preparation, the PointNet++ index
 //! tensors, the two-stage selection (frustum, then overlap), soft correspondences, and the
-//! iterative, two-direction registration loop over the model's graphs.
+//! iterative, two-direction registration loop over the model's graphs, the robust estimate, and
+//! the overlap after registration.
 
+pub mod aligned;
 pub mod correspondence;
 pub mod indices;
 pub mod prepare;

@@ -98,6 +98,9 @@ pub struct Registration {
     /// clouds: where stage 1 keeps few points, few true matches would remain), and between the
     /// stage-1 points.
     pub matches: Vec<([f64; 3], [f64; 3], f64)>,
+    /// The fusion outputs of all network points of P and of Q (for the after-registration head).
+    pub fused_p: Features,
+    pub fused_q: Features,
     pub timings: Timings,
 }
 
@@ -310,6 +313,8 @@ pub fn register(
         confidence,
         directions,
         matches,
+        fused_p: clouds[0].fused.clone(),
+        fused_q: clouds[1].fused.clone(),
         timings: tm,
     })
 }
