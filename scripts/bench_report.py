@@ -14,7 +14,8 @@ import open3d as o3d  # noqa: E402
 
 binary, root, n = sys.argv[1], sys.argv[2], int(sys.argv[3])
 names = json.load(open(os.path.join(root, "manifest.json")))["triplets"][:n]
-rows = {"imlove register (process)": [], "imlove network+prep (in process)": [], "open3d fpfh+ransac": []}
+rows = {"imlove register (process)": [], "imlove network+prep (in process)": [],
+        "imlove --match-samples 1 (process)": [], "open3d fpfh+ransac": []}
 stages = {}
 sizes = []
 for name in names:
@@ -27,7 +28,11 @@ for name in names:
     rows["imlove network+prep (in process)"].append(rep["timings_s"]["total"])
     for k, v in rep["timings_s"]["network"].items():
         stages.setdefault(k, []).append(v)
-    stages.setdefault("prepare", []).append(rep["timings_s"]["prepare"])
+    for k in ("prepare", "robust", "overlap_after"):
+        stages.setdefault(k, []).append(rep["timings_s"][k])
+    t0 = time.perf_counter()
+    subprocess.run([binary, "-q", "register", P, Q, I, "--match-samples", "1"], check=True, capture_output=True)
+    rows["imlove --match-samples 1 (process)"].append(time.perf_counter() - t0)
     p, q = o3d.io.read_point_cloud(P), o3d.io.read_point_cloud(Q)
     sizes.append((len(p.points), len(q.points)))
     t0 = time.perf_counter()

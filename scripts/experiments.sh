@@ -3,7 +3,7 @@
 # 850-999, gap 100, stride 2), compared in one table; the overlap sweep; the image-position
 # study; plots. Needs scripts/setup.sh, ../shared/data, models/imlove-kitchen{,-b}, and for the
 # Open3D rows `pip install open3d` (with Debian's libusb-1.0-0).
-# Usage: scripts/experiments.sh [OUT]        (about 20 minutes on 2 cores)
+# Usage: scripts/experiments.sh [OUT]        (about 30 minutes on 2 cores)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-out/experiments}
@@ -47,6 +47,16 @@ if $PY -c "import open3d" 2>/dev/null; then
 fi
 echo "== validation split: $(ls "$V" | grep -c _) triplets"
 $B eval --compare "$OUT/val/identity" "$OUT/val/imlove" "$OUT/val/imlove-icp" "$OUT/val/imlove-b" "${VPEERS[@]}"
+# Descriptor matches over 1, 2, 4 (the default) and 8 farthest-point samples of each cloud
+# (--match-samples), on both splits.
+for k in 1 2 4 8; do
+  $E --model models/imlove-kitchen --match-samples $k --label "samples=$k" --output "$OUT/samples/test-$k" >/dev/null
+  $EV --model models/imlove-kitchen --match-samples $k --label "samples=$k" --output "$OUT/samples/val-$k" >/dev/null
+done
+echo "== match samples: test split"
+$B eval --compare "$OUT"/samples/test-{1,2,4,8}
+echo "== match samples: validation split"
+$B eval --compare "$OUT"/samples/val-{1,2,4,8}
 # Overlap sweep: high-overlap pairs (gap 20) with overlap points removed down to 20%..80%.
 S="$B -q eval --dataset 7scenes --root $R --frames 850..999 --gap 20 --stride 10 --resume"
 for target in 0.2 0.3 0.4 0.5 0.6 0.7 0.8; do
