@@ -96,6 +96,15 @@ def _pipeline_section(name, evals, identities):
             continue
         rows.append([label] + sum([[_f(j["summary"][key], kind)] + ([_f(i["summary"][key], kind)] if i else [])
                                    for j, i in cols], []) + ["–"])
+    bins = sorted({tuple(b["overlap"]) for j, _ in cols for b in j.get("by_overlap", [])})
+
+    def in_bin(j, b):
+        got = [x["summary"] for x in j.get("by_overlap", []) if tuple(x["overlap"]) == b]
+        return f"{100 * got[0]['registration_recall']:.1f}% ({got[0]['pairs']})" if got else "–"
+
+    for b in bins:
+        rows.append([f"Registration recall at {100 * b[0]:.0f}-{100 * min(b[1], 1.0):.0f}% overlap (pairs)"]
+                    + sum([[in_bin(j, b)] + ([in_bin(i, b)] if i else []) for j, i in cols], []) + ["–"])
     if all(j.get("overlap_masks") for j, _ in cols):
         for key, label in OVERLAP_ROWS:
             base = lambda j: j["overlap_masks"]["label_rate"] if key == "precision" else 1.0

@@ -187,8 +187,9 @@ pub fn register_pair(
     let (mut network_t, mut confidence, mut robust_kept) = (registration.transform, registration.confidence, false);
     let t_robust = Instant::now();
     if estimator == Estimator::Robust {
-        // Every candidate is scored on one yardstick: the fraction of the mutual descriptor
-        // matches (all network points of P and Q) that it brings within INLIER_DISTANCE.
+        // Every candidate is scored on one yardstick: the fraction of the pooled mutual
+        // descriptor matches (all network points, stage-1 points, further samples) that it brings
+        // within INLIER_DISTANCE.
         let (ms, mq) = pooled_matches(&registration);
         if ms.len() >= 3 {
             let ones = vec![1.0; ms.len()];
