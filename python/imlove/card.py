@@ -68,8 +68,7 @@ def _split(dirs):
     return out
 
 
-OVERLAP_ROWS = [("precision", "Overlap precision (after registration)"),
-                ("recall", "Overlap recall (after registration)")]
+OVERLAP_ROWS = [("precision", "Overlap precision"), ("recall", "Overlap recall")]
 
 
 def _pipeline_section(name, evals, identities):
@@ -108,7 +107,8 @@ def _pipeline_section(name, evals, identities):
     if all(j.get("overlap_masks") for j, _ in cols):
         for key, label in OVERLAP_ROWS:
             base = lambda j: j["overlap_masks"]["label_rate"] if key == "precision" else 1.0
-            rows.append([label] + sum([[_f(j["overlap_masks"][key], "pct")] + ([_f(base(j), "pct")] if i else [])
+            where = cols[0][0]["overlap_masks"].get("from", "after registration")
+            rows.append([f"{label} ({where})"] + sum([[_f(j["overlap_masks"][key], "pct")] + ([_f(base(j), "pct")] if i else [])
                                        for j, i in cols], [])
                         + [_f(PAPER["overlap_precision"], "pct") if key == "precision" else "–"])
     rows.append(["seconds per pair"] + sum([[f"{j['summary']['seconds_per_pair']:.2f}"] + (["–"] if i else [])

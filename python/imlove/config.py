@@ -32,13 +32,13 @@ class Config:
     use_image: bool = True
     overlap_evidence: bool = False    # overlap head also sees each point's best descriptor match (ours)
     # A second overlap head for after registration (ours): it also sees each point's distance to
-    # the other cloud's nearest point under the pipeline's estimate. Trained on estimates made by
+    # the other cloud's nearest point under the pipeline's estimate. Trained in a second stage
+    # (train --train-only aligned_overlap; the main loss leaves it alone) on estimates made by
     # perturbing the ground truth: small errors about the overlap's centre, and a share of wrong ones.
     aligned_overlap: bool = False
     aligned_rot_deg: float = 3.0      # good estimates: rotation angle ~ |N(0, this)| about the overlap centre
     aligned_trans_m: float = 0.05     # ... and translation ~ N(0, this) per axis
     aligned_bad_fraction: float = 0.25  # wrong estimates: angle U(5, 40) deg, translation U(-0.5, 0.5) m
-    aligned_weight: float = 1.0       # weight of its cross-entropy in the loss
     # --- inference rules ---------------------------------------------------
     frustum_threshold: float = 0.5
     overlap_threshold: float = 0.5

@@ -116,10 +116,16 @@ def random_rotation(rng, max_deg):
 def nearest_distances(src, tgt, T):
     """Distances under the estimate T (T·src ≈ tgt): for each source point, from T·src_i to its
     nearest target point, and for each target point, to its nearest moved source point (the
-    after-registration overlap head's geometric input; Rust's `pipeline::aligned` twin)."""
+    after-registration overlap head's geometric input). The nearest point is found in float32 by
+    the index rule (`indices.knn`), the distance taken in float64, as Rust's `pipeline::aligned`
+    does."""
+    from .indices import knn
     moved = transform_np(T, np.asarray(src, np.float64))
-    d = np.sqrt(((moved[:, None, :] - np.asarray(tgt, np.float64)[None, :, :]) ** 2).sum(-1))
-    return d.min(1).astype(np.float32), d.min(0).astype(np.float32)
+    tgt64 = np.asarray(tgt, np.float64)
+    j = knn(moved.astype(np.float32), tgt64.astype(np.float32), 1)[:, 0]
+    i = knn(tgt64.astype(np.float32), moved.astype(np.float32), 1)[:, 0]
+    return (np.linalg.norm(moved - tgt64[j], axis=1).astype(np.float32),
+            np.linalg.norm(tgt64 - moved[i], axis=1).astype(np.float32))
 
 
 def simulated_estimate(rng, T_gt, src, overlap_mask, cfg):

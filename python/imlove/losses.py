@@ -1,5 +1,5 @@
-"""Training forward pass and loss: L = L_F + alpha L_C + beta L_T2 (+ gamma L_corr and the
-after-registration overlap head's cross-entropy L_A, ours)."""
+"""Training forward pass and loss: L = L_F + alpha L_C + beta L_T2 (+ gamma L_corr, ours); and
+the after-registration overlap head's own loss L_A, trained in a second stage (ours)."""
 from __future__ import annotations
 
 from typing import Dict, List
@@ -196,11 +196,6 @@ def forward_loss(net, samples: List[Dict], rng=None, beta_scale: float = 1.0) ->
         for k, v in zip(("ce_frustum_src", "ce_overlap", "pose", "corr"), parts):
             stats.setdefault(k, []).append(float(v))
     loss = L_F + torch.stack(per_sample).mean()
-    out = {"L_F": float(L_F.detach())}
-    if cfg.aligned_overlap:
-        L_A = aligned_loss(net, samples, fusedP, fusedQ, rng)
-        loss = loss + cfg.aligned_weight * L_A
-        out["L_A"] = float(L_A.detach())
-    out["loss"] = loss
+    out = {"loss": loss, "L_F": float(L_F.detach())}
     out.update({k: float(np.mean(v)) for k, v in stats.items()})
     return out

@@ -222,11 +222,15 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
         rows.push((format!("  overlap {:.0}-{:.0}%", lo * 100.0, hi.min(1.0) * 100.0), s.clone()));
     }
     let mut text = table(&rows);
+    let overlap_from = match &graphs {
+        Some(g) if g.has_aligned_overlap() => "after registration",
+        _ => "stage 2",
+    };
     let masks = overlap_mask_totals(&records);
     if let Some(m) = &masks {
         let (precision, recall, rate) = m.rates();
         text += &format!(
-            "predicted overlap of the network points: precision {:.1}%, recall {:.1}% (label rate {:.1}%)\n",
+            "predicted overlap of the network points ({overlap_from}): precision {:.1}%, recall {:.1}% (label rate {:.1}%)\n",
             precision * 100.0,
             recall * 100.0,
             rate * 100.0
@@ -243,7 +247,7 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
                 "summary": summary,
                 "overlap_masks": masks.map(|m| {
                     let (precision, recall, label_rate) = m.rates();
-                    json!({"counts": m, "precision": precision, "recall": recall, "label_rate": label_rate})
+                    json!({"counts": m, "precision": precision, "recall": recall, "label_rate": label_rate, "from": overlap_from})
                 }),
                 "by_overlap": bins.iter().map(|((lo, hi), s)| json!({"overlap": [lo, hi], "summary": s})).collect::<Vec<_>>(),
             });

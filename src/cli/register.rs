@@ -85,8 +85,9 @@ pub struct PipelineArgs {
     #[arg(long, default_value_t = 90.0)]
     pub max_rotation: f64,
     /// Samples of each cloud the descriptors are matched on (robust estimator): the network's
-    /// sample plus this many minus one further farthest-point samples from other start points.
-    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=16))]
+    /// sample plus this many minus one further farthest-point samples from other start points
+    /// (a cloud with no more points than the model's N is used whole each time).
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=8))]
     pub match_samples: u32,
 }
 
@@ -241,17 +242,21 @@ pub fn register_pair(
     })
 }
 
-/// `count - 1` further samples of both voxelised clouds (when they hold more than `n` points):
-/// farthest point sampling from start points spread evenly through each cloud.
+/// `count - 1` further samples of both voxelised clouds: farthest point sampling from start
+/// points spread evenly through each cloud; a cloud of at most `n` points gives all its points
+/// each time (none when both are that small: every pair would repeat the network's own).
 fn further_samples(p: &Sampled, q: &Sampled, n: usize, count: usize) -> Vec<(Vec<[f32; 3]>, Vec<[f32; 3]>)> {
+    use rayon::prelude::*;
     let resample = |s: &Sampled, k: usize| -> Vec<[f32; 3]> {
         let pts = &s.voxelised.points;
+        if pts.len() <= n {
+            return s.points.clone();
+        }
         farthest_point_sampling_from(pts, n, k * pts.len() / count).into_iter().map(|i| pts[i]).collect()
     };
-    if p.voxelised.len() <= n || q.voxelised.len() <= n {
+    if p.voxelised.len() <= n && q.voxelised.len() <= n {
         return Vec::new();
     }
-    use rayon::prelude::*;
     (1..count).into_par_iter().map(|k| (resample(p, k), resample(q, k))).collect()
 }
 

@@ -89,7 +89,8 @@ pub struct InferenceSpec {
 /// The graphs every model has; `image_encoder` too when `uses_image`.
 pub const GRAPHS: [&str; 3] = ["point_encoder", "fusion", "overlap"];
 
-/// The after-registration overlap head (`inference.aligned_overlap`), in the models that have one.
+/// The after-registration overlap head's graph (its rule: `inference.aligned_overlap`); a model
+/// has the head when `graphs` lists it.
 pub const ALIGNED_OVERLAP: &str = "aligned_overlap";
 
 impl Manifest {
