@@ -68,6 +68,22 @@ def _split(dirs):
     return out
 
 
+HIGHER_IS_BETTER = {"registration_recall", "frustum_precision", "overlap_precision"}
+
+
+def _not_better(m, ident):
+    """Labels of the ROWS metrics present in both where `m` is not better than `ident` (the heads'
+    recalls excepted: predicting every point gives 100%)."""
+    out = []
+    for key, label, _ in ROWS:
+        if key in ("frustum_recall", "overlap_recall") or m.get(key) is None or ident.get(key) is None:
+            continue
+        better = m[key] > ident[key] if key in HIGHER_IS_BETTER else m[key] < ident[key]
+        if not better:
+            out.append(label)
+    return out
+
+
 OVERLAP_ROWS = [("precision", "Overlap precision"), ("recall", "Overlap recall")]
 
 
@@ -87,40 +103,41 @@ def _pipeline_section(name, evals, identities):
         hdr += [f"**{label}**"] + ([f"{label}: identity / all points"] if ident else [])
         cols.append((j, ident))
     hdr.append("paper (BundleFusion)")
-    rows = [["pairs (failures)"] + sum([[f"{j['summary']['pairs']} ({j['summary']['failures']})"]
-                                        + ([f"{i['summary']['pairs']}"] if i else []) for j, i in cols], [])
-            + ["–"]]
-    for key, label, kind in ROWS:
-        if not all(key in j["summary"] for j, _ in cols):
-            continue
-        rows.append([label] + sum([[_f(j["summary"][key], kind)] + ([_f(i["summary"][key], kind)] if i else [])
-                                   for j, i in cols], []) + ["–"])
-    bins = sorted({tuple(b["overlap"]) for j, _ in cols for b in j.get("by_overlap", [])})
+
+    def row(label, cell, ident_cell=None, paper="–"):
+        """One table row: cell(j) per split, then ident_cell(j, i) where identity was run on it
+        (default: cell(i))."""
+        cells = []
+        for j, i in cols:
+            cells.append(cell(j))
+            if i:
+                cells.append(ident_cell(j, i) if ident_cell else cell(i))
+        return [label] + cells + [paper]
+
+    rows = [row("pairs (failures)", lambda j: f"{j['summary']['pairs']} ({j['summary']['failures']})",
+                lambda j, i: f"{i['summary']['pairs']}")]
+    rows += [row(label, lambda j, key=key, kind=kind: _f(j["summary"][key], kind))
+             for key, label, kind in ROWS if all(key in j["summary"] for j, _ in cols)]
 
     def in_bin(j, b):
         got = [x["summary"] for x in j.get("by_overlap", []) if tuple(x["overlap"]) == b]
         return f"{100 * got[0]['registration_recall']:.1f}% ({got[0]['pairs']})" if got else "–"
 
-    for b in bins:
-        rows.append([f"Registration recall at {100 * b[0]:.0f}-{100 * min(b[1], 1.0):.0f}% overlap (pairs)"]
-                    + sum([[in_bin(j, b)] + ([in_bin(i, b)] if i else []) for j, i in cols], []) + ["–"])
+    bins = sorted({tuple(b["overlap"]) for j, _ in cols for b in j.get("by_overlap", [])})
+    rows += [row(f"Registration recall at {100 * b[0]:.0f}-{100 * min(b[1], 1.0):.0f}% overlap (pairs)",
+                 lambda j, b=b: in_bin(j, b)) for b in bins]
     if all(j.get("overlap_masks") for j, _ in cols):
+        where = cols[0][0]["overlap_masks"].get("from", "after registration")
         for key, label in OVERLAP_ROWS:
-            base = lambda j: j["overlap_masks"]["label_rate"] if key == "precision" else 1.0
-            where = cols[0][0]["overlap_masks"].get("from", "after registration")
-            rows.append([f"{label} ({where})"] + sum([[_f(j["overlap_masks"][key], "pct")] + ([_f(base(j), "pct")] if i else [])
-                                       for j, i in cols], [])
-                        + [_f(PAPER["overlap_precision"], "pct") if key == "precision" else "–"])
-    rows.append(["seconds per pair"] + sum([[f"{j['summary']['seconds_per_pair']:.2f}"] + (["–"] if i else [])
-                                            for j, i in cols], []) + ["–"])
+            base = (lambda j, i: _f(j["overlap_masks"]["label_rate"], "pct")) if key == "precision" else (lambda j, i: _f(1.0, "pct"))
+            rows.append(row(f"{label} ({where})", lambda j, key=key: _f(j["overlap_masks"][key], "pct"), base,
+                            _f(PAPER["overlap_precision"], "pct") if key == "precision" else "–"))
+    rows.append(row("seconds per pair", lambda j: f"{j['summary']['seconds_per_pair']:.2f}", lambda j, i: "–"))
     L += _table(hdr, rows) + [""]
-    higher = {"registration_recall"}
     for (label, j), (_, ident) in zip(evals, cols):
         if not ident:
             continue
-        worse = [lab for key, lab, _ in ROWS if key in j["summary"] and key in ident["summary"]
-                 and ((j["summary"][key] <= ident["summary"][key]) if key in higher
-                      else (j["summary"][key] >= ident["summary"][key]))]
+        worse = _not_better(j["summary"], ident["summary"])
         om = j.get("overlap_masks")
         if om and om["precision"] <= om["label_rate"]:
             worse.append("overlap precision")
@@ -228,13 +245,7 @@ def main(argv=None):
                       for key, label, kind in ROWS])
     L += ["", "Identity baseline: T = I for the registration metrics; for frustum / overlap, "
               "\"every point predicted positive\" (precision = label ratio, recall = 100%).", ""]
-    higher = {"registration_recall", "frustum_precision", "overlap_precision"}
-    worse = []
-    for key, lab, kind in ROWS:
-        if key in ("frustum_recall", "overlap_recall") or best.get(key) is None:
-            continue
-        if (key in higher and best[key] <= ident[key]) or (key not in higher and best[key] >= ident[key]):
-            worse.append(lab)
+    worse = _not_better(best, ident)
     if worse:
         L += ["**Not better than identity on:** " + "; ".join(worse), ""]
     else:

@@ -50,20 +50,35 @@ def aligned_only_loss(net, samples: List[Dict], rng=None) -> Dict[str, torch.Ten
     """The loss of `train --train-only aligned_overlap`: L_A alone, everything before the head
     frozen (run without gradients)."""
     rng = rng if rng is not None else np.random.default_rng()
-    names = encoder_input_names(net.cfg)
     B = len(samples)
     with torch.no_grad():
-        P = torch.from_numpy(np.stack([s["P"] for s in samples]))
-        Q = torch.from_numpy(np.stack([s["Q"] for s in samples]))
-        idx = _cat_idx([_stack_idx(samples, "idx_P", names), _stack_idx(samples, "idx_Q", names)])
-        feats = net.point_encoder(torch.cat([P, Q], 0), *idx)
-        if net.cfg.use_image:
-            f2d, f3d = net.image_encoder(torch.from_numpy(np.stack([s["image"] for s in samples])))
-            fused, _ = net.fusion(feats, torch.cat([f2d, f2d]), torch.cat([f3d, f3d]))
-        else:
-            fused, _ = net.fusion(feats)
-    L_A = aligned_loss(net, samples, fused[:B], fused[B:], rng)
+        e = encode_and_fuse(net, samples, with_pi=False)
+    L_A = aligned_loss(net, samples, e["fused"][:B], e["fused"][B:], rng)
     return {"loss": L_A, "L_A": float(L_A.detach())}
+
+
+def encode_and_fuse(net, samples: List[Dict], with_pi: bool) -> Dict[str, torch.Tensor]:
+    """The batch's P and Q (and P_I, with `with_pi`) through the point encoder in one call, the image
+    through the image encoder, and P's and Q's features through the fusion: P, Q [B,N,3]; feats
+    [2B or 3B,N,C] (P, Q, P_I); f2d, f3d (None without the image branch); fused, frustum_logits
+    [2B,N,.] (P then Q)."""
+    names = encoder_input_names(net.cfg)
+    B = len(samples)
+    P = torch.from_numpy(np.stack([s["P"] for s in samples]))
+    Q = torch.from_numpy(np.stack([s["Q"] for s in samples]))
+    clouds = [P, Q]
+    idxs = [_stack_idx(samples, "idx_P", names), _stack_idx(samples, "idx_Q", names)]
+    if with_pi:
+        clouds.append(torch.from_numpy(np.stack([s["PI"] for s in samples])))
+        idxs.append(_stack_idx(samples, "idx_PI", names))
+    feats = net.point_encoder(torch.cat(clouds, 0), *_cat_idx(idxs))
+    if net.cfg.use_image:
+        f2d, f3d = net.image_encoder(torch.from_numpy(np.stack([s["image"] for s in samples])))
+        fused, flog = net.fusion(feats[:2 * B], torch.cat([f2d, f2d]), torch.cat([f3d, f3d]))
+    else:
+        f2d = f3d = None
+        fused, flog = net.fusion(feats[:2 * B])
+    return {"P": P, "Q": Q, "feats": feats, "f2d": f2d, "f3d": f3d, "fused": fused, "frustum_logits": flog}
 
 
 def forward_loss(net, samples: List[Dict], rng=None, beta_scale: float = 1.0) -> Dict[str, torch.Tensor]:
@@ -72,35 +87,20 @@ def forward_loss(net, samples: List[Dict], rng=None, beta_scale: float = 1.0) ->
     B = len(samples)
     names = encoder_input_names(cfg)
     use_img = cfg.use_image
-    P = torch.from_numpy(np.stack([s["P"] for s in samples]))
-    Q = torch.from_numpy(np.stack([s["Q"] for s in samples]))
-    iP, iQ = _stack_idx(samples, "idx_P", names), _stack_idx(samples, "idx_Q", names)
     has_pi = use_img and all("PI" in s for s in samples)
-    clouds = [P, Q]
-    idxs = [iP, iQ]
-    if has_pi:
-        clouds.append(torch.from_numpy(np.stack([s["PI"] for s in samples])))
-        idxs.append(_stack_idx(samples, "idx_PI", names))
-    feats = net.point_encoder(torch.cat(clouds, 0), *_cat_idx(idxs))
-    fP, fQ = feats[:B], feats[B:2 * B]
+    e = encode_and_fuse(net, samples, with_pi=has_pi)
+    P, Q, feats, f2d, f3d = e["P"], e["Q"], e["feats"], e["f2d"], e["f3d"]
+    fused0, flog0 = e["fused"], e["frustum_logits"]
     stats = {}
     L_F = torch.zeros(())
-    if use_img:
-        img = torch.from_numpy(np.stack([s["image"] for s in samples]))
-        f2d, f3d = net.image_encoder(img)
-        if has_pi:
-            fPI = feats[2 * B:]
-            C = fPI.shape[-1]
-            target = net.mimic_bn(fPI.reshape(-1, C)).reshape(B, -1, C).detach()
-            cells = torch.from_numpy(np.stack([s["PI_cells"] for s in samples]))
-            m = f3d.flatten(2).transpose(1, 2)                       # [B,hw,C]
-            pred = torch.gather(m, 1, cells.unsqueeze(-1).expand(-1, -1, C))
-            L_F = ((pred - target) ** 2).mean()
-        f2d2, f3d2 = torch.cat([f2d, f2d]), torch.cat([f3d, f3d])
-        fused0, flog0 = net.fusion(torch.cat([fP, fQ]), f2d2, f3d2)
-    else:
-        f2d = f3d = f2d2 = f3d2 = None
-        fused0, flog0 = net.fusion(torch.cat([fP, fQ]))
+    if has_pi:
+        fPI = feats[2 * B:]
+        C = fPI.shape[-1]
+        target = net.mimic_bn(fPI.reshape(-1, C)).reshape(B, -1, C).detach()
+        cells = torch.from_numpy(np.stack([s["PI_cells"] for s in samples]))
+        m = f3d.flatten(2).transpose(1, 2)                       # [B,hw,C]
+        pred = torch.gather(m, 1, cells.unsqueeze(-1).expand(-1, -1, C))
+        L_F = ((pred - target) ** 2).mean()
     fusedP, fusedQ, logP, logQ = fused0[:B], fused0[B:], flog0[:B], flog0[B:]
 
     dirs = []

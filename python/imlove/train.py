@@ -17,8 +17,7 @@ import torch
 
 from .config import load_config
 from .data import Triplet, list_triplets, make_sample
-from .geometry import registration_metrics
-from .geometry import simulated_estimate
+from .geometry import registration_metrics, simulated_estimate
 from .infer import TorchRunner, aligned_overlap, register
 from .losses import aligned_only_loss, forward_loss
 from .model import ImLoveNet
@@ -168,9 +167,8 @@ def main(argv=None):
             p.requires_grad = n.startswith("overlap.aligned_head.")
 
     def train_mode():
-        net.train()
-        if args.train_only:   # frozen parts keep their batch-norm statistics; the head has none
-            net.eval()
+        # with --train-only the frozen parts keep their batch-norm statistics (the head has none)
+        net.train(not args.train_only)
 
     opt = torch.optim.AdamW(net.param_groups(cfg), weight_decay=cfg.weight_decay)
     base_lrs = [g["lr"] for g in opt.param_groups]

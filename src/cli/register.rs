@@ -191,7 +191,7 @@ pub fn register_pair(
         // Every candidate is scored on one yardstick: the fraction of the pooled mutual
         // descriptor matches (all network points, stage-1 points, further samples) that it brings
         // within INLIER_DISTANCE.
-        let (ms, mq) = pooled_matches(&registration);
+        let (ms, mq): (Vec<[f64; 3]>, Vec<[f64; 3]>) = registration.matches.iter().copied().unzip();
         if ms.len() >= 3 {
             let ones = vec![1.0; ms.len()];
             let score = |t: &crate::geometry::Rigid| inlier_weight(t, &ms, &mq, &ones, INLIER_DISTANCE);
@@ -258,11 +258,6 @@ fn further_samples(p: &Sampled, q: &Sampled, n: usize, count: usize) -> Vec<(Vec
         return Vec::new();
     }
     (1..count).into_par_iter().map(|k| (resample(p, k), resample(q, k))).collect()
-}
-
-/// The network's mutual descriptor matches, as (P points, Q points).
-fn pooled_matches(reg: &Registration) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
-    reg.matches.iter().map(|(p, q, _)| (*p, *q)).unzip()
 }
 
 /// The `--json` report.

@@ -10,7 +10,7 @@ use serde::Serialize;
 
 use crate::geometry::kabsch::weighted_kabsch;
 use crate::geometry::se3::{RigidExt, Rigid};
-use crate::model::graphs::{Features, Graphs, ImageFeatures};
+use crate::model::graphs::{Features, Graphs, ImageFeatures, OverlapOutput};
 use crate::model::ModelError;
 use crate::pipeline::correspondence::{mutual_nearest, soft_targets};
 use crate::pipeline::indices::EncoderInputs;
@@ -93,11 +93,11 @@ pub struct Registration {
     pub estimated_overlap: (f64, f64),
     /// Weighted fraction of the final correspondences within [`INLIER_DISTANCE`].
     pub confidence: f64,
-    /// Mutual nearest neighbours in descriptor space `(P point, Q point, similarity)`, each in its
-    /// own frame: between all network points of P and of Q (the overlap graph run on the whole
-    /// clouds: where stage 1 keeps few points, few true matches would remain), and between the
-    /// stage-1 points.
-    pub matches: Vec<([f64; 3], [f64; 3], f64)>,
+    /// Mutual nearest neighbours in descriptor space `(P point, Q point)`, each in its own frame:
+    /// between all network points of P and of Q (the overlap graph run on the whole clouds: where
+    /// stage 1 keeps few points, few true matches would remain), between the stage-1 points, and
+    /// between the further match samples.
+    pub matches: Vec<([f64; 3], [f64; 3])>,
     /// The fusion outputs of all network points of P and of Q (for the after-registration head).
     pub fused_p: Features,
     pub fused_q: Features,
@@ -119,6 +119,13 @@ struct Cloud<'a> {
 
 fn secs(t: Instant) -> f64 {
     t.elapsed().as_secs_f64()
+}
+
+/// The mutual nearest neighbours of an overlap call's descriptors as point pairs `(P point, Q
+/// point)`: `p_at(i)` and `q_at(j)` give the points of its rows.
+fn point_matches(ov: &OverlapOutput, p_at: impl Fn(usize) -> [f32; 3], q_at: impl Fn(usize) -> [f32; 3]) -> Vec<([f64; 3], [f64; 3])> {
+    let as64 = |x: [f32; 3]| x.map(|c| c as f64);
+    mutual_nearest(&ov.desc_p, &ov.desc_q).into_iter().map(|(i, j, _)| (as64(p_at(i)), as64(q_at(j)))).collect()
 }
 
 /// Registers `p` to `q` (both already sampled to at most the model's N points) with the
@@ -177,17 +184,12 @@ pub fn register(
     let t0 = Instant::now();
     let whole = graphs.overlap(&clouds[0].fused, &clouds[1].fused)?;
     tm.overlap += secs(t0);
+    // Mutual descriptor matches between all network points, between the stage-1 points (the
+    // first iteration's overlap call) and between each further sample pair; a pair found twice
+    // counts double when hypotheses are scored.
     let t0 = Instant::now();
-    let as64 = |x: &[f32; 3]| x.map(|c| c as f64);
-    let mut matches: Vec<([f64; 3], [f64; 3], f64)> =
-        mutual_nearest(&whole.desc_p, &whole.desc_q).into_iter().map(|(i, j, sim)| (as64(&p[i]), as64(&q[j]), sim)).collect();
-    // and those among the stage-1 points (the first iteration's overlap call); a pair found by both
-    // appears twice, so it counts double when hypotheses are scored.
-    matches.extend(
-        mutual_nearest(&first_overlap.desc_p, &first_overlap.desc_q)
-            .into_iter()
-            .map(|(i, j, sim)| (as64(&p[stage1[0][i]]), as64(&q[stage1[1][j]]), sim)),
-    );
+    let mut matches = point_matches(&whole, |i| p[i], |j| q[j]);
+    matches.extend(point_matches(&first_overlap, |i| p[stage1[0][i]], |j| q[stage1[1][j]]));
     tm.correspondence_kabsch += secs(t0);
     for (ps, qs) in match_samples {
         let t0 = Instant::now();
@@ -199,7 +201,7 @@ pub fn register(
         let ov = graphs.overlap(&fps_, &fqs)?;
         tm.overlap += secs(t0);
         let t0 = Instant::now();
-        matches.extend(mutual_nearest(&ov.desc_p, &ov.desc_q).into_iter().map(|(i, j, sim)| (as64(&ps[i]), as64(&qs[j]), sim)));
+        matches.extend(point_matches(&ov, |i| ps[i], |j| qs[j]));
         tm.correspondence_kabsch += secs(t0);
     }
     // The first iteration's overlap output for each source cloud, taken by its direction.
@@ -302,19 +304,20 @@ pub fn register(
         Direction::QToP => (nt / np as f64, ns / nq as f64),
     };
     let confidence = last.inlier_weight;
+    let [cp, cq] = clouds;
     Ok(Registration {
         transform,
         chosen,
-        frustum_prob_p: clouds[0].frustum.clone(),
-        frustum_prob_q: clouds[1].frustum.clone(),
+        frustum_prob_p: cp.frustum,
+        frustum_prob_q: cq.frustum,
         overlap_prob_p,
         overlap_prob_q,
         estimated_overlap,
         confidence,
         directions,
         matches,
-        fused_p: clouds[0].fused.clone(),
-        fused_q: clouds[1].fused.clone(),
+        fused_p: cp.fused,
+        fused_q: cq.fused,
         timings: tm,
     })
 }
