@@ -42,8 +42,22 @@ fn bundlefusion_split_and_identity_scores() {
     }
     let out = dir.path().join("out");
     let o = imlove(&[
-        "-q", "eval", "--dataset", "bundlefusion", "--root", root.to_str().unwrap(), "--split", "test", "--gap", "20",
-        "--stride", "10", "--method", "identity", "--output", out.to_str().unwrap(),
+        "-q",
+        "eval",
+        "--dataset",
+        "bundlefusion",
+        "--root",
+        root.to_str().unwrap(),
+        "--split",
+        "test",
+        "--gap",
+        "20",
+        "--stride",
+        "10",
+        "--method",
+        "identity",
+        "--output",
+        out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let recs = read_records(&out.join("pairs.jsonl")).unwrap();
@@ -65,7 +79,8 @@ fn image_position_and_overlap_sweep_options() {
     let seq = dir.path().join("seq");
     small_synth(&seq, 6);
     let out = dir.path().join("o1");
-    let base = ["-q", "eval", "--dataset", "7scenes", "--root", seq.to_str().unwrap(), "--gap", "20", "--stride", "10", "--method", "identity"];
+    let base =
+        ["-q", "eval", "--dataset", "7scenes", "--root", seq.to_str().unwrap(), "--gap", "20", "--stride", "10", "--method", "identity"];
     let mut a = base.to_vec();
     a.extend(["--image-offset", "random", "--output", out.to_str().unwrap()]);
     assert!(imlove(&a).status.success());

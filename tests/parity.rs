@@ -81,7 +81,8 @@ fn index_tensors_and_sampling_match_python() {
             let ours = EncoderInputs::new(&pts, &graphs.manifest.points).normals.unwrap();
             let theirs = points(&format!("{c}_normals.npy"));
             assert_eq!(ours.len(), theirs.len());
-            let worst = ours.iter().zip(&theirs).map(|(a, b)| (0..3).map(|i| (a[i] - b[i]).abs()).fold(0f32, f32::max)).fold(0f32, f32::max);
+            let worst =
+                ours.iter().zip(&theirs).map(|(a, b)| (0..3).map(|i| (a[i] - b[i]).abs()).fold(0f32, f32::max)).fold(0f32, f32::max);
             assert!(worst < 1e-4, "{c} normals differ by up to {worst}");
         }
         // Input sampling from the triplet's file: FPS to N, same order.
@@ -189,10 +190,13 @@ fn rotated_source_gives_the_same_alignment() {
     let base = register(&mut graphs, &p, &q, image.as_deref(), None, &[]).unwrap();
     let r = imlove::geometry::se3::axis_angle([0.3, -1.0, 0.5], 50f64.to_radians());
     let rot = imlove::geometry::se3::rigid(r, nalgebra::Vector3::zeros());
-    let p_rot: Vec<[f32; 3]> = p.iter().map(|x| {
-        let m = rot * nalgebra::Point3::new(x[0] as f64, x[1] as f64, x[2] as f64);
-        [m.x as f32, m.y as f32, m.z as f32]
-    }).collect();
+    let p_rot: Vec<[f32; 3]> = p
+        .iter()
+        .map(|x| {
+            let m = rot * nalgebra::Point3::new(x[0] as f64, x[1] as f64, x[2] as f64);
+            [m.x as f32, m.y as f32, m.z as f32]
+        })
+        .collect();
     let inputs = (EncoderInputs::new(&p, &spec).rotated(&r), EncoderInputs::new(&q, &spec));
     let moved = register(&mut graphs, &p_rot, &q, image.as_deref(), Some(inputs), &[]).unwrap();
     let (dr, dt) = isotropic_errors(&(moved.transform * rot), &base.transform);

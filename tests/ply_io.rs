@@ -95,9 +95,21 @@ fn bad_files_give_errors_naming_the_file() {
         ("text.ply", b"hello world\n".to_vec(), "header"),
         ("noxyz.ply", header("ascii", 1, "property float x\nproperty float y\n"), "'z'"),
         ("novertex.ply", b"ply\nformat ascii 1.0\nelement face 0\nproperty list uchar int v\nend_header\n".to_vec(), "vertex"),
-        ("short.ply", [header("ascii", 2, "property float x\nproperty float y\nproperty float z\n"), b"1 2 3\n4 5\n".to_vec()].concat(), "malformed"),
-        ("trunc.ply", [header("binary_little_endian", 3, "property float x\nproperty float y\nproperty float z\n"), vec![0u8; 20]].concat(), "truncated"),
-        ("missing-rows.ply", [header("ascii", 3, "property float x\nproperty float y\nproperty float z\n"), b"1 2 3\n".to_vec()].concat(), "truncated"),
+        (
+            "short.ply",
+            [header("ascii", 2, "property float x\nproperty float y\nproperty float z\n"), b"1 2 3\n4 5\n".to_vec()].concat(),
+            "malformed",
+        ),
+        (
+            "trunc.ply",
+            [header("binary_little_endian", 3, "property float x\nproperty float y\nproperty float z\n"), vec![0u8; 20]].concat(),
+            "truncated",
+        ),
+        (
+            "missing-rows.ply",
+            [header("ascii", 3, "property float x\nproperty float y\nproperty float z\n"), b"1 2 3\n".to_vec()].concat(),
+            "truncated",
+        ),
     ];
     for (name, bytes, needle) in cases {
         let p = write(&dir, name, &bytes);

@@ -12,8 +12,20 @@ fn eval_test_triplets(extra: &[&str]) -> (f64, serde_json::Value, Vec<imlove::ev
     let out = dir.path().join("out");
     let root = redkitchen();
     let mut args = vec![
-        "-q", "eval", "--dataset", "7scenes", "--root", root.to_str().unwrap(), "--frames", "850..999", "--gap", "100",
-        "--stride", "4", "--output", out.to_str().unwrap(),
+        "-q",
+        "eval",
+        "--dataset",
+        "7scenes",
+        "--root",
+        root.to_str().unwrap(),
+        "--frames",
+        "850..999",
+        "--gap",
+        "100",
+        "--stride",
+        "4",
+        "--output",
+        out.to_str().unwrap(),
     ];
     args.extend_from_slice(extra);
     let o = imlove(&args);

@@ -123,7 +123,18 @@ fn make_triplets_writes_complete_folders_and_a_manifest() {
     let seq_dir = dir.path().join("seq");
     small_synth(&seq_dir, 2);
     let out = dir.path().join("triplets");
-    let o = imlove(&["-q", "make-triplets", "--root", seq_dir.to_str().unwrap(), "--out", out.to_str().unwrap(), "--gap", "20", "--stride", "10"]);
+    let o = imlove(&[
+        "-q",
+        "make-triplets",
+        "--root",
+        seq_dir.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--gap",
+        "20",
+        "--stride",
+        "10",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let m = Manifest::read(&out).unwrap();
     assert_eq!(m.triplets, vec!["000000_000010_000020", "000010_000020_000030", "000020_000030_000040"]);
@@ -158,7 +169,19 @@ fn bad_frames_stop_the_run_or_are_skipped_with_a_report() {
     std::fs::remove_file(seq_dir.join("frame-000020.depth.png")).unwrap();
     std::fs::write(seq_dir.join("frame-000035.pose.txt"), "1 0 0 0\n0 1 0 0\n0 0 1 0\n").unwrap();
     let out = dir.path().join("t");
-    let args = ["make-triplets", "--root", seq_dir.to_str().unwrap(), "--out", out.to_str().unwrap(), "--gap", "20", "--stride", "5", "--jobs", "1"];
+    let args = [
+        "make-triplets",
+        "--root",
+        seq_dir.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--gap",
+        "20",
+        "--stride",
+        "5",
+        "--jobs",
+        "1",
+    ];
     let o = imlove(&args);
     assert_one_line_error(&o, "frame 20 is missing");
     // Nothing half-written under a final name, and no manifest claiming completeness.

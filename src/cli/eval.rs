@@ -13,7 +13,9 @@ use super::Log;
 use crate::data::triplets::Protocol;
 use crate::eval::datasets::{reduce_overlap, sample_overlap_labels, Dataset, DatasetKind, ImagePosition, Split};
 use crate::eval::metrics::{pair_errors, MaskCounts, Recall};
-use crate::eval::records::{done_names, overlap_mask_totals, read_records, summarise_by_overlap, summarise_records, table, PairRecord, RecordFile};
+use crate::eval::records::{
+    done_names, overlap_mask_totals, read_records, summarise_by_overlap, summarise_records, table, PairRecord, RecordFile,
+};
 use crate::geometry::se3::RigidExt;
 use crate::geometry::Rigid;
 
@@ -129,7 +131,9 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
             if a.pipeline.estimator == Estimator::Soft { "-soft" } else { "" },
             if a.pipeline.refine == Refine::Icp { "+icp" } else { "" }
         ),
-        (None, Method::Estimates) => a.estimates.as_ref().and_then(|f| f.file_stem()).map_or("estimates".into(), |s| s.to_string_lossy().into_owned()),
+        (None, Method::Estimates) => {
+            a.estimates.as_ref().and_then(|f| f.file_stem()).map_or("estimates".into(), |s| s.to_string_lossy().into_owned())
+        }
         _ => "identity".into(),
     });
     let (mut file, mut records) = match &a.output {
@@ -269,11 +273,8 @@ fn compare(a: &Args, recall: &Recall) -> anyhow::Result<()> {
         all.push((label, recs));
     }
     // Only pairs every method has, so that rows compare like with like.
-    let common: std::collections::HashSet<String> = all
-        .iter()
-        .map(|(_, r)| done_names(r))
-        .reduce(|x, y| x.intersection(&y).cloned().collect())
-        .unwrap_or_default();
+    let common: std::collections::HashSet<String> =
+        all.iter().map(|(_, r)| done_names(r)).reduce(|x, y| x.intersection(&y).cloned().collect()).unwrap_or_default();
     // Runs over different pairs (e.g. the image-position study, whose pair names carry the image
     // frame) share none: then each row keeps its own pairs.
     let rows_common: Vec<(String, crate::eval::metrics::Summary)> = if common.is_empty() {
@@ -314,8 +315,8 @@ fn read_estimates(path: &std::path::Path) -> anyhow::Result<std::collections::Ha
     for (i, l) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
         let e: Line = serde_json::from_str(l).with_context(|| format!("{}: line {}", path.display(), i + 1))?;
         let m = nalgebra::Matrix4::from_row_slice(&e.t.concat());
-        let t = crate::geometry::se3::rigid_from_matrix(&m, 1e-3)
-            .map_err(|d| anyhow::anyhow!("{}: line {}: {d}", path.display(), i + 1))?;
+        let t =
+            crate::geometry::se3::rigid_from_matrix(&m, 1e-3).map_err(|d| anyhow::anyhow!("{}: line {}: {d}", path.display(), i + 1))?;
         out.insert(e.name, (t, e.seconds));
     }
     Ok(out)

@@ -162,12 +162,7 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
         skipped: skipped.clone(),
     };
     manifest.write(&a.out)?;
-    log.info(format!(
-        "wrote {} triplets in {:.1} s to {}",
-        manifest.triplets.len(),
-        started.elapsed().as_secs_f64(),
-        a.out.display()
-    ));
+    log.info(format!("wrote {} triplets in {:.1} s to {}", manifest.triplets.len(), started.elapsed().as_secs_f64(), a.out.display()));
     if !skipped.is_empty() {
         log.info(format!("skipped {} triplets:", skipped.len()));
         for s in &skipped {

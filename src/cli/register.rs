@@ -200,8 +200,13 @@ pub fn register_pair(
             let opts = RobustOptions { threshold: INLIER_DISTANCE, max_rotation_deg: max_rotation, ..RobustOptions::default() };
             // A network estimate outside the allowed rotations gives way to any robust one.
             let mut best_score = if opts.allows(&network_t) { confidence } else { f64::NEG_INFINITY };
-            let soft = ransac_kabsch(&last.corr_src, &last.corr_tgt, &last.weights, &opts)
-                .map(|(t, _)| if registration.chosen == Direction::PToQ { t } else { t.inverse() });
+            let soft = ransac_kabsch(&last.corr_src, &last.corr_tgt, &last.weights, &opts).map(|(t, _)| {
+                if registration.chosen == Direction::PToQ {
+                    t
+                } else {
+                    t.inverse()
+                }
+            });
             let hard = compatible_ransac_kabsch(&ms, &mq, &ones, &RobustOptions { iterations: ransac_iterations, ..opts }).map(|(t, _)| t);
             for t in [soft, hard].into_iter().flatten() {
                 let s = score(&t);
@@ -350,7 +355,11 @@ pub fn describe_model(dir: &Path) -> String {
             dir.display(),
             m.points.num_points,
             m.points.channels,
-            if m.points.normal_k > 0 { format!("{} (normals over {} neighbours)", m.points.point_input, m.points.normal_k) } else { m.points.point_input.clone() },
+            if m.points.normal_k > 0 {
+                format!("{} (normals over {} neighbours)", m.points.point_input, m.points.normal_k)
+            } else {
+                m.points.point_input.clone()
+            },
             m.image.as_ref().map_or("none".into(), |i| format!("{}x{}", i.width, i.height)),
             m.inference.iterations
         ),

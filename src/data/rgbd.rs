@@ -43,12 +43,7 @@ pub fn backproject_depth(depth: &DepthImage, depth_k: &Intrinsics, opts: &CloudO
 pub fn colorize(points: &[[f32; 3]], color: &image::RgbImage, color_k: &Intrinsics) -> Vec<[u8; 3]> {
     points
         .iter()
-        .map(|p| {
-            color_k
-                .project(*p)
-                .and_then(|(u, v, _)| color_k.pixel_inside(u, v))
-                .map_or([0, 0, 0], |(c, r)| color.get_pixel(c, r).0)
-        })
+        .map(|p| color_k.project(*p).and_then(|(u, v, _)| color_k.pixel_inside(u, v)).map_or([0, 0, 0], |(c, r)| color.get_pixel(c, r).0))
         .collect()
 }
 

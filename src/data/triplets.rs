@@ -132,8 +132,7 @@ pub struct Triplet {
 
 /// Loads the three frames and computes clouds, ground truth and labels.
 pub fn build(seq: &Sequence, protocol: &Protocol, frames: TripletFrames) -> Result<Triplet> {
-    let (fp, fi, fq): (Frame, Frame, Frame) =
-        (seq.load_frame(frames.p)?, seq.load_frame(frames.i)?, seq.load_frame(frames.q)?);
+    let (fp, fi, fq): (Frame, Frame, Frame) = (seq.load_frame(frames.p)?, seq.load_frame(frames.i)?, seq.load_frame(frames.q)?);
     let opts = protocol.cloud_options();
     let p = frame_cloud(&fp, seq, &opts);
     let q = frame_cloud(&fq, seq, &opts);
@@ -296,8 +295,8 @@ impl Manifest {
     pub fn read(root: &Path) -> Result<Manifest> {
         let path = root.join("manifest.json");
         let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
-        let m: Manifest = serde_json::from_str(&text)
-            .map_err(|e| Error::Invalid(format!("{}: not a triplet manifest ({e})", path.display())))?;
+        let m: Manifest =
+            serde_json::from_str(&text).map_err(|e| Error::Invalid(format!("{}: not a triplet manifest ({e})", path.display())))?;
         if m.format != FORMAT || m.version != FORMAT_VERSION {
             return Err(Error::Invalid(format!(
                 "{}: format {} v{} is not {FORMAT} v{FORMAT_VERSION}",
@@ -332,8 +331,8 @@ impl TripletFolder {
     pub fn read(dir: &Path) -> Result<TripletFolder> {
         let meta_path = dir.join("meta.json");
         let text = std::fs::read_to_string(&meta_path).map_err(|e| Error::io(&meta_path, e))?;
-        let meta: TripletMeta = serde_json::from_str(&text)
-            .map_err(|e| Error::Invalid(format!("{}: bad triplet meta ({e})", meta_path.display())))?;
+        let meta: TripletMeta =
+            serde_json::from_str(&text).map_err(|e| Error::Invalid(format!("{}: bad triplet meta ({e})", meta_path.display())))?;
         let labels = |n: &str| npy::read::<u8>(&dir.join(n)).map(|(d, _)| d);
         Ok(TripletFolder {
             p: ply::read_ply(&dir.join("P.ply"))?,

@@ -109,8 +109,7 @@ pub fn summarise_by_overlap(records: &[PairRecord], recall: &Recall) -> Vec<((f6
     OVERLAP_BINS
         .iter()
         .filter_map(|&(lo, hi)| {
-            let sel: Vec<PairRecord> =
-                records.iter().filter(|r| r.overlap.is_some_and(|o| o >= lo && o < hi)).cloned().collect();
+            let sel: Vec<PairRecord> = records.iter().filter(|r| r.overlap.is_some_and(|o| o >= lo && o < hi)).cloned().collect();
             (!sel.is_empty()).then(|| ((lo, hi), summarise_records(&sel, recall)))
         })
         .collect()

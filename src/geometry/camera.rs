@@ -58,14 +58,7 @@ impl Intrinsics {
     pub fn scaled_to(&self, width: u32, height: u32) -> Intrinsics {
         let sx = width as f64 / self.width as f64;
         let sy = height as f64 / self.height as f64;
-        Intrinsics {
-            fx: self.fx * sx,
-            fy: self.fy * sy,
-            cx: (self.cx + 0.5) * sx - 0.5,
-            cy: (self.cy + 0.5) * sy - 0.5,
-            width,
-            height,
-        }
+        Intrinsics { fx: self.fx * sx, fy: self.fy * sy, cx: (self.cx + 0.5) * sx - 0.5, cy: (self.cy + 0.5) * sy - 0.5, width, height }
     }
 }
 

@@ -2,9 +2,9 @@
 //! One implementation of each piece of math, used by data building, the pipeline and evaluation.
 
 pub mod camera;
+pub mod cloud;
 pub mod icp;
 pub mod kabsch;
-pub mod cloud;
 pub mod neighbours;
 pub mod normals;
 pub mod sampling;

@@ -52,8 +52,7 @@ impl<'a> NeighbourIndex<'a> {
         // Ask for a few more than k so that ties at the k-th distance resolve by index.
         let extra = NonZero::new((k + 4).min(self.points.len())).unwrap_or(kk);
         let found = tree.query(q).nearest_n::<SquaredEuclidean<f32>>(extra).execute();
-        let mut cand: Vec<(f32, usize)> =
-            found.iter().map(|r| (dist_sq(q, &self.points[r.item as usize]), r.item as usize)).collect();
+        let mut cand: Vec<(f32, usize)> = found.iter().map(|r| (dist_sq(q, &self.points[r.item as usize]), r.item as usize)).collect();
         cand.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         if cand.len() > k && cand[k - 1].0 == cand[cand.len() - 1].0 {
             // The tie at the k-th distance may go on past what the tree returned: take every

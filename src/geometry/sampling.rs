@@ -18,11 +18,7 @@ pub fn voxel_downsample(cloud: &PointCloud, voxel: f32) -> PointCloud {
     let mut slot: HashMap<(i64, i64, i64), usize> = HashMap::with_capacity(cloud.len() / 4 + 1);
     let mut sums: Vec<([f64; 3], [u32; 3], u32)> = Vec::new();
     for (i, p) in cloud.points.iter().enumerate() {
-        let key = (
-            (p[0] as f64 * inv).floor() as i64,
-            (p[1] as f64 * inv).floor() as i64,
-            (p[2] as f64 * inv).floor() as i64,
-        );
+        let key = ((p[0] as f64 * inv).floor() as i64, (p[1] as f64 * inv).floor() as i64, (p[2] as f64 * inv).floor() as i64);
         let s = *slot.entry(key).or_insert_with(|| {
             sums.push(([0.0; 3], [0; 3], 0));
             sums.len() - 1
@@ -45,11 +41,8 @@ pub fn voxel_downsample(cloud: &PointCloud, voxel: f32) -> PointCloud {
             [(s[0] / n) as f32, (s[1] / n) as f32, (s[2] / n) as f32]
         })
         .collect();
-    let colors = cloud.colors.as_ref().map(|_| {
-        sums.iter()
-            .map(|(_, c, n)| [(c[0] / n) as u8, (c[1] / n) as u8, (c[2] / n) as u8])
-            .collect()
-    });
+    let colors =
+        cloud.colors.as_ref().map(|_| sums.iter().map(|(_, c, n)| [(c[0] / n) as u8, (c[1] / n) as u8, (c[2] / n) as u8]).collect());
     PointCloud { points, colors }
 }
 

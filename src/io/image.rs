@@ -29,10 +29,7 @@ impl DepthImage {
 }
 
 fn decode(path: &Path) -> Result<DynamicImage> {
-    let reader = ImageReader::open(path)
-        .map_err(|e| Error::io(path, e))?
-        .with_guessed_format()
-        .map_err(|e| Error::io(path, e))?;
+    let reader = ImageReader::open(path).map_err(|e| Error::io(path, e))?.with_guessed_format().map_err(|e| Error::io(path, e))?;
     if reader.format().is_none() {
         return Err(Error::image(path, "not an image in a known format"));
     }
@@ -59,9 +56,7 @@ pub fn read_depth(path: &Path, scale: f32, expected: Option<(u32, u32)>) -> Resu
     }
     let raw = match img {
         DynamicImage::ImageLuma16(b) => b.into_raw(),
-        other => {
-            return Err(Error::image(path, format!("depth must be a 16-bit single-channel PNG, found {:?}", other.color())))
-        }
+        other => return Err(Error::image(path, format!("depth must be a 16-bit single-channel PNG, found {:?}", other.color()))),
     };
     Ok(DepthImage { width: w, height: h, raw, scale })
 }

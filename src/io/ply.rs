@@ -4,13 +4,12 @@
 
 use std::fs::File;
 use std::io::BufReader;
-use std::sync::Arc;
 use std::path::Path;
+use std::sync::Arc;
 
 use ply_rs_bw::parser::{Parser, Reader};
 use ply_rs_bw::ply::{
-    Addable, ElementDef, Encoding, Ply, Property, PropertyAccess, PropertyAccessResult, PropertyDef, PropertyType,
-    ScalarType,
+    Addable, ElementDef, Encoding, Ply, Property, PropertyAccess, PropertyAccessResult, PropertyDef, PropertyType, ScalarType,
 };
 use ply_rs_bw::writer::Writer;
 
@@ -104,9 +103,8 @@ pub fn read_ply(path: &Path) -> Result<PointCloud> {
 /// [`read_ply`] from any buffered reader; `path` only names the source in errors.
 pub fn read_ply_from<R: std::io::BufRead>(source: R, path: &Path) -> Result<PointCloud> {
     let mut reader = Reader::new(source);
-    let header = Parser::<Skip>::new()
-        .read_header(&mut reader)
-        .map_err(|e| Error::cloud(path, format!("not a readable PLY header ({e})")))?;
+    let header =
+        Parser::<Skip>::new().read_header(&mut reader).map_err(|e| Error::cloud(path, format!("not a readable PLY header ({e})")))?;
     let Some(vertex_def) = header.elements.get("vertex") else {
         return Err(Error::cloud(path, "the PLY file has no 'vertex' element"));
     };
@@ -124,11 +122,10 @@ pub fn read_ply_from<R: std::io::BufRead>(source: R, path: &Path) -> Result<Poin
     let vparser = Parser::<VertexIn>::new();
     for (name, def) in &header.elements {
         if name == "vertex" {
-            let verts = vparser.read_payload_for_element(&mut reader, def, &header).map_err(|e| {
-                Error::cloud(path, format!("vertex data is malformed or truncated ({e})"))
-            })?;
-            let points: Vec<[f32; 3]> =
-                verts.iter().map(|v| [v.xyz[0] as f32, v.xyz[1] as f32, v.xyz[2] as f32]).collect();
+            let verts = vparser
+                .read_payload_for_element(&mut reader, def, &header)
+                .map_err(|e| Error::cloud(path, format!("vertex data is malformed or truncated ({e})")))?;
+            let points: Vec<[f32; 3]> = verts.iter().map(|v| [v.xyz[0] as f32, v.xyz[1] as f32, v.xyz[2] as f32]).collect();
             let colors = has_color.then(|| verts.iter().map(|v| v.rgb).collect());
             return Ok(PointCloud { points, colors });
         }
@@ -202,9 +199,7 @@ pub fn encode_ply(cloud: &PointCloud, scalars: &[(&str, &[f32])], encoding: Enco
         .collect();
     ply.payload.insert("vertex".into(), verts);
     let mut out = Vec::with_capacity(256 + cloud.len() * (15 + 4 * scalars.len()));
-    Writer::new()
-        .write_ply(&mut out, &mut ply)
-        .map_err(|e| Error::Invalid(format!("could not encode PLY: {e}")))?;
+    Writer::new().write_ply(&mut out, &mut ply).map_err(|e| Error::Invalid(format!("could not encode PLY: {e}")))?;
     Ok(out)
 }
 

@@ -8,9 +8,9 @@ use ort::session::Session;
 use ort::value::{DynValue, Tensor};
 
 use super::manifest::{Manifest, ALIGNED_OVERLAP};
-use crate::pipeline::indices::EncoderInputs;
 use super::runtime::runtime;
 use super::ModelError;
+use crate::pipeline::indices::EncoderInputs;
 
 /// Per-point features, row-major `n x c`.
 #[derive(Debug, Clone, PartialEq)]
@@ -88,14 +88,12 @@ fn open(path: &Path, threads: usize) -> Result<Session, ModelError> {
 type Feed = Vec<(String, DynValue)>;
 
 fn f32_tensor(name: &str, shape: Vec<usize>, data: Vec<f32>) -> Result<(String, DynValue), ModelError> {
-    let t = Tensor::from_array((shape, data))
-        .map_err(|e| ModelError::Run { graph: name.into(), detail: e.to_string() })?;
+    let t = Tensor::from_array((shape, data)).map_err(|e| ModelError::Run { graph: name.into(), detail: e.to_string() })?;
     Ok((name.to_string(), t.into_dyn()))
 }
 
 fn i64_tensor(name: &str, shape: Vec<usize>, data: Vec<i64>) -> Result<(String, DynValue), ModelError> {
-    let t = Tensor::from_array((shape, data))
-        .map_err(|e| ModelError::Run { graph: name.into(), detail: e.to_string() })?;
+    let t = Tensor::from_array((shape, data)).map_err(|e| ModelError::Run { graph: name.into(), detail: e.to_string() })?;
     Ok((name.to_string(), t.into_dyn()))
 }
 
@@ -210,7 +208,13 @@ impl Graphs {
 
     /// The after-registration overlap head on all network points of both clouds: `near_*` is
     /// each point's distance to the other cloud under the estimate. `None` for models without it.
-    pub fn aligned_overlap(&mut self, fused_p: &Features, fused_q: &Features, near_p: &[f32], near_q: &[f32]) -> Result<Option<(Vec<[f32; 2]>, Vec<[f32; 2]>)>, ModelError> {
+    pub fn aligned_overlap(
+        &mut self,
+        fused_p: &Features,
+        fused_q: &Features,
+        near_p: &[f32],
+        near_q: &[f32],
+    ) -> Result<Option<(Vec<[f32; 2]>, Vec<[f32; 2]>)>, ModelError> {
         let Some(session) = self.aligned_overlap.as_mut() else { return Ok(None) };
         let feed = vec![
             f32_tensor("fused_p", vec![1, fused_p.n, fused_p.c], fused_p.data.clone())?,

@@ -148,7 +148,10 @@ impl Manifest {
             return Err(err("points: level_ratios and knn must be non-empty and of equal length, num_points >= 16".into()));
         }
         let has_normals = m.graphs.get("point_encoder").is_some_and(|g| g.inputs.iter().any(|i| i.name == "normals"));
-        if !matches!(p.point_input.as_str(), "xyz" | "ppf") || (p.point_input == "ppf") != (p.normal_k > 0) || has_normals != (p.normal_k > 0) {
+        if !matches!(p.point_input.as_str(), "xyz" | "ppf")
+            || (p.point_input == "ppf") != (p.normal_k > 0)
+            || has_normals != (p.normal_k > 0)
+        {
             return Err(err(format!(
                 "points: point_input '{}' with normal_k {} and a point encoder {} normals do not fit together",
                 p.point_input,

@@ -46,11 +46,7 @@ fn venv_capi(venv: &Path) -> Vec<PathBuf> {
 pub fn find_library() -> Result<PathBuf, ModelError> {
     if let Some(p) = std::env::var_os("ORT_DYLIB_PATH") {
         let p = PathBuf::from(p);
-        return if p.is_file() {
-            Ok(p)
-        } else {
-            Err(ModelError::RuntimeMissing(format!("ORT_DYLIB_PATH={} is not a file", p.display())))
-        };
+        return if p.is_file() { Ok(p) } else { Err(ModelError::RuntimeMissing(format!("ORT_DYLIB_PATH={} is not a file", p.display()))) };
     }
     // A .venv beside the binary's repo (target/release/imlove -> repo) or the working directory.
     let mut roots: Vec<PathBuf> = Vec::new();
@@ -87,12 +83,12 @@ pub fn find_library() -> Result<PathBuf, ModelError> {
 pub fn runtime() -> Result<&'static Runtime, ModelError> {
     let r = RUNTIME.get_or_init(|| {
         let library = find_library().map_err(|e| e.to_string())?;
-        let builder = ort::init_from(&library).map_err(|e| {
-            ModelError::RuntimeLoad { path: library.display().to_string(), detail: e.to_string() }.to_string()
-        })?;
-        let environment = builder.with_name("imlove").build().map_err(|e| {
-            ModelError::RuntimeLoad { path: library.display().to_string(), detail: e.to_string() }.to_string()
-        })?;
+        let builder = ort::init_from(&library)
+            .map_err(|e| ModelError::RuntimeLoad { path: library.display().to_string(), detail: e.to_string() }.to_string())?;
+        let environment = builder
+            .with_name("imlove")
+            .build()
+            .map_err(|e| ModelError::RuntimeLoad { path: library.display().to_string(), detail: e.to_string() }.to_string())?;
         Ok(Runtime { library, environment })
     });
     r.as_ref().map_err(|e| ModelError::Runtime(e.clone()))

@@ -16,9 +16,12 @@ use crate::pipeline::stages::probability;
 pub fn nearest_distances(src: &[[f32; 3]], tgt: &[[f32; 3]], t: &Rigid) -> (Vec<f32>, Vec<f32>) {
     let moved64: Vec<[f64; 3]> = src.iter().map(|p| (t * Point3::new(p[0] as f64, p[1] as f64, p[2] as f64)).coords.into()).collect();
     let moved32: Vec<[f32; 3]> = moved64.iter().map(|p| p.map(|c| c as f32)).collect();
-    let dist = |a: &[f64; 3], b: &[f32; 3]| ((a[0] - b[0] as f64).powi(2) + (a[1] - b[1] as f64).powi(2) + (a[2] - b[2] as f64).powi(2)).sqrt() as f32;
+    let dist = |a: &[f64; 3], b: &[f32; 3]| {
+        ((a[0] - b[0] as f64).powi(2) + (a[1] - b[1] as f64).powi(2) + (a[2] - b[2] as f64).powi(2)).sqrt() as f32
+    };
     let (tgt_index, moved_index) = (NeighbourIndex::new(tgt), NeighbourIndex::new(&moved32));
-    let near_src = moved64.iter().zip(&moved32).map(|(m, m32)| tgt_index.nearest(m32).map_or(f32::INFINITY, |(j, _)| dist(m, &tgt[j]))).collect();
+    let near_src =
+        moved64.iter().zip(&moved32).map(|(m, m32)| tgt_index.nearest(m32).map_or(f32::INFINITY, |(j, _)| dist(m, &tgt[j]))).collect();
     let near_tgt = tgt.iter().map(|q| moved_index.nearest(q).map_or(f32::INFINITY, |(i, _)| dist(&moved64[i], q))).collect();
     (near_src, near_tgt)
 }
@@ -41,7 +44,13 @@ impl AlignedOverlap {
 
 /// The head on the network points `p`, `q` of `reg` under the final estimate `t` (t·P ≈ Q);
 /// `None` for a model without it.
-pub fn aligned_overlap(graphs: &mut Graphs, reg: &Registration, p: &[[f32; 3]], q: &[[f32; 3]], t: &Rigid) -> Result<Option<AlignedOverlap>, ModelError> {
+pub fn aligned_overlap(
+    graphs: &mut Graphs,
+    reg: &Registration,
+    p: &[[f32; 3]],
+    q: &[[f32; 3]],
+    t: &Rigid,
+) -> Result<Option<AlignedOverlap>, ModelError> {
     let (near_p, near_q) = nearest_distances(p, q, t);
     let threshold = graphs.manifest.inference.stage2.threshold;
     Ok(graphs.aligned_overlap(&reg.fused_p, &reg.fused_q, &near_p, &near_q)?.map(|(lp, lq)| AlignedOverlap {
@@ -62,7 +71,13 @@ mod tests {
         let t = rigid(axis_angle([0.0, 1.0, 0.0], 0.4), Vector3::new(0.3, -0.1, 0.2));
         // P: a 10 x 10 grid; Q: the moved grid's first half plus points 1 m away.
         let p: Vec<[f32; 3]> = (0..100).map(|i| [(i % 10) as f32 * 0.1, (i / 10) as f32 * 0.1, 2.0]).collect();
-        let mut q: Vec<[f32; 3]> = p[..50].iter().map(|x| { let m = t * Point3::new(x[0] as f64, x[1] as f64, x[2] as f64); [m.x as f32, m.y as f32, m.z as f32] }).collect();
+        let mut q: Vec<[f32; 3]> = p[..50]
+            .iter()
+            .map(|x| {
+                let m = t * Point3::new(x[0] as f64, x[1] as f64, x[2] as f64);
+                [m.x as f32, m.y as f32, m.z as f32]
+            })
+            .collect();
         q.push([5.0, 5.0, 5.0]);
         let (np, nq) = nearest_distances(&p, &q, &t);
         assert!(np[..50].iter().all(|&d| d < 1e-5), "shared points coincide");

@@ -9,7 +9,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::geometry::kabsch::weighted_kabsch;
-use crate::geometry::se3::{RigidExt, Rigid};
+use crate::geometry::se3::{Rigid, RigidExt};
 use crate::model::graphs::{Features, Graphs, ImageFeatures, OverlapOutput};
 use crate::model::ModelError;
 use crate::pipeline::correspondence::{mutual_nearest, soft_targets};
@@ -160,21 +160,19 @@ pub fn register(
         None => None,
     };
     tm.image_encoder = secs(t0);
-    let encode_fuse = |g: &mut Graphs, pts: &[[f32; 3]], idx: &EncoderInputs, tm: &mut Timings| -> Result<(Features, Vec<f64>), ModelError> {
-        let t0 = Instant::now();
-        let f = g.encode(pts, idx)?;
-        tm.point_encoder += secs(t0);
-        let t0 = Instant::now();
-        let (fused, logits) = g.fuse(&f, img.as_ref())?;
-        tm.fusion += secs(t0);
-        Ok((fused, logits.iter().map(probability).collect()))
-    };
+    let encode_fuse =
+        |g: &mut Graphs, pts: &[[f32; 3]], idx: &EncoderInputs, tm: &mut Timings| -> Result<(Features, Vec<f64>), ModelError> {
+            let t0 = Instant::now();
+            let f = g.encode(pts, idx)?;
+            tm.point_encoder += secs(t0);
+            let t0 = Instant::now();
+            let (fused, logits) = g.fuse(&f, img.as_ref())?;
+            tm.fusion += secs(t0);
+            Ok((fused, logits.iter().map(probability).collect()))
+        };
     let (fp, prp) = encode_fuse(graphs, p, &ip, &mut tm)?;
     let (fq, prq) = encode_fuse(graphs, q, &iq, &mut tm)?;
-    let clouds = [
-        Cloud { points: p, inputs: ip, fused: fp, frustum: prp },
-        Cloud { points: q, inputs: iq, fused: fq, frustum: prq },
-    ];
+    let clouds = [Cloud { points: p, inputs: ip, fused: fp, frustum: prp }, Cloud { points: q, inputs: iq, fused: fq, frustum: prq }];
     // The first iteration of both directions sees the same two stage-1 sets, so one overlap call
     // serves both (its outputs swapped for Q→P).
     let stage1: Vec<Vec<usize>> = clouds.iter().map(|c| select(&c.frustum, inf.stage1.threshold, inf.stage1.min_points)).collect();

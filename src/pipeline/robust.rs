@@ -237,7 +237,13 @@ mod tests {
         let dst: Vec<[f64; 3]> = src
             .iter()
             .enumerate()
-            .map(|(i, p)| if i % 3 == 0 { (gt * Point3::from(*p)).coords.into() } else { [rng.range(-3.0, 3.0), rng.range(-3.0, 3.0), rng.range(0.0, 5.0)] })
+            .map(|(i, p)| {
+                if i % 3 == 0 {
+                    (gt * Point3::from(*p)).coords.into()
+                } else {
+                    [rng.range(-3.0, 3.0), rng.range(-3.0, 3.0), rng.range(0.0, 5.0)]
+                }
+            })
             .collect();
         let w = vec![1.0; src.len()];
         let opts = RobustOptions { iterations: 500, ..RobustOptions::default() };

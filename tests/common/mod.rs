@@ -48,8 +48,20 @@ pub fn assert_one_line_error(o: &Output, needle: &str) {
 /// A small synthetic sequence rendered into `dir` (41 frames, 160x120, 1 degree per frame).
 pub fn small_synth(dir: &Path, seed: u64) {
     let o = imlove(&[
-        "-q", "synth", "--out", dir.to_str().unwrap(), "--seed", &seed.to_string(), "--frames", "41",
-        "--width", "160", "--height", "120", "--deg-per-frame", "1.0",
+        "-q",
+        "synth",
+        "--out",
+        dir.to_str().unwrap(),
+        "--seed",
+        &seed.to_string(),
+        "--frames",
+        "41",
+        "--width",
+        "160",
+        "--height",
+        "120",
+        "--deg-per-frame",
+        "1.0",
     ]);
     assert!(o.status.success(), "synth failed: {}", stderr(&o));
 }

@@ -21,12 +21,7 @@ pub(super) fn open(root: &Path, layout: Layout, opts: &OpenOptions) -> Result<Se
         let stem = format!("frame-{num}");
         let jpg = root.join(format!("{stem}.color.jpg"));
         let color = if jpg.is_file() { jpg } else { root.join(format!("{stem}.color.png")) };
-        frames.push(FrameRef {
-            id,
-            color,
-            depth: entry.path(),
-            pose: PoseSource::File(root.join(format!("{stem}.pose.txt"))),
-        });
+        frames.push(FrameRef { id, color, depth: entry.path(), pose: PoseSource::File(root.join(format!("{stem}.pose.txt"))) });
     }
     if frames.is_empty() {
         return Err(Error::sequence(root, "no frame-NNNNNN.depth.png files"));
@@ -77,12 +72,10 @@ fn read_k3(path: &Path) -> Result<Intrinsics> {
 /// and `m_depthShift` (raw units per metre).
 fn read_info_txt(path: &Path) -> Result<(Intrinsics, Intrinsics, f32)> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let kv: HashMap<&str, &str> =
-        text.lines().filter_map(|l| l.split_once('=')).map(|(k, v)| (k.trim(), v.trim())).collect();
+    let kv: HashMap<&str, &str> = text.lines().filter_map(|l| l.split_once('=')).map(|(k, v)| (k.trim(), v.trim())).collect();
     let get = |key: &str| kv.get(key).copied().ok_or_else(|| Error::sequence(path, format!("missing '{key}'")));
-    let num = |key: &str| -> Result<f64> {
-        get(key)?.parse::<f64>().map_err(|_| Error::sequence(path, format!("'{key}' is not a number")))
-    };
+    let num =
+        |key: &str| -> Result<f64> { get(key)?.parse::<f64>().map_err(|_| Error::sequence(path, format!("'{key}' is not a number"))) };
     let k4 = |key: &str, w: &str, h: &str| -> Result<Intrinsics> {
         let v: Vec<f64> = get(key)?.split_whitespace().filter_map(|t| t.parse().ok()).collect();
         if v.len() != 16 {

@@ -112,9 +112,7 @@ impl Sequence {
     /// Reads and checks frame `id`: colour and depth decode, depth has the depth camera's size,
     /// the pose is finite and rigid.
     pub fn load_frame(&self, id: usize) -> Result<Frame> {
-        let f = self
-            .frame(id)
-            .ok_or_else(|| Error::sequence(&self.root, format!("frame {id} is missing from the sequence")))?;
+        let f = self.frame(id).ok_or_else(|| Error::sequence(&self.root, format!("frame {id} is missing from the sequence")))?;
         let pose = match &f.pose {
             PoseSource::File(p) => read_rigid(p, POSE_TOLERANCE)?,
             PoseSource::Known(t) => *t,

@@ -20,10 +20,7 @@ pub const MAX_POSE_GAP: f64 = 0.1;
 
 pub(super) fn open(root: &Path, opts: &OpenOptions) -> Result<Sequence> {
     let Some(k) = opts.intrinsics else {
-        return Err(Error::sequence(
-            root,
-            "TUM sequences need --intrinsics (fx,fy,cx,cy,width,height or tum-fr1|tum-fr2|tum-fr3)",
-        ));
+        return Err(Error::sequence(root, "TUM sequences need --intrinsics (fx,fy,cx,cy,width,height or tum-fr1|tum-fr2|tum-fr3)"));
     };
     let assoc_path = root.join("associate.txt");
     let pairs: Vec<(f64, String, f64, String)> = if assoc_path.is_file() {
@@ -65,8 +62,7 @@ fn data_lines(path: &Path) -> Result<Vec<(usize, Vec<String>)>> {
 
 /// Non-comment, non-empty lines as (1-based line number, fields).
 fn split_lines(text: &str) -> Vec<(usize, Vec<String>)> {
-    text
-        .lines()
+    text.lines()
         .enumerate()
         .map(|(i, l)| (i + 1, l.trim()))
         .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'))
@@ -75,10 +71,7 @@ fn split_lines(text: &str) -> Vec<(usize, Vec<String>)> {
 }
 
 fn timestamp(path: &Path, line: usize, s: &str) -> Result<f64> {
-    s.parse::<f64>()
-        .ok()
-        .filter(|v| v.is_finite())
-        .ok_or_else(|| Error::sequence(path, format!("line {line}: '{s}' is not a timestamp")))
+    s.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| Error::sequence(path, format!("line {line}: '{s}' is not a timestamp")))
 }
 
 /// `timestamp path` lines.
@@ -199,10 +192,7 @@ mod tests {
     #[test]
     fn interpolates_translation_and_rotation() {
         let a = Rigid::identity();
-        let b = Rigid::from_parts(
-            Translation3::new(1.0, 0.0, 0.0),
-            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.2),
-        );
+        let b = Rigid::from_parts(Translation3::new(1.0, 0.0, 0.0), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.2));
         let gt = vec![(10.0, a), (10.01, b)];
         let m = interpolate_pose(&gt, 10.005, 0.1).unwrap();
         assert!((m.translation.vector.x - 0.5).abs() < 1e-9);
