@@ -27,6 +27,11 @@ class Config:
     # the two normals and the offset; invariant to rotation, so the encoder is too).
     point_input: str = "xyz"
     normal_k: int = 0                 # neighbours per normal ("ppf" only; 0 = no normals)
+    # Per-point colour as the level-0 features (ours; the paper's input is geometry only): the
+    # point encoder takes "colors" [N,4] = (r, g, b) / 255 - 0.5 and a has-colour flag, all zeros
+    # for a cloud without colours. Training drops a cloud's colours with aug_color_dropout, so one
+    # model serves clouds with and without colour.
+    point_colors: bool = False
     attn_heads: int = 4
     freeze_backbone_blocks: int = 5   # stem + first 5 MBConv blocks frozen
     use_image: bool = True
@@ -55,6 +60,7 @@ class Config:
     detach_pose_weights: bool = False  # L_T2 trains the correspondences, not the overlap scores used as weights
     pose_warmup: float = 0.3          # L_T2 weight is 0 for this fraction of training, then ramps up over 0.1
     train_max_stage1: int = 384       # training only: random subset of the stage-1 sets (compute cap)
+    stage2_gt_frustum: float = 0.0    # share of training steps whose stage 2 sees the labelled frustum sets
     # --- optimisation ------------------------------------------------------
     lr: float = 1e-3
     backbone_lr: float = 1e-4
@@ -69,6 +75,9 @@ class Config:
     aug_jitter_clip: float = 0.02
     aug_dropout: float = 0.2          # max fraction of points dropped before subsampling
     aug_color: float = 0.2
+    aug_color_dropout: float = 0.3    # probability that a training cloud is given as colourless
+    train_cached_draws: int = 0       # >0: each triplet's point draws (sampling, indices, normals) are
+                                      # computed this many times, then reused at random
     train_sampling: str = "random"    # "random": N random points; "fps": FPS from a random start (as inference)
 
     @property
@@ -111,6 +120,13 @@ PRESETS = {
     # CLI's validation recall falling from 64.7% (15 min) to 47.1% (60 min).
     "cpu": Config(point_input="ppf", normal_k=10, iterations=1, train_iterations=1, train_sampling="fps",
                   overlap_evidence=True, detach_pose_weights=True, beta=0.0, aligned_overlap=True),
+    # cpu plus what issue 12 asked for at low overlap: per-point colours (dropped for 30% of the
+    # training clouds), the matching loss weighted down (it took over the shared encoder at 1),
+    # stage 2 trained on the labelled frustum sets in half the steps, a lower learning rate.
+    "cpu-rgb": Config(name="cpu-rgb", point_input="ppf", normal_k=10, iterations=1, train_iterations=1,
+                      train_sampling="fps", overlap_evidence=True, detach_pose_weights=True, beta=0.0,
+                      aligned_overlap=True, point_colors=True, gamma=0.25, stage2_gt_frustum=0.5, lr=3e-4,
+                      train_cached_draws=3),
     # sizes of the paper (GPU)
     "paper": Config(name="paper", num_points=6000, channels=256, image_width=640, image_height=480,
                     sa_mlps=[[64, 128], [128, 256], [256, 512]], attn_heads=8,

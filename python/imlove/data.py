@@ -10,7 +10,7 @@ from PIL import Image
 
 from .config import Config
 from .geometry import inv_T, random_rotation, transform_np
-from .indices import cloud_inputs, fps, sample_input
+from .indices import cloud_inputs, color_features, fps, moved_inputs, sample_input
 from .model import IMAGENET_MEAN, IMAGENET_STD
 from .ply import read_ply
 
@@ -41,8 +41,8 @@ class Triplet:
     def __init__(self, folder: str, cfg: Config):
         self.folder = folder
         self.name = os.path.basename(folder.rstrip("/"))
-        self.P, _ = read_ply(os.path.join(folder, "P.ply"))
-        self.Q, _ = read_ply(os.path.join(folder, "Q.ply"))
+        self.P, self.P_rgb = read_ply(os.path.join(folder, "P.ply"))
+        self.Q, self.Q_rgb = read_ply(os.path.join(folder, "Q.ply"))
         self.T = read_T(os.path.join(folder, "gt.txt"))
         self.P_frustum = np.load(os.path.join(folder, "P_frustum.npy")).astype(np.int64)
         self.P_overlap = np.load(os.path.join(folder, "P_overlap.npy")).astype(np.int64)
@@ -54,6 +54,13 @@ class Triplet:
         self.PI = np.load(pi_path).astype(np.float32) if os.path.exists(pi_path) else np.zeros((0, 3), np.float32)
         pix_path = os.path.join(folder, "PI_pixels.npy")
         self.PI_pixels = np.load(pix_path).astype(np.float32) if os.path.exists(pix_path) else np.zeros((0, 2), np.float32)
+        # P_I's colours: I's pixels under its points (P_I is I's own depth cloud).
+        self.PI_rgb = None
+        if cfg.point_colors and len(self.PI) > 0:
+            full_rgb = np.asarray(Image.open(os.path.join(folder, "I.png")).convert("RGB"), np.uint8)
+            col = np.clip(self.PI_pixels[:, 0].astype(np.int64), 0, full_rgb.shape[1] - 1)
+            row = np.clip(self.PI_pixels[:, 1].astype(np.int64), 0, full_rgb.shape[0] - 1)
+            self.PI_rgb = full_rgb[row, col]
         meta_path = os.path.join(folder, "meta.json")
         self.meta = json.load(open(meta_path)) if os.path.exists(meta_path) else {}
 
@@ -98,8 +105,24 @@ def color_jitter(rng, img_u8, a):
     return (np.clip(x, 0, 1) * 255.0 + 0.5).astype(np.uint8)
 
 
-def make_sample(t: Triplet, cfg: Config, rng: Optional[np.random.Generator], train: bool) -> Dict:
-    """One training / validation sample: P, Q, P_I sampled to N with all index tensors."""
+def point_color_jitter(rng, rgb_u8, a):
+    """The same brightness / contrast / saturation jitter as `color_jitter`, on per-point colours."""
+    return color_jitter(rng, rgb_u8[None], a)[0]
+
+
+def _cloud_colors(rng, rgb, idx, cfg: Config, train: bool):
+    """The colours of the sampled points (uint8 [n,3]) or None: none stored, or dropped in training."""
+    if rgb is None:
+        return None
+    if train and rng.random() < cfg.aug_color_dropout:
+        return None
+    c = rgb[idx]
+    return point_color_jitter(rng, c, cfg.aug_color) if train and cfg.aug_color > 0 else c
+
+
+def _draw(t: Triplet, cfg: Config, rng: Optional[np.random.Generator], train: bool) -> Dict:
+    """Which points of P, Q (and P_I in training) a sample takes, and their encoder inputs (indices,
+    normals) on the unaugmented points: the costly part of a sample."""
     N = cfg.num_points
     if train:
         ip = _subsample(rng, t.P, N, cfg.aug_dropout, cfg.train_sampling)
@@ -107,6 +130,35 @@ def make_sample(t: Triplet, cfg: Config, rng: Optional[np.random.Generator], tra
     else:
         ip = sample_input(t.P, N)
         iq = sample_input(t.Q, N)
+    d = {"ip": ip, "iq": iq, "idx_P": cloud_inputs(t.P[ip], cfg), "idx_Q": cloud_inputs(t.Q[iq], cfg)}
+    if train and cfg.use_image and len(t.PI) > 0:
+        r = rng if rng is not None else np.random.default_rng(0)
+        ii = _subsample(r, t.PI, N, 0.0, cfg.train_sampling)
+        d["ii"] = ii
+        d["idx_PI"] = cloud_inputs(t.PI[ii], cfg)
+    return d
+
+
+def _cached_draw(t: Triplet, cfg: Config, rng: np.random.Generator) -> Dict:
+    """A training draw: a new one while the triplet has fewer than cfg.train_cached_draws, else one
+    of those at random (sampling, kNN and normals are most of a step's data time; the rotation,
+    jitter and colour augmentations stay fresh in every sample)."""
+    if cfg.train_cached_draws <= 0:
+        return _draw(t, cfg, rng, True)
+    cache = t.__dict__.setdefault("draws", [])
+    if len(cache) < cfg.train_cached_draws:
+        cache.append(_draw(t, cfg, rng, True))
+        return cache[-1]
+    return cache[rng.integers(len(cache))]
+
+
+def make_sample(t: Triplet, cfg: Config, rng: Optional[np.random.Generator], train: bool) -> Dict:
+    """One training / validation sample: P, Q, P_I sampled to N with all encoder inputs; in
+    training augmented by a rotation of P or Q (normals rotated with it), jitter, colour jitter
+    and colour dropout."""
+    d = _cached_draw(t, cfg, rng) if train else _draw(t, cfg, rng, False)
+    ip, iq = d["ip"], d["iq"]
+    idx_P, idx_Q = dict(d["idx_P"]), dict(d["idx_Q"])
     P = t.P[ip].astype(np.float64)
     Q = t.Q[iq].astype(np.float64)
     T = t.T.copy()
@@ -118,28 +170,31 @@ def make_sample(t: Triplet, cfg: Config, rng: Optional[np.random.Generator], tra
         if rng.random() < 0.5:   # rotate P: P' = A P, T' = T A^-1
             P = transform_np(A, P)
             T = T @ inv_T(A)
+            idx_P = moved_inputs(idx_P, Ra)
         else:                    # rotate Q: Q' = A Q, T' = A T
             Q = transform_np(A, Q)
             T = A @ T
+            idx_Q = moved_inputs(idx_Q, Ra)
         for X in (P, Q):
             X += np.clip(rng.normal(scale=cfg.aug_jitter_sigma, size=X.shape), -cfg.aug_jitter_clip, cfg.aug_jitter_clip)
         if cfg.aug_color > 0:
             img = color_jitter(rng, img, cfg.aug_color)
-    P = P.astype(np.float32)
-    Q = Q.astype(np.float32)
+    if cfg.point_colors:
+        idx_P["colors"] = color_features(_cloud_colors(rng, t.P_rgb, ip, cfg, train), len(ip))
+        idx_Q["colors"] = color_features(_cloud_colors(rng, t.Q_rgb, iq, cfg, train), len(iq))
     s = {
-        "name": t.name, "P": P, "Q": Q, "T": T,
+        "name": t.name, "P": P.astype(np.float32), "Q": Q.astype(np.float32), "T": T,
         "P_frustum": t.P_frustum[ip], "P_overlap": t.P_overlap[ip],
         "Q_frustum": t.Q_frustum[iq], "Q_overlap": t.Q_overlap[iq],
         "image": normalise_image(img)[0],
-        "idx_P": cloud_inputs(P, cfg),
-        "idx_Q": cloud_inputs(Q, cfg),
+        "idx_P": idx_P,
+        "idx_Q": idx_Q,
     }
-    if train and cfg.use_image and len(t.PI) > 0:
-        r = rng if rng is not None else np.random.default_rng(0)
-        ii = _subsample(r, t.PI, N, 0.0, cfg.train_sampling)
-        PI = t.PI[ii]
-        s["PI"] = PI
+    if "ii" in d:
+        ii = d["ii"]
+        s["PI"] = t.PI[ii]
         s["PI_cells"] = pi_cells(t.PI_pixels[ii], t.full_size, cfg)
-        s["idx_PI"] = cloud_inputs(PI, cfg)
+        s["idx_PI"] = dict(d["idx_PI"])
+        if cfg.point_colors:
+            s["idx_PI"]["colors"] = color_features(_cloud_colors(rng, t.PI_rgb, ii, cfg, train), len(ii))
     return s

@@ -81,6 +81,8 @@ def graph_specs(cfg: Config):
     pts_in = [("points", "float32", [1, "N", 3])]
     if cfg.normal_k > 0:
         pts_in.append(("normals", "float32", [1, "N", 3]))
+    if cfg.point_colors:
+        pts_in.append(("colors", "float32", [1, "N", 4]))
     for l in range(1, L + 1):
         pts_in += [(f"fps{l}", "int64", [1, f"M{l}"]), (f"group{l}", "int64", [1, f"M{l}", f"K{l}"])]
     for l in range(1, L + 1):
@@ -112,7 +114,7 @@ def example_inputs(cfg: Config, n=None, seed=0):
     rng = np.random.default_rng(seed)
     n = n or cfg.num_points
     pts = rng.normal(size=(n, 3)).astype(np.float32) * 0.5 + np.array([0, 0, 2], np.float32)
-    idx = cloud_inputs(pts, cfg)
+    idx = cloud_inputs(pts, cfg, colors=rng.integers(0, 256, size=(n, 3)))
     C, h, w = cfg.channels, cfg.feature_height, cfg.feature_width
     ex = {
         "image_encoder": {"image": rng.normal(size=(1, 3, cfg.image_height, cfg.image_width)).astype(np.float32)},
@@ -310,15 +312,16 @@ def write_fixture(net, triplet_dir, out_dir):
         np.save(os.path.join(out_dir, name + ".npy"), arr)
         files[name] = name + ".npy"
 
-    P_raw, _ = read_ply(os.path.join(triplet_dir, "P.ply"))
-    Q_raw, _ = read_ply(os.path.join(triplet_dir, "Q.ply"))
+    P_raw, P_rgb = read_ply(os.path.join(triplet_dir, "P.ply"))
+    Q_raw, Q_rgb = read_ply(os.path.join(triplet_dir, "Q.ply"))
     sp, sq = sample_input(P_raw, cfg.num_points), sample_input(Q_raw, cfg.num_points)
     P, Q = P_raw[sp], Q_raw[sq]
     save("P_sample_idx", sp)
     save("Q_sample_idx", sq)
     save("P", P)
     save("Q", Q)
-    idx = {"P": cloud_inputs(P, cfg), "Q": cloud_inputs(Q, cfg)}
+    idx = {"P": cloud_inputs(P, cfg, None if P_rgb is None else P_rgb[sp]),
+           "Q": cloud_inputs(Q, cfg, None if Q_rgb is None else Q_rgb[sq])}
     for c in ("P", "Q"):
         for k, v in idx[c].items():
             save(f"{c}_{k}", v)

@@ -32,7 +32,7 @@ same rules (this module is the reference):
 """
 from __future__ import annotations
 
-from typing import Dict, Sequence
+from typing import Dict, Optional, Sequence
 
 import numpy as np
 
@@ -126,14 +126,29 @@ def build_indices(points: np.ndarray, level_ratios: Sequence[int], ks: Sequence[
     return out
 
 
-def cloud_inputs(points: np.ndarray, cfg) -> Dict[str, np.ndarray]:
-    """Everything the point encoder takes besides the points, for a Config `cfg`."""
-    return build_indices(points, cfg.level_ratios, cfg.knn, cfg.interp_k, cfg.normal_k)
+def color_features(colors: Optional[np.ndarray], n: int) -> np.ndarray:
+    """The point encoder's "colors" input [n,4] float32: (r, g, b) / 255 - 0.5 and 1 per point, or
+    all zeros for a cloud without colours (`colors` None)."""
+    out = np.zeros((n, 4), np.float32)
+    if colors is not None:
+        out[:, :3] = np.asarray(colors, np.float32)[:, :3] / 255.0 - 0.5
+        out[:, 3] = 1.0
+    return out
+
+
+def cloud_inputs(points: np.ndarray, cfg, colors: Optional[np.ndarray] = None) -> Dict[str, np.ndarray]:
+    """Everything the point encoder takes besides the points, for a Config `cfg`; `colors` (uint8
+    [n,3], or None) only matters for a model with point colours."""
+    out = build_indices(points, cfg.level_ratios, cfg.knn, cfg.interp_k, cfg.normal_k)
+    if getattr(cfg, "point_colors", False):
+        out["colors"] = color_features(colors, len(points))
+    return out
 
 
 def encoder_input_names(cfg):
     """The point encoder's inputs after "points", in graph order."""
-    return (["normals"] if cfg.normal_k > 0 else []) + index_names(len(cfg.level_ratios))
+    return ((["normals"] if cfg.normal_k > 0 else []) + (["colors"] if getattr(cfg, "point_colors", False) else [])
+            + index_names(len(cfg.level_ratios)))
 
 
 def moved_inputs(inputs: Dict[str, np.ndarray], R: np.ndarray) -> Dict[str, np.ndarray]:

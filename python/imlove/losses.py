@@ -30,6 +30,20 @@ def _cap(idx, m, rng):
     return idx
 
 
+def _stage1_set(logits, labels, cfg, rng, use_labels: bool) -> np.ndarray:
+    """The stage-1 (frustum) set stage 2 is trained on: the labelled frustum points with
+    `use_labels` (padded with random points up to min_points_frustum), else the prediction's
+    selection (imlove.geometry.select, the inference rule)."""
+    if use_labels:
+        idx = np.flatnonzero(labels)
+        if len(idx) < cfg.min_points_frustum:
+            rest = np.setdiff1d(np.arange(len(labels)), idx)
+            extra = rng.choice(rest, min(len(rest), cfg.min_points_frustum - len(idx)), replace=False)
+            idx = np.sort(np.concatenate([idx, extra]))
+        return idx
+    return select(torch.softmax(logits.detach(), -1)[:, 1].numpy(), cfg.frustum_threshold, cfg.min_points_frustum)
+
+
 def aligned_loss(net, samples: List[Dict], fusedP, fusedQ, rng) -> torch.Tensor:
     """L_A: cross-entropy of the after-registration overlap head on every point of P and Q, with
     distances under an estimate simulated from the ground truth (`simulated_estimate`)."""
@@ -113,6 +127,10 @@ def forward_loss(net, samples: List[Dict], rng=None, beta_scale: float = 1.0) ->
         dirs.append({"src": Q[b], "tgt": P[b], "idx": "idx_Q", "Tgt": Ti, "fs": fusedQ[b], "ls": logQ[b],
                      "ft": fusedP[b], "lt": logP[b], "fr_s": s["Q_frustum"], "fr_t": s["P_frustum"],
                      "ov_s": s["Q_overlap"], "ov_t": s["P_overlap"], "b": b})
+    # Stage 2 sees the ground-truth frustum sets in a share of the steps (the same for both clouds
+    # of a step), the predicted ones otherwise: early in training the predicted sets are near
+    # random, and stage 2 then learns only its base rate.
+    gt = rng.random() < cfg.stage2_gt_frustum
     for d in dirs:
         d["cur"] = d["src"]
         d["T"] = torch.eye(4, dtype=torch.float64)
@@ -120,8 +138,7 @@ def forward_loss(net, samples: List[Dict], rng=None, beta_scale: float = 1.0) ->
         d["pose"] = None
         fr_t = torch.from_numpy(d["fr_t"])
         d["ce_fr_t"] = F.cross_entropy(d["lt"], fr_t)
-        d["S_t"] = _cap(select(torch.softmax(d["lt"].detach(), -1)[:, 1].numpy(), cfg.frustum_threshold,
-                               cfg.min_points_frustum), cfg.train_max_stage1, rng)
+        d["S_t"] = _cap(_stage1_set(d["lt"], d["fr_t"], cfg, rng, gt), cfg.train_max_stage1, rng)
     n_it = max(1, cfg.train_iterations)
     for it in range(n_it):
         if it > 0:
@@ -139,8 +156,7 @@ def forward_loss(net, samples: List[Dict], rng=None, beta_scale: float = 1.0) ->
         for d in dirs:
             fr_s = torch.from_numpy(d["fr_s"])
             ce_fr_s = F.cross_entropy(d["ls"], fr_s)
-            S_s = _cap(select(torch.softmax(d["ls"].detach(), -1)[:, 1].numpy(), cfg.frustum_threshold,
-                              cfg.min_points_frustum), cfg.train_max_stage1, rng)
+            S_s = _cap(_stage1_set(d["ls"], d["fr_s"], cfg, rng, gt), cfg.train_max_stage1, rng)
             S_t = d["S_t"]
             S_s_t, S_t_t = torch.from_numpy(S_s), torch.from_numpy(S_t)
             ols, olt, ds, dt = net.overlap(d["fs"][S_s_t][None], d["ft"][S_t_t][None])

@@ -98,17 +98,19 @@ class PointEncoder(nn.Module):
         c = cfg.channels
         m = cfg.sa_mlps
         self.ppf = cfg.point_input == "ppf"
+        self.colors = cfg.point_colors
         if cfg.point_input not in ("xyz", "ppf") or (self.ppf and cfg.normal_k <= 0):
             raise ValueError(f"point_input {cfg.point_input!r} with normal_k {cfg.normal_k}: use xyz, or ppf with normal_k > 0")
         self.num_levels = len(m)
         self.sa = nn.ModuleList()
-        # level-0 features: constant ones (3 channels), as PointNet++ without input features. Absolute
-        # xyz there made descriptors depend on each cloud's camera frame (first two training attempts).
-        cin = 3
+        # level-0 features: the points' colours (4 channels, see imlove.indices.color_features) or
+        # constant ones (3 channels), as PointNet++ without input features. Absolute xyz there made
+        # descriptors depend on each cloud's camera frame (first two training attempts).
+        cin = c0 = 4 if self.colors else 3
         for dims in m:
             self.sa.append(SetAbstraction(cin, dims, rel_scale=10.0, ppf=self.ppf))
             cin = dims[-1]
-        outs = [3] + [d[-1] for d in m]
+        outs = [c0] + [d[-1] for d in m]
         self.fp = nn.ModuleList()
         coarse = outs[-1]
         for l in range(self.num_levels, 0, -1):  # fp for level l -> l-1
@@ -121,11 +123,13 @@ class PointEncoder(nn.Module):
         L = self.num_levels
         normals = inputs[0] if self.ppf else None
         idx = inputs[1:] if self.ppf else inputs
+        colors = idx[0] if self.colors else None
+        idx = idx[1:] if self.colors else idx
         fps_idx = idx[0:2 * L:2]
         grp_idx = idx[1:2 * L:2]
         itp_idx = idx[2 * L:3 * L]
         xyz = [points]
-        feats = [torch.ones_like(points)]
+        feats = [colors if colors is not None else torch.ones_like(points)]
         for l in range(L):
             nx, nf = self.sa[l](xyz[-1], feats[-1], fps_idx[l], grp_idx[l], normals)
             if normals is not None:

@@ -29,6 +29,18 @@ def _pr(pred, gt):
     return tp, float(pred.sum()), float(gt.sum())
 
 
+def average_precision(scores, labels) -> float:
+    """Area under the precision-recall curve (the mean of the precisions at each positive, ranked
+    by score, ties broken by order); nan without positives."""
+    scores, labels = np.asarray(scores, np.float64), np.asarray(labels, bool)
+    if labels.sum() == 0:
+        return float("nan")
+    order = np.argsort(-scores, kind="stable")
+    hits = labels[order]
+    precision = np.cumsum(hits) / np.arange(1, len(hits) + 1)
+    return float(precision[hits].mean())
+
+
 def evaluate(net, val_samples, runner=None):
     """Validation metrics of the inference path (imlove.infer.register); with an after-registration
     overlap head, also its precision and recall at estimates simulated from the ground truth (a fixed
@@ -43,6 +55,9 @@ def evaluate(net, val_samples, runner=None):
     fr = np.zeros(3)
     ov = np.zeros(3)
     dirs = {"p_to_q": 0, "q_to_p": 0}
+    # per point: (stage-1 probability, frustum label), (stage-2 probability, overlap label) with
+    # points outside the stage-1 set at 0 (the heads as the pipeline runs them, before registration)
+    fr_scores, ov_scores = [[], []], [[], []]
     for s in val_samples:
         r = register(net, s["P"], s["Q"], s["idx_P"], s["idx_Q"], s["image"][None] if cfg.use_image else None,
                      runner=run, details=True)
@@ -56,17 +71,28 @@ def evaluate(net, val_samples, runner=None):
         dirs[r["direction"]] += 1
         fr += _pr(r["frustum_prob_p"] > cfg.frustum_threshold, s["P_frustum"])
         fr += _pr(r["frustum_prob_q"] > cfg.frustum_threshold, s["Q_frustum"])
+        for prob, lab in ((r["frustum_prob_p"], s["P_frustum"]), (r["frustum_prob_q"], s["Q_frustum"])):
+            fr_scores[0].append(prob)
+            fr_scores[1].append(lab)
         it0 = r["directions"]["p_to_q"]["iterations"][0]
         for key, lab, stage1 in (("overlap_prob_src", s["P_overlap"], it0["stage1_src"]),
                                  ("overlap_prob_tgt", s["Q_overlap"], it0["stage1_tgt"])):
             pred = np.zeros(len(lab), bool)
             pred[stage1[it0[key] > cfg.overlap_threshold]] = True
             ov += _pr(pred, lab)
+            prob = np.zeros(len(lab))
+            prob[stage1] = it0[key]
+            ov_scores[0].append(prob)
+            ov_scores[1].append(lab)
     m = registration_metrics(Ts, Gs)
     m["frustum_precision"] = fr[0] / max(fr[1], 1)
     m["frustum_recall"] = fr[0] / max(fr[2], 1)
     m["overlap_precision"] = ov[0] / max(ov[1], 1)
     m["overlap_recall"] = ov[0] / max(ov[2], 1)
+    m["frustum_ap"] = average_precision(np.concatenate(fr_scores[0]), np.concatenate(fr_scores[1]))
+    m["overlap_ap"] = average_precision(np.concatenate(ov_scores[0]), np.concatenate(ov_scores[1]))
+    m["frustum_label_rate"] = float(np.concatenate(fr_scores[1]).mean())
+    m["overlap_label_rate"] = float(np.concatenate(ov_scores[1]).mean())
     if cfg.aligned_overlap:
         m["aligned_overlap_precision"] = al[0] / max(al[1], 1)
         m["aligned_overlap_recall"] = al[0] / max(al[2], 1)
@@ -95,6 +121,7 @@ def fmt(m):
     return (f"RRE {m['mie_rot_deg']:.2f}deg RTE {m['mie_trans_m']:.3f}m recall {m['registration_recall']:.3f} "
             f"frP {m['frustum_precision']:.3f} frR {m['frustum_recall']:.3f} "
             f"ovP {m['overlap_precision']:.3f} ovR {m['overlap_recall']:.3f}"
+            + (f" frAP {m['frustum_ap']:.3f} ovAP {m['overlap_ap']:.3f}" if "frustum_ap" in m else "")
             + (f" aligned ovP {m['aligned_overlap_precision']:.3f} ovR {m['aligned_overlap_recall']:.3f}"
                if "aligned_overlap_precision" in m else ""))
 
@@ -214,14 +241,17 @@ def main(argv=None):
                         "cuda": torch.cuda.is_available()},
             "finished_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
             "elapsed_s": state["elapsed_s"], "epochs": state["epoch"], "steps": state["step"],
-            "identity": ident, "best": state["best"], "last": val, "history": state["history"],
+            "identity": ident, "best": state["best"], "best_heads": state.get("best_heads"), "last": val, "history": state["history"],
             "final": final,
         }
         with open(os.path.join(args.out, "metrics.json"), "w") as f:
             json.dump(metrics, f, indent=2)
 
     train_mode()
-    done = False
+    # a resumed run whose budget is spent trains no further
+    done = budget is not None and state["elapsed_s"] >= budget
+    if done:
+        print(f"budget of {args.minutes} min already spent ({state['elapsed_s'] / 60:.1f} min)", flush=True)
     while state["epoch"] < cfg.epochs and not done:
         order = rng.permutation(len(train_set))
         nb = len(order) // cfg.batch_size if len(order) >= cfg.batch_size else 1
@@ -284,6 +314,14 @@ def main(argv=None):
             if b is None or key > (b["registration_recall"], -b["mie_rot_deg"]):
                 state["best"] = dict(val, epoch=state["epoch"])
                 is_best = True
+        if val is not None and not args.train_only:
+            # the heads' own best: frustum AP + overlap AP on validation, before any registration
+            heads = val["frustum_ap"] + val["overlap_ap"]
+            hb = state.get("best_heads")
+            if np.isfinite(heads) and (hb is None or heads > hb["frustum_ap"] + hb["overlap_ap"]):
+                state["best_heads"] = dict(val, epoch=state["epoch"])
+                torch.save({"model": net.state_dict(), "config": cfg.to_dict(), "state": state},
+                           os.path.join(args.out, "best_heads.pt"))
         save(tag_best=is_best, final=done or state["epoch"] >= cfg.epochs, val=val)
         if args.keep_every and state["epoch"] % args.keep_every == 0:
             torch.save({"model": net.state_dict(), "config": cfg.to_dict(), "state": state},

@@ -11,7 +11,7 @@ use super::make_triplets::{parse_range, resolve_intrinsics};
 use super::register::{register_pair, Estimator, ModelArgs, PipelineArgs, Refine};
 use super::Log;
 use crate::data::triplets::Protocol;
-use crate::eval::datasets::{reduce_overlap, sample_overlap_labels, Dataset, DatasetKind, ImagePosition, Split};
+use crate::eval::datasets::{reduce_overlap, sample_overlap_labels, Dataset, DatasetKind, ImagePosition, ImageSource, Split};
 use crate::eval::metrics::{pair_errors, MaskCounts, Recall};
 use crate::eval::records::{
     done_names, overlap_mask_totals, read_records, summarise_by_overlap, summarise_records, table, PairRecord, RecordFile,
@@ -28,6 +28,27 @@ pub enum Method {
     /// Estimates made elsewhere (e.g. scripts/peers_open3d.py): --estimates FILE.jsonl with
     /// one {"name", "T", "seconds"} a line.
     Estimates,
+}
+
+/// Which image each pair is registered with (`--image`).
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ImageArg {
+    /// The pair's own image.
+    Own,
+    /// The image of the pair half the dataset away (the ablation's wrong image).
+    OtherPair,
+    /// A random frame of the whole source sequence (the paper's I6), fixed per pair.
+    RandomFrame,
+}
+
+impl From<ImageArg> for ImageSource {
+    fn from(a: ImageArg) -> ImageSource {
+        match a {
+            ImageArg::Own => ImageSource::Own,
+            ImageArg::OtherPair => ImageSource::OtherPair,
+            ImageArg::RandomFrame => ImageSource::RandomFrame,
+        }
+    }
 }
 
 #[derive(clap::Args, Debug)]
@@ -50,7 +71,8 @@ pub struct Args {
     /// Sequences: frames between consecutive triplets.
     #[arg(long, default_value_t = 10)]
     pub stride: usize,
-    /// Sequences: frames from P to the image (default gap/2), or `random`.
+    /// Sequences: frames from P to the image (default gap/2), or `random` (a random frame strictly
+    /// between P and Q).
     #[arg(long)]
     pub image_offset: Option<String>,
     /// Sequences: intrinsics (TUM), as for make-triplets.
@@ -61,6 +83,9 @@ pub struct Args {
     pub overlap_target: Option<f64>,
     #[arg(long, value_enum, default_value_t = Method::Imlove)]
     pub method: Method,
+    /// The image each pair is registered with (the image ablation).
+    #[arg(long, value_enum, default_value_t = ImageArg::Own)]
+    pub image: ImageArg,
     /// Name of the method in records and tables (default: the method and model).
     #[arg(long)]
     pub label: Option<String>,
@@ -175,7 +200,8 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
             rec.overlap = Some(pair.overlap);
             let est = match graphs.as_mut() {
                 Some(g) => {
-                    let r = register_pair(g, &pair.p, &pair.q, Some(&pair.image), &a.pipeline)?;
+                    let image = dataset.image(i, &pair.image, a.image.into())?;
+                    let r = register_pair(g, &pair.p, &pair.q, Some(&image), &a.pipeline)?;
                     let ov = r.estimated_overlap().0;
                     let (lp, lq) = sample_overlap_labels(&pair, &r.p_points, &r.q_points);
                     let (pp, pq) = r.overlap_probs();

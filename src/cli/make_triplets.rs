@@ -1,6 +1,7 @@
 //! `imlove make-triplets`: the paper's (P, I, Q) protocol over an RGB-D sequence.
 
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
@@ -8,7 +9,7 @@ use anyhow::{bail, Context};
 use rayon::prelude::*;
 
 use super::Log;
-use crate::data::triplets::{build, plan, Manifest, Protocol, Skipped, FORMAT, FORMAT_VERSION};
+use crate::data::triplets::{build, plan, Manifest, Protocol, Skipped, TripletFrames, FORMAT, FORMAT_VERSION};
 use crate::geometry::Intrinsics;
 use crate::io::sequence::{parse_intrinsics, Layout, OpenOptions, Sequence};
 
@@ -23,15 +24,19 @@ pub struct Args {
     /// Layout of the sequence (default: detected).
     #[arg(long, value_enum)]
     pub layout: Option<Layout>,
-    /// Frames between P and Q.
-    #[arg(long, default_value_t = 100)]
-    pub gap: usize,
+    /// Frames between P and Q; a comma-separated list (e.g. 80,100,120) makes triplets at each gap.
+    #[arg(long, default_value = "100", value_delimiter = ',', num_args = 1..)]
+    pub gap: Vec<usize>,
     /// Frames between consecutive triplets.
     #[arg(long, default_value_t = 1)]
     pub stride: usize,
     /// Frames from P to the image I (default: gap / 2).
     #[arg(long)]
     pub image_offset: Option<usize>,
+    /// Keep only triplets whose overlap ratio (the smaller of P's and Q's) lies in MIN..MAX,
+    /// e.g. 0.15..0.40; the others are counted, not written.
+    #[arg(long, value_parser = parse_overlap_range)]
+    pub overlap: Option<(f64, f64)>,
     /// Inclusive frame range, e.g. 250..749; P, I and Q all lie inside it.
     #[arg(long, value_parser = parse_range)]
     pub frames: Option<(usize, usize)>,
@@ -60,6 +65,17 @@ pub struct Args {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub jobs: Option<usize>,
+}
+
+/// `MIN..MAX` overlap ratios, both in [0, 1].
+pub fn parse_overlap_range(s: &str) -> Result<(f64, f64), String> {
+    let (a, b) = s.split_once("..").ok_or("expected MIN..MAX, e.g. 0.15..0.40")?;
+    let num = |t: &str| t.trim().parse::<f64>().ok().filter(|x| (0.0..=1.0).contains(x)).ok_or(format!("'{t}' is not a ratio in [0, 1]"));
+    let (a, b) = (num(a)?, num(b)?);
+    if b < a {
+        return Err(format!("empty overlap range {a}..{b}"));
+    }
+    Ok((a, b))
 }
 
 pub fn parse_range(s: &str) -> Result<(usize, usize), String> {
@@ -97,27 +113,41 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     let intrinsics = a.intrinsics.as_deref().map(resolve_intrinsics).transpose()?;
     let opts = OpenOptions { layout: a.layout, intrinsics, depth_scale: a.depth_scale };
     let seq = Sequence::open(&a.root, &opts)?;
-    let protocol = Protocol {
-        gap: a.gap,
-        stride: a.stride,
-        image_offset: a.image_offset.unwrap_or(a.gap / 2),
-        first: a.frames.map(|r| r.0),
-        last: a.frames.map(|r| r.1),
-        min_depth: a.min_depth,
-        max_depth: a.max_depth,
-        voxel_size: a.voxel,
-        overlap_radius: a.overlap_radius,
-        frustum_depth_tolerance: a.depth_tolerance,
-    };
-    protocol.validate().map_err(|e| anyhow::anyhow!("invalid protocol: {e}"))?;
-    let planned = plan(&seq, &protocol);
+    if a.gap.is_empty() || a.gap.contains(&0) {
+        bail!("--gap: every gap must be at least 1 frame");
+    }
+    if a.image_offset.is_some() && a.gap.len() > 1 {
+        bail!("--image-offset: give one --gap with it (the offset is counted from P)");
+    }
+    let protocols: Vec<Protocol> = a
+        .gap
+        .iter()
+        .map(|&gap| Protocol {
+            gap,
+            stride: a.stride,
+            image_offset: a.image_offset.unwrap_or(gap / 2),
+            first: a.frames.map(|r| r.0),
+            last: a.frames.map(|r| r.1),
+            min_depth: a.min_depth,
+            max_depth: a.max_depth,
+            voxel_size: a.voxel,
+            overlap_radius: a.overlap_radius,
+            frustum_depth_tolerance: a.depth_tolerance,
+        })
+        .collect();
+    for p in &protocols {
+        p.validate().map_err(|e| anyhow::anyhow!("invalid protocol: {e}"))?;
+    }
+    let protocol = protocols[0].clone();
+    let planned: Vec<(usize, TripletFrames)> =
+        protocols.iter().enumerate().flat_map(|(k, p)| plan(&seq, p).into_iter().map(move |f| (k, f))).collect();
     if planned.is_empty() {
         bail!(
-            "{}: no triplet fits: frames {}..{} with gap {}",
+            "{}: no triplet fits: frames {}..{} with gap {:?}",
             a.root.display(),
             protocol.first.unwrap_or(seq.frames[0].id),
             protocol.last.unwrap_or(seq.frames[seq.frames.len() - 1].id),
-            protocol.gap
+            a.gap
         );
     }
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
@@ -125,14 +155,26 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(a.jobs.unwrap_or(0)).build()?;
     let bar = log.progress(planned.len() as u64, "triplets");
     let skipped = Mutex::new(Vec::new());
+    let outside = AtomicUsize::new(0);
     let results: Vec<Option<String>> = pool.install(|| {
         planned
             .par_iter()
-            .map(|&f| {
-                let r = build(&seq, &protocol, f).and_then(|t| t.write(&a.out));
+            .map(|&(k, f)| {
+                let r = build(&seq, &protocols[k], f).and_then(|t| {
+                    let o = t.meta().overlap;
+                    let kept = a.overlap.is_none_or(|(lo, hi)| (lo..=hi).contains(&o.p.min(o.q)));
+                    if kept {
+                        t.write(&a.out)?;
+                    }
+                    Ok(kept)
+                });
                 bar.inc(1);
                 match r {
-                    Ok(_) => Ok(Some(f.name())),
+                    Ok(true) => Ok(Some(f.name())),
+                    Ok(false) => {
+                        outside.fetch_add(1, Ordering::Relaxed);
+                        Ok(None)
+                    }
                     Err(e) if a.skip_bad => {
                         skipped.lock().unwrap().push(Skipped { name: f.name(), reason: e.to_string() });
                         Ok(None)
@@ -145,7 +187,13 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     bar.finish_and_clear();
     let mut skipped = skipped.into_inner().unwrap();
     skipped.sort_by(|x, y| x.name.cmp(&y.name));
-    let triplets: Vec<String> = results.into_iter().flatten().collect();
+    let mut triplets: Vec<String> = results.into_iter().flatten().collect();
+    triplets.sort();
+    triplets.dedup();
+    let outside = outside.into_inner();
+    if triplets.is_empty() && outside > 0 {
+        bail!("{}: none of the {outside} triplets has an overlap ratio in {:?}", a.root.display(), a.overlap.unwrap_or_default());
+    }
     if triplets.is_empty() {
         bail!("{}: every triplet failed; first: {}", a.root.display(), skipped.first().map_or("", |s| s.reason.as_str()));
     }
@@ -156,12 +204,17 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
         source: a.root.display().to_string(),
         layout: seq.layout,
         protocol,
+        gaps: a.gap.clone(),
+        overlap_range: a.overlap,
         color_intrinsics: seq.color_intrinsics,
         depth_intrinsics: seq.depth_intrinsics,
         triplets,
         skipped: skipped.clone(),
     };
     manifest.write(&a.out)?;
+    if outside > 0 {
+        log.info(format!("left out {outside} triplets with an overlap ratio outside {:?}", a.overlap.unwrap_or_default()));
+    }
     log.info(format!("wrote {} triplets in {:.1} s to {}", manifest.triplets.len(), started.elapsed().as_secs_f64(), a.out.display()));
     if !skipped.is_empty() {
         log.info(format!("skipped {} triplets:", skipped.len()));

@@ -276,7 +276,14 @@ pub struct Manifest {
     pub created_by: String,
     pub source: String,
     pub layout: Layout,
+    /// The protocol (of the first gap, when there are several).
     pub protocol: Protocol,
+    /// Every gap triplets were made at (`make-triplets --gap 80,100,...`).
+    #[serde(default)]
+    pub gaps: Vec<usize>,
+    /// The overlap ratio range triplets were kept in (`make-triplets --overlap`), if any.
+    #[serde(default)]
+    pub overlap_range: Option<(f64, f64)>,
     pub color_intrinsics: Intrinsics,
     pub depth_intrinsics: Intrinsics,
     /// Folder names of the triplets written.

@@ -49,13 +49,26 @@ pub enum ImagePosition {
     Random,
 }
 
+/// Which image a pair is registered with: the image ablation of issue 12.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ImageSource {
+    /// The pair's own image (taken between P and Q).
+    Own,
+    /// The image of the pair half the dataset away (another pair's image, same weights).
+    OtherPair,
+    /// The colour image of a random frame of the whole source sequence (the paper's I6), fixed
+    /// per pair.
+    RandomFrame,
+}
+
 /// One pair ready to register.
 pub struct PairData {
     pub p: PointCloud,
     pub q: PointCloud,
     pub image: RgbImage,
     pub gt: Rigid,
-    /// Ground-truth overlap ratio of P (PREDATOR's, 0.05 m).
+    /// Ground-truth overlap ratio: the smaller of P's and Q's (PREDATOR's, 0.05 m; plain pairs
+    /// without a meta.json: P's).
     pub overlap: f64,
 }
 
@@ -69,6 +82,8 @@ pub struct Dataset {
     jobs: Vec<(String, Job)>,
     sequences: Vec<Sequence>,
     protocol: Protocol,
+    /// The sequence the pairs come from (triplets: the manifest's `source`), when known.
+    source: Option<PathBuf>,
 }
 
 /// Overlap radius and voxel of the overlap ratio computed for plain pairs.
@@ -86,6 +101,7 @@ impl Dataset {
     ) -> Result<Dataset> {
         let mut jobs = Vec::new();
         let mut sequences = Vec::new();
+        let mut source = None;
         match kind {
             DatasetKind::Pairs => {
                 let mut dirs: Vec<PathBuf> = std::fs::read_dir(root)
@@ -103,6 +119,7 @@ impl Dataset {
             }
             DatasetKind::Triplets => {
                 let m = Manifest::read(root)?;
+                source = Some(PathBuf::from(&m.source));
                 for name in m.triplets {
                     jobs.push((name.clone(), Job::Folder(root.join(name))));
                 }
@@ -135,7 +152,41 @@ impl Dataset {
                 }
             }
         }
-        Ok(Dataset { jobs, sequences, protocol: protocol.clone() })
+        Ok(Dataset { jobs, sequences, protocol: protocol.clone(), source })
+    }
+
+    /// The image pair `i` is registered with under `source`.
+    pub fn image(&self, i: usize, own: &RgbImage, source: ImageSource) -> Result<RgbImage> {
+        match source {
+            ImageSource::Own => Ok(own.clone()),
+            ImageSource::OtherPair => {
+                let j = (i + self.jobs.len() / 2) % self.jobs.len();
+                match &self.jobs[j].1 {
+                    Job::Folder(d) => read_rgb(&d.join("I.png")),
+                    Job::Sequence(s, f) => Ok(self.sequences[*s].load_frame(f.i)?.color),
+                }
+            }
+            ImageSource::RandomFrame => {
+                let mut rng = Rng::new(i as u64 * 7919 + 13);
+                let seq_of_pair = match &self.jobs[i].1 {
+                    Job::Sequence(s, _) => Some(&self.sequences[*s]),
+                    Job::Folder(_) => None,
+                };
+                let opened;
+                let seq = match (seq_of_pair, &self.source) {
+                    (Some(s), _) => s,
+                    (None, Some(src)) => {
+                        opened = Sequence::open(src, &OpenOptions::default())?;
+                        &opened
+                    }
+                    (None, None) => {
+                        return Err(Error::Invalid("a random frame's image needs the source sequence (triplets with a manifest)".into()))
+                    }
+                };
+                let f = &seq.frames[rng.index(seq.frames.len())];
+                read_rgb(&f.color)
+            }
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -160,14 +211,14 @@ impl Dataset {
                 let gt = read_rigid(&d.join("gt.txt"), 1e-4)?;
                 let meta = std::fs::read_to_string(d.join("meta.json")).ok().and_then(|t| serde_json::from_str::<TripletMeta>(&t).ok());
                 let overlap = match meta {
-                    Some(m) => m.overlap.p,
+                    Some(m) => m.overlap.p.min(m.overlap.q),
                     None => overlap_ratio(&p, &q, &gt),
                 };
                 Ok(PairData { p, q, image, gt, overlap })
             }
             Job::Sequence(s, f) => {
                 let t = build(&self.sequences[*s], &self.protocol, *f)?;
-                let overlap = ratio(&t.p_overlap);
+                let overlap = ratio(&t.p_overlap).min(ratio(&t.q_overlap));
                 Ok(PairData { p: t.p, q: t.q, image: t.image, gt: t.gt, overlap })
             }
         }
