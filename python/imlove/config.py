@@ -1,6 +1,16 @@
-"""One configuration for all model sizes and loss weights."""
+"""One configuration for all model sizes and loss weights, in five sections: `model` (sizes, inputs,
+heads: what the graphs are), `inference` (the selection rules and iterations of imlove.infer and the
+Rust CLI), `loss` (weights and training-only rules of imlove.losses), `optim` (optimiser, batches,
+seed) and `augment` (training draws and their augmentation).
+
+Every setting has one name, the same in its section and in the flat form `Config.to_dict()` writes
+(checkpoints, config.json, metrics.json, the exported manifest.json): `cfg.model.num_points` is
+"num_points". `Config.from_dict` reads the flat and the nested form; presets and JSON config files
+are written flat (`{"base": "tiny", "point_colors": true}`).
+"""
 from __future__ import annotations
 
+import copy
 import dataclasses
 import json
 from dataclasses import dataclass, field
@@ -8,9 +18,8 @@ from typing import List, Optional
 
 
 @dataclass
-class Config:
-    name: str = "cpu"
-    # --- sizes -------------------------------------------------------------
+class ModelConfig:
+    """What the graphs are: sizes, the point encoder's input, the heads."""
     num_points: int = 1024            # N points per cloud (2048 was ~4x slower per step on 2 cores)
     channels: int = 128               # C feature channels
     image_width: int = 192
@@ -38,47 +47,8 @@ class Config:
     overlap_evidence: bool = False    # overlap head also sees each point's best descriptor match (ours)
     # A second overlap head for after registration (ours): it also sees each point's distance to
     # the other cloud's nearest point under the pipeline's estimate. Trained in a second stage
-    # (train --train-only aligned_overlap; the main loss leaves it alone) on estimates made by
-    # perturbing the ground truth: small errors about the overlap's centre, and a share of wrong ones.
+    # (train --train-only aligned_overlap; the main loss leaves it alone), see LossConfig.aligned_*.
     aligned_overlap: bool = False
-    aligned_rot_deg: float = 3.0      # good estimates: rotation angle ~ |N(0, this)| about the overlap centre
-    aligned_trans_m: float = 0.05     # ... and translation ~ N(0, this) per axis
-    aligned_bad_fraction: float = 0.25  # wrong estimates: angle U(5, 40) deg, translation U(-0.5, 0.5) m
-    # --- inference rules ---------------------------------------------------
-    frustum_threshold: float = 0.5
-    overlap_threshold: float = 0.5
-    min_points_frustum: int = 64
-    min_points_overlap: int = 32
-    temperature: float = 0.07
-    iterations: int = 3
-    # --- loss --------------------------------------------------------------
-    alpha: float = 1.0                # L_C weight
-    beta: float = 1.0                 # L_T2 weight
-    gamma: float = 1.0                # auxiliary descriptor matching CE (not in the paper)
-    corr_radius: float = 0.1          # positive radius for the auxiliary matching loss
-    train_iterations: int = 2         # iterations unrolled in training (weights shared)
-    detach_pose_weights: bool = False  # L_T2 trains the correspondences, not the overlap scores used as weights
-    pose_warmup: float = 0.3          # L_T2 weight is 0 for this fraction of training, then ramps up over 0.1
-    train_max_stage1: int = 384       # training only: random subset of the stage-1 sets (compute cap)
-    stage2_gt_frustum: float = 0.0    # share of training steps whose stage 2 sees the labelled frustum sets
-    # --- optimisation ------------------------------------------------------
-    lr: float = 1e-3
-    backbone_lr: float = 1e-4
-    weight_decay: float = 1e-4
-    batch_size: int = 4
-    epochs: int = 1000                # upper bound; --minutes usually stops earlier
-    seed: int = 0
-    # --- augmentation ------------------------------------------------------
-    aug_rotation_deg: float = 20.0
-    aug_rotation_prob: float = 0.5    # inputs stay in their camera frames otherwise
-    aug_jitter_sigma: float = 0.005
-    aug_jitter_clip: float = 0.02
-    aug_dropout: float = 0.2          # max fraction of points dropped before subsampling
-    aug_color: float = 0.2
-    aug_color_dropout: float = 0.3    # probability that a training cloud is given as colourless
-    train_cached_draws: int = 0       # >0: each triplet's point draws (sampling, indices, normals) are
-                                      # computed this many times, then reused at random
-    train_sampling: str = "random"    # "random": N random points; "fps": FPS from a random start (as inference)
 
     @property
     def feature_width(self) -> int:
@@ -91,13 +61,105 @@ class Config:
     def level_sizes(self, n: Optional[int] = None) -> List[int]:
         return level_sizes(self.num_points if n is None else n, self.level_ratios)
 
+
+@dataclass
+class InferenceConfig:
+    """The rules of imlove.infer.register (and the Rust CLI; listed in manifest.json)."""
+    frustum_threshold: float = 0.5    # stage 1 keeps p_frustum > this (at least min_points_frustum)
+    overlap_threshold: float = 0.5    # stage 2 keeps p_overlap > this (at least min_points_overlap)
+    min_points_frustum: int = 64
+    min_points_overlap: int = 32
+    temperature: float = 0.07         # of the soft correspondences' softmax (and the overlap evidence's)
+    iterations: int = 3
+
+
+@dataclass
+class LossConfig:
+    """The weights and training-only rules of imlove.losses."""
+    alpha: float = 1.0                # L_C weight
+    beta: float = 1.0                 # L_T2 weight
+    gamma: float = 1.0                # auxiliary descriptor matching CE (not in the paper)
+    corr_radius: float = 0.1          # positive radius for the auxiliary matching loss
+    train_iterations: int = 2         # iterations unrolled in training (weights shared)
+    detach_pose_weights: bool = False  # L_T2 trains the correspondences, not the overlap scores used as weights
+    pose_warmup: float = 0.3          # L_T2 weight is 0 for this fraction of training, then ramps up over 0.1
+    train_max_stage1: int = 384       # training only: random subset of the stage-1 sets (compute cap)
+    stage2_gt_frustum: float = 0.0    # share of training steps whose stage 2 sees the labelled frustum sets
+    # L_A, the after-registration head's loss, sees estimates made by perturbing the ground truth:
+    aligned_rot_deg: float = 3.0      # good estimates: rotation angle ~ |N(0, this)| about the overlap centre
+    aligned_trans_m: float = 0.05     # ... and translation ~ N(0, this) per axis
+    aligned_bad_fraction: float = 0.25  # wrong estimates: angle U(5, 40) deg, translation U(-0.5, 0.5) m
+
+
+@dataclass
+class OptimConfig:
+    """The optimiser (AdamW), batches, epochs and the seed of imlove.train."""
+    lr: float = 1e-3
+    backbone_lr: float = 1e-4
+    weight_decay: float = 1e-4
+    batch_size: int = 4
+    epochs: int = 1000                # upper bound; --minutes usually stops earlier
+    seed: int = 0
+
+
+@dataclass
+class AugmentConfig:
+    """The training draws of imlove.data and their augmentation."""
+    aug_rotation_deg: float = 20.0
+    aug_rotation_prob: float = 0.5    # inputs stay in their camera frames otherwise
+    aug_jitter_sigma: float = 0.005
+    aug_jitter_clip: float = 0.02
+    aug_dropout: float = 0.2          # max fraction of points dropped before subsampling
+    aug_color: float = 0.2
+    aug_color_dropout: float = 0.3    # probability that a training cloud is given as colourless
+    train_cached_draws: int = 0       # >0: each triplet's point draws (sampling, indices, normals) are
+                                      # computed this many times, then reused at random
+    train_sampling: str = "random"    # "random": N random points; "fps": FPS from a random start (as inference)
+
+
+SECTIONS = {"model": ModelConfig, "inference": InferenceConfig, "loss": LossConfig, "optim": OptimConfig,
+            "augment": AugmentConfig}
+
+
+def _flatten(d: dict) -> dict:
+    """A nested (or flat, or mixed) config dict as the flat form."""
+    flat = {k: v for k, v in d.items() if not (k in SECTIONS and isinstance(v, dict))}
+    for sec in SECTIONS:
+        if isinstance(d.get(sec), dict):
+            flat.update(d[sec])
+    return flat
+
+
+@dataclass
+class Config:
+    name: str = "cpu"
+    model: ModelConfig = field(default_factory=ModelConfig)
+    inference: InferenceConfig = field(default_factory=InferenceConfig)
+    loss: LossConfig = field(default_factory=LossConfig)
+    optim: OptimConfig = field(default_factory=OptimConfig)
+    augment: AugmentConfig = field(default_factory=AugmentConfig)
+
     def to_dict(self) -> dict:
+        """The flat form: {"name": ..., every section's settings by name}."""
+        out = {"name": self.name}
+        for sec in SECTIONS:
+            out.update(dataclasses.asdict(getattr(self, sec)))
+        return out
+
+    def to_nested(self) -> dict:
         return dataclasses.asdict(self)
 
     @classmethod
     def from_dict(cls, d: dict) -> "Config":
-        names = {f.name for f in dataclasses.fields(cls)}
-        return cls(**{k: v for k, v in d.items() if k in names})
+        """From the flat or the nested form (or a mix); unknown keys are ignored."""
+        flat = _flatten(d)
+        parts = {sec: kind(**{f.name: copy.deepcopy(flat[f.name]) for f in dataclasses.fields(kind) if f.name in flat})
+                 for sec, kind in SECTIONS.items()}
+        return cls(name=flat.get("name", cls.name), **parts)
+
+    def replace(self, **flat) -> "Config":
+        """A copy with settings changed by their flat names, e.g. cfg.replace(use_image=False)."""
+        return Config.from_dict(dict(self.to_dict(), **flat))
 
     def save(self, path) -> None:
         with open(path, "w") as f:
@@ -113,41 +175,46 @@ def level_sizes(n: int, ratios) -> List[int]:
     return sizes
 
 
+def _preset(**flat) -> Config:
+    return Config.from_dict(flat)
+
+
 PRESETS = {
     # sized for a 2-core CPU. With the rotation-invariant "ppf" input a rigidly moved source gives
     # the same features, so further iterations would repeat the first: one iteration.
     # L_T2 is off (beta 0): in a 60-minute run its switching on at 18 minutes was followed by the
     # CLI's validation recall falling from 64.7% (15 min) to 47.1% (60 min).
-    "cpu": Config(point_input="ppf", normal_k=10, iterations=1, train_iterations=1, train_sampling="fps",
-                  overlap_evidence=True, detach_pose_weights=True, beta=0.0, aligned_overlap=True),
+    "cpu": _preset(point_input="ppf", normal_k=10, iterations=1, train_iterations=1, train_sampling="fps",
+                   overlap_evidence=True, detach_pose_weights=True, beta=0.0, aligned_overlap=True),
     # cpu plus what issue 12 asked for at low overlap: per-point colours (dropped for 30% of the
     # training clouds), the matching loss weighted down (it took over the shared encoder at 1),
     # stage 2 trained on the labelled frustum sets in half the steps, a lower learning rate.
-    "cpu-rgb": Config(name="cpu-rgb", point_input="ppf", normal_k=10, iterations=1, train_iterations=1,
-                      train_sampling="fps", overlap_evidence=True, detach_pose_weights=True, beta=0.0,
-                      aligned_overlap=True, point_colors=True, gamma=0.25, stage2_gt_frustum=0.5, lr=3e-4,
-                      train_cached_draws=3),
+    "cpu-rgb": _preset(name="cpu-rgb", point_input="ppf", normal_k=10, iterations=1, train_iterations=1,
+                       train_sampling="fps", overlap_evidence=True, detach_pose_weights=True, beta=0.0,
+                       aligned_overlap=True, point_colors=True, gamma=0.25, stage2_gt_frustum=0.5, lr=3e-4,
+                       train_cached_draws=3),
     # sizes of the paper (GPU)
-    "paper": Config(name="paper", num_points=6000, channels=256, image_width=640, image_height=480,
-                    sa_mlps=[[64, 128], [128, 256], [256, 512]], attn_heads=8,
-                    train_iterations=3, batch_size=8),
+    "paper": _preset(name="paper", num_points=6000, channels=256, image_width=640, image_height=480,
+                     sa_mlps=[[64, 128], [128, 256], [256, 512]], attn_heads=8,
+                     train_iterations=3, batch_size=8),
     # tiny config for tests
-    "tiny": Config(name="tiny", num_points=256, channels=32, image_width=64, image_height=48,
-                   sa_mlps=[[16, 32], [32, 32], [32, 64]], knn=[8, 8, 8], attn_heads=2,
-                   min_points_frustum=32, min_points_overlap=16, batch_size=2,
-                   point_input="ppf", normal_k=8, overlap_evidence=True, aligned_overlap=True),
+    "tiny": _preset(name="tiny", num_points=256, channels=32, image_width=64, image_height=48,
+                    sa_mlps=[[16, 32], [32, 32], [32, 64]], knn=[8, 8, 8], attn_heads=2,
+                    min_points_frustum=32, min_points_overlap=16, batch_size=2,
+                    point_input="ppf", normal_k=8, overlap_evidence=True, aligned_overlap=True),
 }
 
 
 def load_config(spec: Optional[str]) -> Config:
-    """`spec` is a preset name (cpu, paper, tiny) or a JSON file (a full or partial
-    Config; key "base" names the preset it starts from)."""
+    """`spec` is a preset name (cpu, cpu-rgb, paper, tiny) or a JSON file (a full or partial
+    Config, flat or nested; key "base" names the preset it starts from)."""
     if spec is None:
-        return dataclasses.replace(PRESETS["cpu"])
+        return copy.deepcopy(PRESETS["cpu"])
     if spec in PRESETS:
-        return dataclasses.replace(PRESETS[spec])
+        return copy.deepcopy(PRESETS[spec])
     with open(spec) as f:
         d = json.load(f)
     base = PRESETS[d.pop("base", "cpu")].to_dict()
-    base.update(d)
+    base.update(_flatten(d))
     return Config.from_dict(base)
+

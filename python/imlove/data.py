@@ -48,7 +48,7 @@ class Triplet:
         self.P_overlap = np.load(os.path.join(folder, "P_overlap.npy")).astype(np.int64)
         self.Q_frustum = np.load(os.path.join(folder, "Q_frustum.npy")).astype(np.int64)
         self.Q_overlap = np.load(os.path.join(folder, "Q_overlap.npy")).astype(np.int64)
-        self.image, full = load_image(os.path.join(folder, "I.png"), cfg.image_width, cfg.image_height)
+        self.image, full = load_image(os.path.join(folder, "I.png"), cfg.model.image_width, cfg.model.image_height)
         self.full_size = full
         pi_path = os.path.join(folder, "PI.npy")
         self.PI = np.load(pi_path).astype(np.float32) if os.path.exists(pi_path) else np.zeros((0, 3), np.float32)
@@ -56,7 +56,7 @@ class Triplet:
         self.PI_pixels = np.load(pix_path).astype(np.float32) if os.path.exists(pix_path) else np.zeros((0, 2), np.float32)
         # P_I's colours: I's pixels under its points (P_I is I's own depth cloud).
         self.PI_rgb = None
-        if cfg.point_colors and len(self.PI) > 0:
+        if cfg.model.point_colors and len(self.PI) > 0:
             full_rgb = np.asarray(Image.open(os.path.join(folder, "I.png")).convert("RGB"), np.uint8)
             col = np.clip(self.PI_pixels[:, 0].astype(np.int64), 0, full_rgb.shape[1] - 1)
             row = np.clip(self.PI_pixels[:, 1].astype(np.int64), 0, full_rgb.shape[0] - 1)
@@ -73,7 +73,7 @@ def list_triplets(root: str) -> List[str]:
 def pi_cells(pixels, full_size, cfg: Config):
     """Flat index (row * w + col) of each P_I pixel on the 1/8 feature map (nearest cell)."""
     W0, H0 = full_size
-    w, h = cfg.feature_width, cfg.feature_height
+    w, h = cfg.model.feature_width, cfg.model.feature_height
     col = np.clip(np.floor(pixels[:, 0] * (w / W0)), 0, w - 1).astype(np.int64)
     row = np.clip(np.floor(pixels[:, 1] * (h / H0)), 0, h - 1).astype(np.int64)
     return row * w + col
@@ -114,39 +114,39 @@ def _cloud_colors(rng, rgb, idx, cfg: Config, train: bool):
     """The colours of the sampled points (uint8 [n,3]) or None: none stored, or dropped in training."""
     if rgb is None:
         return None
-    if train and rng.random() < cfg.aug_color_dropout:
+    if train and rng.random() < cfg.augment.aug_color_dropout:
         return None
     c = rgb[idx]
-    return point_color_jitter(rng, c, cfg.aug_color) if train and cfg.aug_color > 0 else c
+    return point_color_jitter(rng, c, cfg.augment.aug_color) if train and cfg.augment.aug_color > 0 else c
 
 
 def _draw(t: Triplet, cfg: Config, rng: Optional[np.random.Generator], train: bool) -> Dict:
     """Which points of P, Q (and P_I in training) a sample takes, and their encoder inputs (indices,
     normals) on the unaugmented points: the costly part of a sample."""
-    N = cfg.num_points
+    N = cfg.model.num_points
     if train:
-        ip = _subsample(rng, t.P, N, cfg.aug_dropout, cfg.train_sampling)
-        iq = _subsample(rng, t.Q, N, cfg.aug_dropout, cfg.train_sampling)
+        ip = _subsample(rng, t.P, N, cfg.augment.aug_dropout, cfg.augment.train_sampling)
+        iq = _subsample(rng, t.Q, N, cfg.augment.aug_dropout, cfg.augment.train_sampling)
     else:
         ip = sample_input(t.P, N)
         iq = sample_input(t.Q, N)
     d = {"ip": ip, "iq": iq, "idx_P": cloud_inputs(t.P[ip], cfg), "idx_Q": cloud_inputs(t.Q[iq], cfg)}
-    if train and cfg.use_image and len(t.PI) > 0:
+    if train and cfg.model.use_image and len(t.PI) > 0:
         r = rng if rng is not None else np.random.default_rng(0)
-        ii = _subsample(r, t.PI, N, 0.0, cfg.train_sampling)
+        ii = _subsample(r, t.PI, N, 0.0, cfg.augment.train_sampling)
         d["ii"] = ii
         d["idx_PI"] = cloud_inputs(t.PI[ii], cfg)
     return d
 
 
 def _cached_draw(t: Triplet, cfg: Config, rng: np.random.Generator) -> Dict:
-    """A training draw: a new one while the triplet has fewer than cfg.train_cached_draws, else one
+    """A training draw: a new one while the triplet has fewer than cfg.augment.train_cached_draws, else one
     of those at random (sampling, kNN and normals are most of a step's data time; the rotation,
     jitter and colour augmentations stay fresh in every sample)."""
-    if cfg.train_cached_draws <= 0:
+    if cfg.augment.train_cached_draws <= 0:
         return _draw(t, cfg, rng, True)
     cache = t.__dict__.setdefault("draws", [])
-    if len(cache) < cfg.train_cached_draws:
+    if len(cache) < cfg.augment.train_cached_draws:
         cache.append(_draw(t, cfg, rng, True))
         return cache[-1]
     return cache[rng.integers(len(cache))]
@@ -164,7 +164,7 @@ def make_sample(t: Triplet, cfg: Config, rng: Optional[np.random.Generator], tra
     T = t.T.copy()
     img = t.image
     if train:
-        Ra = random_rotation(rng, cfg.aug_rotation_deg if rng.random() < cfg.aug_rotation_prob else 0.0)
+        Ra = random_rotation(rng, cfg.augment.aug_rotation_deg if rng.random() < cfg.augment.aug_rotation_prob else 0.0)
         A = np.eye(4)
         A[:3, :3] = Ra
         if rng.random() < 0.5:   # rotate P: P' = A P, T' = T A^-1
@@ -176,10 +176,10 @@ def make_sample(t: Triplet, cfg: Config, rng: Optional[np.random.Generator], tra
             T = A @ T
             idx_Q = moved_inputs(idx_Q, Ra)
         for X in (P, Q):
-            X += np.clip(rng.normal(scale=cfg.aug_jitter_sigma, size=X.shape), -cfg.aug_jitter_clip, cfg.aug_jitter_clip)
-        if cfg.aug_color > 0:
-            img = color_jitter(rng, img, cfg.aug_color)
-    if cfg.point_colors:
+            X += np.clip(rng.normal(scale=cfg.augment.aug_jitter_sigma, size=X.shape), -cfg.augment.aug_jitter_clip, cfg.augment.aug_jitter_clip)
+        if cfg.augment.aug_color > 0:
+            img = color_jitter(rng, img, cfg.augment.aug_color)
+    if cfg.model.point_colors:
         idx_P["colors"] = color_features(_cloud_colors(rng, t.P_rgb, ip, cfg, train), len(ip))
         idx_Q["colors"] = color_features(_cloud_colors(rng, t.Q_rgb, iq, cfg, train), len(iq))
     s = {
@@ -195,6 +195,6 @@ def make_sample(t: Triplet, cfg: Config, rng: Optional[np.random.Generator], tra
         s["PI"] = t.PI[ii]
         s["PI_cells"] = pi_cells(t.PI_pixels[ii], t.full_size, cfg)
         s["idx_PI"] = dict(d["idx_PI"])
-        if cfg.point_colors:
+        if cfg.model.point_colors:
             s["idx_PI"]["colors"] = color_features(_cloud_colors(rng, t.PI_rgb, ii, cfg, train), len(ii))
     return s

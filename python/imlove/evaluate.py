@@ -25,7 +25,7 @@ def main(argv=None):
     ap.add_argument("--threads", type=int, default=1)
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
-    from . import train
+    from .validation import evaluate, fmt, identity_metrics
     from .infer import OnnxRunner, TorchRunner
     if args.model:
         runner = OnnxRunner(args.model, args.threads)
@@ -36,14 +36,14 @@ def main(argv=None):
     t0 = time.time()
     samples = [make_sample(Triplet(f, cfg), cfg, None, train=False) for d in args.data for f in list_triplets(d)]
 
-    m = train.evaluate(None, samples, runner=runner)
+    m = evaluate(None, samples, runner=runner)
     out = {"source": args.model or args.checkpoint, "backend": "onnxruntime" if args.model else "torch",
-           "data": args.data, "n": len(samples), "metrics": m, "identity": train.identity_metrics(samples),
+           "data": args.data, "n": len(samples), "metrics": m, "identity": identity_metrics(samples),
            "seconds": time.time() - t0}
     with open(args.out, "w") as f:
         json.dump(out, f, indent=2)
-    print(train.fmt(m))
-    print("identity:", train.fmt(out["identity"]))
+    print(fmt(m))
+    print("identity:", fmt(out["identity"]))
 
 
 if __name__ == "__main__":

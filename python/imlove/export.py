@@ -75,32 +75,32 @@ class _AlignedOverlap(nn.Module):
 
 def graph_specs(cfg: Config):
     """name -> (file, inputs [(name, dtype, shape)], outputs [(name, dtype, shape)])."""
-    C, H, W = cfg.channels, cfg.image_height, cfg.image_width
-    h, w = cfg.feature_height, cfg.feature_width
-    L = len(cfg.level_ratios)
+    C, H, W = cfg.model.channels, cfg.model.image_height, cfg.model.image_width
+    h, w = cfg.model.feature_height, cfg.model.feature_width
+    L = len(cfg.model.level_ratios)
     pts_in = [("points", "float32", [1, "N", 3])]
-    if cfg.normal_k > 0:
+    if cfg.model.normal_k > 0:
         pts_in.append(("normals", "float32", [1, "N", 3]))
-    if cfg.point_colors:
+    if cfg.model.point_colors:
         pts_in.append(("colors", "float32", [1, "N", 4]))
     for l in range(1, L + 1):
         pts_in += [(f"fps{l}", "int64", [1, f"M{l}"]), (f"group{l}", "int64", [1, f"M{l}", f"K{l}"])]
     for l in range(1, L + 1):
-        pts_in.append((f"interp{l}", "int64", [1, "N" if l == 1 else f"M{l - 1}", cfg.interp_k]))
+        pts_in.append((f"interp{l}", "int64", [1, "N" if l == 1 else f"M{l - 1}", cfg.model.interp_k]))
     specs = {}
-    if cfg.use_image:
+    if cfg.model.use_image:
         specs["image_encoder"] = ("image_encoder.onnx", [("image", "float32", [1, 3, H, W])],
                                   [("f2d", "float32", [1, C, h, w]), ("f3d_mimic", "float32", [1, C, h, w])])
     specs["point_encoder"] = ("point_encoder.onnx", pts_in, [("features", "float32", [1, "N", C])])
     fin = [("point_features", "float32", [1, "N", C])]
-    if cfg.use_image:
+    if cfg.model.use_image:
         fin += [("f2d", "float32", [1, C, h, w]), ("f3d_mimic", "float32", [1, C, h, w])]
     specs["fusion"] = ("fusion.onnx", fin, [("fused", "float32", [1, "N", C]),
                                              ("frustum_logits", "float32", [1, "N", 2])])
     specs["overlap"] = ("overlap.onnx", [("fused_p", "float32", [1, "Np", C]), ("fused_q", "float32", [1, "Nq", C])],
                         [("overlap_logits_p", "float32", [1, "Np", 2]), ("overlap_logits_q", "float32", [1, "Nq", 2]),
                          ("desc_p", "float32", [1, "Np", C]), ("desc_q", "float32", [1, "Nq", C])])
-    if cfg.aligned_overlap:
+    if cfg.model.aligned_overlap:
         specs["aligned_overlap"] = ("aligned_overlap.onnx",
                                     [("fused_p", "float32", [1, "Np", C]), ("fused_q", "float32", [1, "Nq", C]),
                                      ("near_p", "float32", [1, "Np", 1]), ("near_q", "float32", [1, "Nq", 1])],
@@ -112,12 +112,12 @@ def graph_specs(cfg: Config):
 def example_inputs(cfg: Config, n=None, seed=0):
     """Random but valid inputs for every graph (index tensors from the real index rules)."""
     rng = np.random.default_rng(seed)
-    n = n or cfg.num_points
+    n = n or cfg.model.num_points
     pts = rng.normal(size=(n, 3)).astype(np.float32) * 0.5 + np.array([0, 0, 2], np.float32)
     idx = cloud_inputs(pts, cfg, colors=rng.integers(0, 256, size=(n, 3)))
-    C, h, w = cfg.channels, cfg.feature_height, cfg.feature_width
+    C, h, w = cfg.model.channels, cfg.model.feature_height, cfg.model.feature_width
     ex = {
-        "image_encoder": {"image": rng.normal(size=(1, 3, cfg.image_height, cfg.image_width)).astype(np.float32)},
+        "image_encoder": {"image": rng.normal(size=(1, 3, cfg.model.image_height, cfg.model.image_width)).astype(np.float32)},
         "point_encoder": dict({"points": pts[None]}, **{k: v[None] for k, v in idx.items()}),
         "fusion": {"point_features": rng.normal(size=(1, n, C)).astype(np.float32),
                    "f2d": np.abs(rng.normal(size=(1, C, h, w))).astype(np.float32),
@@ -129,9 +129,9 @@ def example_inputs(cfg: Config, n=None, seed=0):
                             "near_p": np.abs(rng.normal(scale=0.2, size=(1, n // 3, 1))).astype(np.float32),
                             "near_q": np.abs(rng.normal(scale=0.2, size=(1, n // 4, 1))).astype(np.float32)},
     }
-    if not cfg.aligned_overlap:
+    if not cfg.model.aligned_overlap:
         del ex["aligned_overlap"]
-    if not cfg.use_image:
+    if not cfg.model.use_image:
         del ex["image_encoder"]
         ex["fusion"] = {"point_features": ex["fusion"]["point_features"]}
     return ex
@@ -139,9 +139,9 @@ def example_inputs(cfg: Config, n=None, seed=0):
 
 def wrappers(net):
     w = {"point_encoder": _Points(net), "fusion": _Fusion(net), "overlap": _Overlap(net)}
-    if net.cfg.aligned_overlap:
+    if net.cfg.model.aligned_overlap:
         w["aligned_overlap"] = _AlignedOverlap(net)
-    if net.cfg.use_image:
+    if net.cfg.model.use_image:
         w["image_encoder"] = _Image(net)
     return w
 
@@ -197,29 +197,29 @@ def build_manifest(cfg: Config, specs, out_dir, model_name, training=None):
         "model": model_name,
         "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "opset": OPSET,
-        "uses_image": cfg.use_image,
+        "uses_image": cfg.model.use_image,
         "graphs": graphs,
-        "image": None if not cfg.use_image else {
-            "width": cfg.image_width, "height": cfg.image_height, "channel_order": "RGB", "layout": "NCHW",
+        "image": None if not cfg.model.use_image else {
+            "width": cfg.model.image_width, "height": cfg.model.image_height, "channel_order": "RGB", "layout": "NCHW",
             "resize": f"bilinear (triangle filter, antialiased when downscaling: PIL Image.BILINEAR / "
                       f"image::imageops::FilterType::Triangle) of the whole 8-bit RGB image to exactly "
-                      f"{cfg.image_width}x{cfg.image_height}, no crop, no letterbox",
+                      f"{cfg.model.image_width}x{cfg.model.image_height}, no crop, no letterbox",
             "normalisation": "x = (pixel / 255 - mean[c]) / std[c]",
             "mean": IMAGENET_MEAN, "std": IMAGENET_STD,
-            "feature_map": {"width": cfg.feature_width, "height": cfg.feature_height, "stride": cfg.feature_stride},
+            "feature_map": {"width": cfg.model.feature_width, "height": cfg.model.feature_height, "stride": cfg.model.feature_stride},
         },
         "points": {
-            "num_points": cfg.num_points,
+            "num_points": cfg.model.num_points,
             "input_sampling": "a cloud with more than num_points points is reduced to FPS(cloud, num_points) "
                               "(FPS order); otherwise all points in file order. Coordinates: metres, float32, "
                               "in the cloud's own camera frame.",
-            "channels": cfg.channels,
-            "level_ratios": cfg.level_ratios,
-            "level_sizes_for_num_points": cfg.level_sizes(),
+            "channels": cfg.model.channels,
+            "level_ratios": cfg.model.level_ratios,
+            "level_sizes_for_num_points": cfg.model.level_sizes(),
             "level_size_rule": "M_0 = n (points of the cloud), M_l = ceil(M_{l-1} / level_ratios[l-1])",
-            "knn": cfg.knn, "knn_rule": "k_l = min(knn[l-1], M_{l-1})", "interp_k": cfg.interp_k,
-            "point_input": cfg.point_input,
-            "normal_k": cfg.normal_k,
+            "knn": cfg.model.knn, "knn_rule": "k_l = min(knn[l-1], M_{l-1})", "interp_k": cfg.model.interp_k,
+            "point_input": cfg.model.point_input,
+            "normal_k": cfg.model.normal_k,
             "index_rules": {
                 "normals": "(normal_k > 0) for each input point: kNN(cloud, cloud, min(normal_k, n)) itself "
                            "included; float64 covariance about their mean (sum of outer products); unit "
@@ -241,21 +241,21 @@ def build_manifest(cfg: Config, specs, out_dir, model_name, training=None):
         },
         "inference": {
             "probability": "p = softmax(logits)[..., 1] = 1 / (1 + exp(l0 - l1)), float64",
-            "stage1": {"threshold": cfg.frustum_threshold, "min_points": cfg.min_points_frustum,
+            "stage1": {"threshold": cfg.inference.frustum_threshold, "min_points": cfg.inference.min_points_frustum,
                        "rule": "keep indices with p_frustum > threshold (ascending order); if fewer than "
                                "min(min_points, n), keep instead the min(min_points, n) points with the highest "
                                "p (stable: ties -> lower index), sorted ascending"},
-            "stage2": {"threshold": cfg.overlap_threshold, "min_points": cfg.min_points_overlap,
+            "stage2": {"threshold": cfg.inference.overlap_threshold, "min_points": cfg.inference.min_points_overlap,
                        "rule": "same rule on p_overlap within the stage-1 set (overlap.onnx gets fused[stage1] "
                                "of both clouds in ascending index order)"},
-            "temperature": cfg.temperature,
+            "temperature": cfg.inference.temperature,
             "correspondence": "for each stage-2 src point i: a_ij = softmax_j(desc_s_i . desc_t_j / temperature) "
                               "over the stage-2 tgt points j (float64); target_i = sum_j a_ij * tgt_j with tgt "
                               "in its own (fixed) frame",
             "weight": "w_i = p_overlap of src point i (from overlap_logits of the current iteration)",
             "kabsch": "float64; w normalised to sum 1; cs = sum w s, ct = sum w target; H = sum w (s-cs)(t-ct)^T; "
                       "U S V^T = svd(H); d = -1 if det(V U^T) < 0 else 1; R = V diag(1,1,d) U^T; t = ct - R cs",
-            "iterations": cfg.iterations,
+            "iterations": cfg.inference.iterations,
             "iteration": "src_0 = src; for it = 1..iterations: (it > 1: re-encode and re-fuse src_{it-1}, cast "
                          "to float32, same indices, same f2d/f3d_mimic); stage-1 on src_{it-1} (tgt stage-1 "
                          "computed once from iteration 1); overlap; correspondences; Kabsch -> [R|t]; "
@@ -264,7 +264,7 @@ def build_manifest(cfg: Config, specs, out_dir, model_name, training=None):
             "directions": "both P->Q (src P, tgt Q) and Q->P (src Q, tgt P); the one with the lower residual "
                           "wins (ties -> P->Q); for Q->P the result is inv(T)",
             "output": "T (4x4) with T . P ~ Q",
-            "aligned_overlap": None if not cfg.aligned_overlap else (
+            "aligned_overlap": None if not cfg.model.aligned_overlap else (
                 "after the pipeline's final estimate T (T . P ~ Q): near_p_i = min_j |T p_i - q_j| and "
                 "near_q_j = min_i |q_j - T p_i| over the network points of both clouds (float64, then float32); "
                 "aligned_overlap.onnx(fused P, fused Q of all network points (fusion outputs), near_p, near_q) -> "
@@ -314,7 +314,7 @@ def write_fixture(net, triplet_dir, out_dir):
 
     P_raw, P_rgb = read_ply(os.path.join(triplet_dir, "P.ply"))
     Q_raw, Q_rgb = read_ply(os.path.join(triplet_dir, "Q.ply"))
-    sp, sq = sample_input(P_raw, cfg.num_points), sample_input(Q_raw, cfg.num_points)
+    sp, sq = sample_input(P_raw, cfg.model.num_points), sample_input(Q_raw, cfg.model.num_points)
     P, Q = P_raw[sp], Q_raw[sq]
     save("P_sample_idx", sp)
     save("Q_sample_idx", sq)
@@ -327,8 +327,8 @@ def write_fixture(net, triplet_dir, out_dir):
             save(f"{c}_{k}", v)
     image = None
     feeds_img = {}
-    if cfg.use_image:
-        u8, _ = load_image(os.path.join(triplet_dir, "I.png"), cfg.image_width, cfg.image_height)
+    if cfg.model.use_image:
+        u8, _ = load_image(os.path.join(triplet_dir, "I.png"), cfg.model.image_width, cfg.model.image_height)
         save("image_u8", u8)
         image = normalise_image(u8)
         save("image", image)
@@ -345,26 +345,26 @@ def write_fixture(net, triplet_dir, out_dir):
         save(f"fusion.frustum_logits_{c}", f["frustum_logits"])
         fused[c] = f
     r = register(net, P, Q, idx["P"], idx["Q"], image, details=True)
-    it0 = r["directions"]["p_to_q"]["iterations"][0]
-    fp = fused["P"]["fused"][:, it0["stage1_src"]]
-    fq = fused["Q"]["fused"][:, it0["stage1_tgt"]]
+    stage1 = r.directions["p_to_q"].iterations[0].stages.stage1
+    fp = fused["P"]["fused"][:, stage1.src]
+    fq = fused["Q"]["fused"][:, stage1.tgt]
     save("overlap.fused_p", fp)
     save("overlap.fused_q", fq)
     o = torch_outputs(net, "overlap", {"fused_p": fp, "fused_q": fq})
     for k, v in o.items():
         save(f"overlap.{k}", v)
-    if cfg.aligned_overlap:
-        near_p, near_q = nearest_distances(P, Q, r["T"])
+    if cfg.model.aligned_overlap:
+        near_p, near_q = nearest_distances(P, Q, r.T)
         feeds = {"fused_p": fused["P"]["fused"], "fused_q": fused["Q"]["fused"],
                  "near_p": near_p[None, :, None], "near_q": near_q[None, :, None]}
         save("aligned_overlap.near_p", feeds["near_p"])
         save("aligned_overlap.near_q", feeds["near_q"])
         for k, v in torch_outputs(net, "aligned_overlap", feeds).items():
             save(f"aligned_overlap.{k}", v)
-    summary = {"direction": r["direction"], "directions": {}}
-    for dname, d in r["directions"].items():
+    summary = {"direction": r.direction, "directions": {}}
+    for dname, d in r.directions.items():
         its = []
-        for k, it in enumerate(d["iterations"], start=1):
+        for k, it in enumerate((it.as_dict() for it in d.iterations), start=1):
             pre = f"infer.{dname}.it{k}"
             save(pre + ".T_step", it["T_step"])
             save(pre + ".T", it["T"])
@@ -375,10 +375,10 @@ def write_fixture(net, triplet_dir, out_dir):
             its.append({"residual": it["residual"], "T": it["T"].tolist(),
                         "n_stage1_src": int(len(it["stage1_src"])), "n_stage2_src": int(len(it["stage2_src"])),
                         "n_stage2_tgt": int(len(it["stage2_tgt"]))})
-        save(f"infer.{dname}.stage1_tgt", d["iterations"][0]["stage1_tgt"])
-        summary["directions"][dname] = {"residual": d["residual"], "T": d["T"].tolist(), "iterations": its}
-    save("infer.T", r["T"])
-    summary["T"] = r["T"].tolist()
+        save(f"infer.{dname}.stage1_tgt", d.iterations[0].stages.stage1.tgt)
+        summary["directions"][dname] = {"residual": d.residual, "T": d.T.tolist(), "iterations": its}
+    save("infer.T", r.T)
+    summary["T"] = r.T.tolist()
     meta = {"format": "imlove-parity-fixture", "version": 1, "triplet": os.path.abspath(triplet_dir),
             "model": {"config": cfg.to_dict()}, "result": summary, "files": files,
             "notes": {"npy": "arrays are numpy .npy (little endian); index arrays int64; T float64 4x4",

@@ -130,7 +130,7 @@ def nearest_distances(src, tgt, T):
 
 def simulated_estimate(rng, T_gt, src, overlap_mask, cfg):
     """An estimate as the pipeline might make it, for training the after-registration overlap head:
-    with probability 1 - cfg.aligned_bad_fraction a small error (angle |N(0, aligned_rot_deg)| about
+    with probability 1 - cfg.loss.aligned_bad_fraction a small error (angle |N(0, aligned_rot_deg)| about
     the centre of the source's overlap points, translation N(0, aligned_trans_m) per axis), else a
     wrong one (angle U(5, 40) deg, translation U(-0.5, 0.5) m)."""
     moved = transform_np(T_gt, np.asarray(src, np.float64))
@@ -138,10 +138,10 @@ def simulated_estimate(rng, T_gt, src, overlap_mask, cfg):
     centre = moved[m].mean(0) if m.sum() >= 3 else moved.mean(0)
     axis = rng.normal(size=3)
     axis /= np.linalg.norm(axis) + 1e-12
-    if rng.uniform() < cfg.aligned_bad_fraction:
+    if rng.uniform() < cfg.loss.aligned_bad_fraction:
         ang, t = rng.uniform(5.0, 40.0), rng.uniform(-0.5, 0.5, size=3)
     else:
-        ang, t = abs(rng.normal(0.0, cfg.aligned_rot_deg)), rng.normal(0.0, cfg.aligned_trans_m, size=3)
+        ang, t = abs(rng.normal(0.0, cfg.loss.aligned_rot_deg)), rng.normal(0.0, cfg.loss.aligned_trans_m, size=3)
     R = Rotation.from_rotvec(axis * np.radians(ang)).as_matrix()
     noise = make_T(R, centre - R @ centre + t)
     return noise @ np.asarray(T_gt, np.float64)

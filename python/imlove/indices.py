@@ -139,16 +139,16 @@ def color_features(colors: Optional[np.ndarray], n: int) -> np.ndarray:
 def cloud_inputs(points: np.ndarray, cfg, colors: Optional[np.ndarray] = None) -> Dict[str, np.ndarray]:
     """Everything the point encoder takes besides the points, for a Config `cfg`; `colors` (uint8
     [n,3], or None) only matters for a model with point colours."""
-    out = build_indices(points, cfg.level_ratios, cfg.knn, cfg.interp_k, cfg.normal_k)
-    if getattr(cfg, "point_colors", False):
+    out = build_indices(points, cfg.model.level_ratios, cfg.model.knn, cfg.model.interp_k, cfg.model.normal_k)
+    if cfg.model.point_colors:
         out["colors"] = color_features(colors, len(points))
     return out
 
 
 def encoder_input_names(cfg):
     """The point encoder's inputs after "points", in graph order."""
-    return ((["normals"] if cfg.normal_k > 0 else []) + (["colors"] if getattr(cfg, "point_colors", False) else [])
-            + index_names(len(cfg.level_ratios)))
+    return ((["normals"] if cfg.model.normal_k > 0 else []) + (["colors"] if cfg.model.point_colors else [])
+            + index_names(len(cfg.model.level_ratios)))
 
 
 def moved_inputs(inputs: Dict[str, np.ndarray], R: np.ndarray) -> Dict[str, np.ndarray]:

@@ -27,6 +27,8 @@ import torch
 from .config import Config
 from .geometry import inv_T, kabsch_np, make_T, nearest_distances, prob1_np, select, transform_np
 from .indices import encoder_input_names, moved_inputs
+from .stages import (CloudFeatures, DirectionResult, DirectionStep, FrustumSelection, IterationResult, KabschStep,
+                     OverlapStage, Registration, SoftCorrespondences)
 
 
 def _t(x, dtype=torch.float32):
@@ -42,7 +44,7 @@ class TorchRunner:
 
     @torch.no_grad()
     def image(self, image):
-        if not self.cfg.use_image or image is None:
+        if not self.cfg.model.use_image or image is None:
             return None, None
         f2d, f3d = self.net.image_encoder(_t(image))
         return f2d, f3d
@@ -54,7 +56,7 @@ class TorchRunner:
 
     @torch.no_grad()
     def fuse(self, feats, f2d, f3d):
-        fused, logits = self.net.fusion(feats, f2d, f3d) if self.cfg.use_image else self.net.fusion(feats)
+        fused, logits = self.net.fusion(feats, f2d, f3d) if self.cfg.model.use_image else self.net.fusion(feats)
         return fused.numpy(), logits[0].numpy()
 
     @torch.no_grad()
@@ -85,63 +87,63 @@ def aligned_overlap(run, fused_p, fused_q, P, Q, T):
     return prob1_np(lp), prob1_np(lq)
 
 
+def register_direction(run, src: np.ndarray, idx_src: Dict[str, np.ndarray], tgt: np.ndarray,
+                       src_features: CloudFeatures, tgt_features: CloudFeatures, f2d, f3d) -> DirectionResult:
+    """One direction src -> tgt for cfg.inference.iterations iterations (see the module's docstring): stage 1,
+    stage 2, the soft correspondences and the weighted Kabsch step in float64, as the Rust CLI."""
+    cfg = run.cfg
+    tgt = np.asarray(tgt, np.float64)
+    pf_t = prob1_np(tgt_features.frustum_logits)
+    S_t = select(pf_t, cfg.inference.frustum_threshold, cfg.inference.min_points_frustum)
+    cur = np.asarray(src, np.float64)
+    T = np.eye(4)
+    iters = []
+    for it in range(cfg.inference.iterations):
+        if it > 0:
+            fused, logits = run.fuse(run.encode(cur.astype(np.float32), moved_inputs(idx_src, T[:3, :3])), f2d, f3d)
+            src_features = CloudFeatures(fused, logits)
+        # stage 1: frustum selection
+        pf_s = prob1_np(src_features.frustum_logits)
+        stage1 = FrustumSelection(select(pf_s, cfg.inference.frustum_threshold, cfg.inference.min_points_frustum), S_t)
+        # stage 2: overlap on the stage-1 points
+        ol_s, ol_t, d_s, d_t = run.overlap(src_features.fused[:, stage1.src], tgt_features.fused[:, S_t])
+        po_s, po_t = prob1_np(ol_s), prob1_np(ol_t)
+        ls = select(po_s, cfg.inference.overlap_threshold, cfg.inference.min_points_overlap)
+        lt = select(po_t, cfg.inference.overlap_threshold, cfg.inference.min_points_overlap)
+        stage2 = OverlapStage(ol_s, ol_t, d_s, d_t, po_s, po_t, ls, lt)
+        # soft correspondences and the weighted Kabsch step
+        corr = SoftCorrespondences(cur[stage1.src[ls]], soft_targets(d_s[ls], d_t[lt], tgt[S_t[lt]], cfg.inference.temperature),
+                                   po_s[ls])
+        R, tv = kabsch_np(corr.src, corr.target, corr.weight)
+        w = corr.weight
+        res = float((w * np.linalg.norm(corr.src @ R.T + tv - corr.target, axis=1)).sum() / max(w.sum(), 1e-12))
+        T_step = make_T(R, tv)
+        cur = transform_np(T_step, cur)
+        T = T_step @ T
+        iters.append(IterationResult(DirectionStep(stage1, stage2, corr, KabschStep(R, tv)), T_step, T.copy(), res,
+                                     pf_s, pf_t))
+    return DirectionResult(iters)
+
+
 def register(net, P: np.ndarray, Q: np.ndarray, idx_P: Dict[str, np.ndarray], idx_Q: Dict[str, np.ndarray],
-             image: Optional[np.ndarray] = None, runner=None, details: bool = False):
+             image: Optional[np.ndarray] = None, runner=None, details: bool = False) -> Registration:
     """Register P to Q. P, Q: float32 [n,3] (already sampled), idx_*: index tensors of
     imlove.indices.build_indices, image: normalised float32 [1,3,H,W] (None for model B).
-    Returns dict with T (4x4 float64, T.P ~ Q), direction, per-direction iteration transforms."""
+    `runner` (default TorchRunner(net)) runs the graphs; with `details` the result keeps the fused
+    features of P and Q (for the after-registration head)."""
     run = runner or TorchRunner(net)
-    cfg = run.cfg
     f2d, f3d = run.image(image)
-    enc = {}
-    for key, X, idx in (("p", P, idx_P), ("q", Q, idx_Q)):
-        fused, logits = run.fuse(run.encode(X, idx), f2d, f3d)
-        enc[key] = (fused, logits)
-    out = {"directions": {}}
-    clouds = {"p": (P, idx_P), "q": (Q, idx_Q)}
-    for name, s, t in (("p_to_q", "p", "q"), ("q_to_p", "q", "p")):
-        src0, idx_s = clouds[s]
-        tgt = np.asarray(clouds[t][0], np.float64)
-        fused_t, log_t = enc[t]
-        S_t = select(prob1_np(log_t), cfg.frustum_threshold, cfg.min_points_frustum)
-        cur = np.asarray(src0, np.float64)
-        T = np.eye(4)
-        iters = []
-        for it in range(cfg.iterations):
-            if it == 0:
-                fused_s, log_s = enc[s]
-            else:
-                fused_s, log_s = run.fuse(run.encode(cur.astype(np.float32), moved_inputs(idx_s, T[:3, :3])), f2d, f3d)
-            pf_s = prob1_np(log_s)
-            S_s = select(pf_s, cfg.frustum_threshold, cfg.min_points_frustum)
-            ol_s, ol_t, d_s, d_t = run.overlap(fused_s[:, S_s], fused_t[:, S_t])
-            po_s, po_t = prob1_np(ol_s), prob1_np(ol_t)
-            ls = select(po_s, cfg.overlap_threshold, cfg.min_points_overlap)
-            lt = select(po_t, cfg.overlap_threshold, cfg.min_points_overlap)
-            target = soft_targets(d_s[ls], d_t[lt], tgt[S_t[lt]], cfg.temperature)
-            w = po_s[ls]
-            src_pts = cur[S_s[ls]]
-            R, tv = kabsch_np(src_pts, target, w)
-            res = float((w * np.linalg.norm(src_pts @ R.T + tv - target, axis=1)).sum() / max(w.sum(), 1e-12))
-            cur = transform_np(make_T(R, tv), cur)
-            T = make_T(R, tv) @ T
-            rec = {"T_step": make_T(R, tv), "T": T.copy(), "residual": res}
-            if details:
-                rec.update({"frustum_prob_src": pf_s, "stage1_src": S_s, "stage1_tgt": S_t,
-                            "overlap_prob_src": po_s, "overlap_prob_tgt": po_t,
-                            "stage2_src": S_s[ls], "stage2_tgt": S_t[lt], "weights": w,
-                            "frustum_prob_tgt": prob1_np(log_t)})
-            iters.append(rec)
-        out["directions"][name] = {"iterations": iters, "T": T, "residual": iters[-1]["residual"]}
-    pq, qp = out["directions"]["p_to_q"], out["directions"]["q_to_p"]
-    if pq["residual"] <= qp["residual"]:
-        out["direction"], out["T"] = "p_to_q", pq["T"]
-    else:
-        out["direction"], out["T"] = "q_to_p", inv_T(qp["T"])
-    out["frustum_prob_p"] = prob1_np(enc["p"][1])
-    out["frustum_prob_q"] = prob1_np(enc["q"][1])
+    # encoding and fusion of both clouds
+    enc = {key: CloudFeatures(*run.fuse(run.encode(X, idx), f2d, f3d)) for key, X, idx in (("p", P, idx_P), ("q", Q, idx_Q))}
+    # both directions
+    directions = {"p_to_q": register_direction(run, P, idx_P, Q, enc["p"], enc["q"], f2d, f3d),
+                  "q_to_p": register_direction(run, Q, idx_Q, P, enc["q"], enc["p"], f2d, f3d)}
+    # the direction with the lower residual
+    pq, qp = directions["p_to_q"], directions["q_to_p"]
+    direction, T = ("p_to_q", pq.T) if pq.residual <= qp.residual else ("q_to_p", inv_T(qp.T))
+    out = Registration(T, direction, directions, prob1_np(enc["p"].frustum_logits), prob1_np(enc["q"].frustum_logits))
     if details:
-        out["fused_p"], out["fused_q"] = enc["p"][0], enc["q"][0]
+        out.fused_p, out.fused_q = enc["p"].fused, enc["q"].fused
     return out
 
 
@@ -161,7 +163,7 @@ class OnnxRunner:
                   for k, g in man["graphs"].items()}
 
     def image(self, image):
-        if not self.cfg.use_image or image is None:
+        if not self.cfg.model.use_image or image is None:
             return None, None
         return tuple(self.s["image_encoder"].run(["f2d", "f3d_mimic"], {"image": np.ascontiguousarray(image, np.float32)}))
 
@@ -173,7 +175,7 @@ class OnnxRunner:
 
     def fuse(self, feats, f2d, f3d):
         feeds = {"point_features": np.asarray(feats, np.float32)}
-        if self.cfg.use_image:
+        if self.cfg.model.use_image:
             feeds.update({"f2d": f2d, "f3d_mimic": f3d})
         fused, logits = self.s["fusion"].run(["fused", "frustum_logits"], feeds)
         return fused, logits[0]

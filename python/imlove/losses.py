@@ -1,15 +1,23 @@
-"""Training forward pass and loss: L = L_F + alpha L_C + beta L_T2 (+ gamma L_corr, ours); and
-the after-registration overlap head's own loss L_A, trained in a second stage (ours)."""
+"""Training losses: L = L_F + alpha L_C + beta L_T2 (+ gamma L_match, ours), one module per term, and
+the after-registration overlap head's own loss L_A, trained in a second stage (ours).
+
+`forward_loss` is the training step's forward: the batch through encoding and fusion
+(`encode_and_fuse`), then both directions of every sample through ImLoveNet.forward for
+`train_iterations` unrolled iterations, each term computed on the stage outputs (imlove.stages).
+"""
 from __future__ import annotations
 
-from typing import Dict, List
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional
 
 import numpy as np
 import torch
+import torch.nn as nn
 import torch.nn.functional as F
 
-from .geometry import inv_T, kabsch_torch, nearest_distances, select, simulated_estimate
+from .geometry import inv_T, nearest_distances, select, simulated_estimate
 from .indices import encoder_input_names, moved_inputs
+from .stages import CloudFeatures, DirectionStep, FrustumSelection
 
 
 def _stack_idx(samples, key, names):
@@ -36,46 +44,140 @@ def _stage1_set(logits, labels, cfg, rng, use_labels: bool) -> np.ndarray:
     selection (imlove.geometry.select, the inference rule)."""
     if use_labels:
         idx = np.flatnonzero(labels)
-        if len(idx) < cfg.min_points_frustum:
+        if len(idx) < cfg.inference.min_points_frustum:
             rest = np.setdiff1d(np.arange(len(labels)), idx)
-            extra = rng.choice(rest, min(len(rest), cfg.min_points_frustum - len(idx)), replace=False)
+            extra = rng.choice(rest, min(len(rest), cfg.inference.min_points_frustum - len(idx)), replace=False)
             idx = np.sort(np.concatenate([idx, extra]))
         return idx
-    return select(torch.softmax(logits.detach(), -1)[:, 1].numpy(), cfg.frustum_threshold, cfg.min_points_frustum)
+    return select(torch.softmax(logits.detach(), -1)[:, 1].numpy(), cfg.inference.frustum_threshold, cfg.inference.min_points_frustum)
 
 
-def aligned_loss(net, samples: List[Dict], fusedP, fusedQ, rng) -> torch.Tensor:
-    """L_A: cross-entropy of the after-registration overlap head on every point of P and Q, with
+# ---------------------------------------------------------------------------
+# one module per loss term
+# ---------------------------------------------------------------------------
+class MimicLoss(nn.Module):
+    """L_F: the image encoder's mimic map at the cells P_I's points project to, against P_I's point
+    features normalised by `normaliser` (ImLoveNet.mimic_bn, no parameters) and detached; mean square."""
+
+    def forward(self, f3d_mimic: torch.Tensor, cells: torch.Tensor, pi_features: torch.Tensor,
+                normaliser: nn.Module) -> torch.Tensor:
+        B, _, C = pi_features.shape
+        target = normaliser(pi_features.reshape(-1, C)).reshape(B, -1, C).detach()
+        m = f3d_mimic.flatten(2).transpose(1, 2)                       # [B,hw,C]
+        pred = torch.gather(m, 1, cells.unsqueeze(-1).expand(-1, -1, C))
+        return ((pred - target) ** 2).mean()
+
+
+class ClassificationLoss(nn.Module):
+    """L_C of one direction: the source's frustum cross-entropy on all its points, and the overlap
+    cross-entropy of the source's and the target's stage-1 points. Returns (frustum, overlap)."""
+
+    def forward(self, frustum_logits_src: torch.Tensor, frustum_labels_src: np.ndarray, d: DirectionStep,
+                overlap_labels_src: np.ndarray, overlap_labels_tgt: np.ndarray):
+        ce_frustum = F.cross_entropy(frustum_logits_src, torch.from_numpy(frustum_labels_src))
+        ov_s = torch.from_numpy(overlap_labels_src[d.stage1.src])
+        ov_t = torch.from_numpy(overlap_labels_tgt[d.stage1.tgt])
+        ce_overlap = F.cross_entropy(d.overlap.logits_src, ov_s) + F.cross_entropy(d.overlap.logits_tgt, ov_t)
+        return ce_frustum, ce_overlap
+
+
+class PoseLoss(nn.Module):
+    """L_T2: mean distance between the source's overlap points (all points if fewer than 3) moved by
+    the estimate and by the ground truth (float64)."""
+
+    def forward(self, T_est: torch.Tensor, T_gt: torch.Tensor, src: torch.Tensor, overlap_labels_src: np.ndarray):
+        m = torch.from_numpy(overlap_labels_src).bool()
+        if m.sum() < 3:
+            m = torch.ones_like(m)
+        x = src[m].double()
+        return torch.linalg.norm(_apply(T_est, x) - _apply(T_gt, x), dim=1).mean()
+
+
+class MatchingLoss(nn.Module):
+    """L_match (ours, auxiliary): every stage-1 source point whose ground-truth position has a stage-1
+    target point within `radius` has that point as its positive, all other stage-1 target points as
+    negatives: cross-entropy of softmax_j(desc_src_i . desc_tgt_j / temperature). More pairs per step
+    than the stage-2 sets alone. 0 without any positive."""
+
+    def __init__(self, radius: float, temperature: float):
+        super().__init__()
+        self.radius = radius
+        self.temperature = temperature
+
+    def forward(self, d: DirectionStep, src: torch.Tensor, tgt: torch.Tensor, T_gt: torch.Tensor) -> torch.Tensor:
+        with torch.no_grad():
+            gt_pos = _apply(T_gt, src[torch.from_numpy(d.stage1.src)].double())
+            dist = torch.cdist(gt_pos, tgt[torch.from_numpy(d.stage1.tgt)].double())
+            dmin, jmin = dist.min(dim=1)
+            valid = dmin < self.radius
+        if not valid.any():
+            return torch.zeros(())
+        loga = torch.log_softmax((d.overlap.desc_src[valid] @ d.overlap.desc_tgt.T) / self.temperature, dim=1)
+        return -loga.gather(1, jmin[valid][:, None]).mean()
+
+
+class AlignedOverlapLoss(nn.Module):
+    """L_A: cross-entropy of the after-registration overlap head on every point of P and Q, with the
     distances under an estimate simulated from the ground truth (`simulated_estimate`)."""
-    near_p, near_q = [], []
-    for s in samples:
-        T_est = simulated_estimate(rng, s["T"], s["P"], s["P_overlap"], net.cfg)
-        dp, dq = nearest_distances(s["P"], s["Q"], T_est)
-        near_p.append(dp)
-        near_q.append(dq)
-    lp, lq = net.overlap.aligned_logits(fusedP, fusedQ, torch.from_numpy(np.stack(near_p))[..., None],
-                                        torch.from_numpy(np.stack(near_q))[..., None])
-    yp = torch.from_numpy(np.stack([s["P_overlap"] for s in samples]))
-    yq = torch.from_numpy(np.stack([s["Q_overlap"] for s in samples]))
-    return F.cross_entropy(lp.reshape(-1, 2), yp.reshape(-1)) + F.cross_entropy(lq.reshape(-1, 2), yq.reshape(-1))
+
+    def forward(self, net, samples: List[Dict], fused_p: torch.Tensor, fused_q: torch.Tensor, rng) -> torch.Tensor:
+        near_p, near_q = [], []
+        for s in samples:
+            T_est = simulated_estimate(rng, s["T"], s["P"], s["P_overlap"], net.cfg)
+            dp, dq = nearest_distances(s["P"], s["Q"], T_est)
+            near_p.append(dp)
+            near_q.append(dq)
+        lp, lq = net.overlap.aligned_logits(fused_p, fused_q, torch.from_numpy(np.stack(near_p))[..., None],
+                                            torch.from_numpy(np.stack(near_q))[..., None])
+        yp = torch.from_numpy(np.stack([s["P_overlap"] for s in samples]))
+        yq = torch.from_numpy(np.stack([s["Q_overlap"] for s in samples]))
+        return F.cross_entropy(lp.reshape(-1, 2), yp.reshape(-1)) + F.cross_entropy(lq.reshape(-1, 2), yq.reshape(-1))
 
 
-def aligned_only_loss(net, samples: List[Dict], rng=None) -> Dict[str, torch.Tensor]:
-    """The loss of `train --train-only aligned_overlap`: L_A alone, everything before the head
-    frozen (run without gradients)."""
-    rng = rng if rng is not None else np.random.default_rng()
-    B = len(samples)
-    with torch.no_grad():
-        e = encode_and_fuse(net, samples, with_pi=False)
-    L_A = aligned_loss(net, samples, e["fused"][:B], e["fused"][B:], rng)
-    return {"loss": L_A, "L_A": float(L_A.detach())}
+class ImLoveLoss(nn.Module):
+    """The total of one iteration of one direction, alpha (L_C frustum + overlap) + beta_scale beta L_T2
+    + gamma L_match, and of a sample, alpha L_C(target frustum) + the mean over its iterations; the
+    batch's loss adds L_F to the mean over samples."""
+
+    def __init__(self, cfg):
+        super().__init__()
+        self.cfg = cfg
+        self.mimic = MimicLoss()
+        self.classification = ClassificationLoss()
+        self.pose = PoseLoss()
+        self.matching = MatchingLoss(cfg.loss.corr_radius, cfg.inference.temperature)
+
+    def iteration(self, ce_frustum, ce_overlap, pose, match, beta_scale: float) -> torch.Tensor:
+        cfg = self.cfg
+        return cfg.loss.alpha * (ce_frustum + ce_overlap) + beta_scale * cfg.loss.beta * pose + cfg.loss.gamma * match
+
+    def sample(self, ce_frustum_tgt, iterations: List[torch.Tensor]) -> torch.Tensor:
+        return self.cfg.loss.alpha * ce_frustum_tgt + torch.stack(iterations).mean()
+
+    def forward(self, L_F: torch.Tensor, per_sample: List[torch.Tensor]) -> torch.Tensor:
+        return L_F + torch.stack(per_sample).mean()
 
 
-def encode_and_fuse(net, samples: List[Dict], with_pi: bool) -> Dict[str, torch.Tensor]:
+# ---------------------------------------------------------------------------
+# the training forward
+# ---------------------------------------------------------------------------
+@dataclass
+class EncodedBatch:
+    """A batch through encoding and fusion: P, Q [B,N,3]; point_features [2B or 3B,N,C] (P, Q, then
+    P_I); f2d, f3d_mimic [B,C,h,w] (None without the image branch); fused [2B,N,C] and frustum_logits
+    [2B,N,2] (P then Q)."""
+    P: torch.Tensor
+    Q: torch.Tensor
+    point_features: torch.Tensor
+    f2d: Optional[torch.Tensor]
+    f3d_mimic: Optional[torch.Tensor]
+    fused: torch.Tensor
+    frustum_logits: torch.Tensor
+
+
+def encode_and_fuse(net, samples: List[Dict], with_pi: bool) -> EncodedBatch:
     """The batch's P and Q (and P_I, with `with_pi`) through the point encoder in one call, the image
-    through the image encoder, and P's and Q's features through the fusion: P, Q [B,N,3]; feats
-    [2B or 3B,N,C] (P, Q, P_I); f2d, f3d (None without the image branch); fused, frustum_logits
-    [2B,N,.] (P then Q)."""
+    through the image encoder, and P's and Q's features through the fusion."""
     names = encoder_input_names(net.cfg)
     B = len(samples)
     P = torch.from_numpy(np.stack([s["P"] for s in samples]))
@@ -86,132 +188,137 @@ def encode_and_fuse(net, samples: List[Dict], with_pi: bool) -> Dict[str, torch.
         clouds.append(torch.from_numpy(np.stack([s["PI"] for s in samples])))
         idxs.append(_stack_idx(samples, "idx_PI", names))
     feats = net.point_encoder(torch.cat(clouds, 0), *_cat_idx(idxs))
-    if net.cfg.use_image:
+    if net.cfg.model.use_image:
         f2d, f3d = net.image_encoder(torch.from_numpy(np.stack([s["image"] for s in samples])))
         fused, flog = net.fusion(feats[:2 * B], torch.cat([f2d, f2d]), torch.cat([f3d, f3d]))
     else:
         f2d = f3d = None
         fused, flog = net.fusion(feats[:2 * B])
-    return {"P": P, "Q": Q, "feats": feats, "f2d": f2d, "f3d": f3d, "fused": fused, "frustum_logits": flog}
+    return EncodedBatch(P, Q, feats, f2d, f3d, fused, flog)
+
+
+@dataclass
+class _Direction:
+    """One direction src -> tgt of one sample during the unrolled iterations (labels as numpy)."""
+    sample: int
+    idx_key: str                 # the sample's index tensors of the source ("idx_P" or "idx_Q")
+    src: torch.Tensor            # [N,3] source points, own frame
+    tgt: torch.Tensor            # [N,3] target points
+    T_gt: torch.Tensor           # 4x4 float64, src -> tgt
+    src_features: CloudFeatures  # of the source in its current frame
+    tgt_features: CloudFeatures
+    frustum_src: np.ndarray
+    frustum_tgt: np.ndarray
+    overlap_src: np.ndarray
+    overlap_tgt: np.ndarray
+    stage1_tgt: Optional[np.ndarray] = None
+    ce_frustum_tgt: Optional[torch.Tensor] = None
+    current: Optional[torch.Tensor] = None   # source points moved by T
+    T: Optional[torch.Tensor] = None         # accumulated estimate (detached)
+    pose: Optional[torch.Tensor] = None      # L_T2 of the last iteration (detached)
+    losses: List[torch.Tensor] = field(default_factory=list)   # each iteration's total
+    parts: List[List[float]] = field(default_factory=list)     # each iteration's terms, for the log
+
+
+def _directions(samples, enc: EncodedBatch) -> List[_Direction]:
+    """P -> Q and Q -> P of every sample, in that order."""
+    B = len(samples)
+    feats = [CloudFeatures(enc.fused[i], enc.frustum_logits[i]) for i in range(2 * B)]
+    dirs = []
+    for b, s in enumerate(samples):
+        fp, fq = feats[b], feats[B + b]
+        dirs.append(_Direction(b, "idx_P", enc.P[b], enc.Q[b], torch.from_numpy(s["T"]), fp, fq,
+                               s["P_frustum"], s["Q_frustum"], s["P_overlap"], s["Q_overlap"]))
+        dirs.append(_Direction(b, "idx_Q", enc.Q[b], enc.P[b], torch.from_numpy(inv_T(s["T"])), fq, fp,
+                               s["Q_frustum"], s["P_frustum"], s["Q_overlap"], s["P_overlap"]))
+    return dirs
+
+
+def _reencode(net, samples, dirs: List[_Direction], enc: EncodedBatch) -> None:
+    """Iterations after the first: every source, moved by its estimate, through the point encoder (with
+    its index tensors moved alike, imlove.indices.moved_inputs) and the fusion again."""
+    names = encoder_input_names(net.cfg)
+    pts = torch.stack([d.current for d in dirs])
+    moved = [moved_inputs(samples[d.sample][d.idx_key], d.T[:3, :3].numpy()) for d in dirs]
+    idx = [torch.from_numpy(np.stack([m[n] for m in moved])) for n in names]
+    fe = net.point_encoder(pts, *idx)
+    if net.cfg.model.use_image:
+        sel = torch.tensor([d.sample for d in dirs])
+        fu, fl = net.fusion(fe, enc.f2d[sel], enc.f3d_mimic[sel])
+    else:
+        fu, fl = net.fusion(fe)
+    for j, d in enumerate(dirs):
+        d.src_features = CloudFeatures(fu[j], fl[j])
 
 
 def forward_loss(net, samples: List[Dict], rng=None, beta_scale: float = 1.0) -> Dict[str, torch.Tensor]:
+    """The training loss of a batch of samples (imlove.data.make_sample): {"loss": tensor, "L_F",
+    and the means over samples of the chosen direction's terms: "ce_frustum_src", "ce_overlap",
+    "pose", "corr" (over iterations) and "pose_last"}. Per sample the direction with the lower last
+    L_T2 is the one trained (as inference keeps the direction with the lower residual)."""
     cfg = net.cfg
     rng = rng if rng is not None else np.random.default_rng()
+    total = ImLoveLoss(cfg)
     B = len(samples)
-    names = encoder_input_names(cfg)
-    use_img = cfg.use_image
-    has_pi = use_img and all("PI" in s for s in samples)
-    e = encode_and_fuse(net, samples, with_pi=has_pi)
-    P, Q, feats, f2d, f3d = e["P"], e["Q"], e["feats"], e["f2d"], e["f3d"]
-    fused0, flog0 = e["fused"], e["frustum_logits"]
-    stats = {}
+    has_pi = cfg.model.use_image and all("PI" in s for s in samples)
+    enc = encode_and_fuse(net, samples, with_pi=has_pi)
     L_F = torch.zeros(())
     if has_pi:
-        fPI = feats[2 * B:]
-        C = fPI.shape[-1]
-        target = net.mimic_bn(fPI.reshape(-1, C)).reshape(B, -1, C).detach()
         cells = torch.from_numpy(np.stack([s["PI_cells"] for s in samples]))
-        m = f3d.flatten(2).transpose(1, 2)                       # [B,hw,C]
-        pred = torch.gather(m, 1, cells.unsqueeze(-1).expand(-1, -1, C))
-        L_F = ((pred - target) ** 2).mean()
-    fusedP, fusedQ, logP, logQ = fused0[:B], fused0[B:], flog0[:B], flog0[B:]
+        L_F = total.mimic(enc.f3d_mimic, cells, enc.point_features[2 * B:], net.mimic_bn)
 
-    dirs = []
-    for b, s in enumerate(samples):
-        T = torch.from_numpy(s["T"])
-        Ti = torch.from_numpy(inv_T(s["T"]))
-        dirs.append({"src": P[b], "tgt": Q[b], "idx": "idx_P", "Tgt": T, "fs": fusedP[b], "ls": logP[b],
-                     "ft": fusedQ[b], "lt": logQ[b], "fr_s": s["P_frustum"], "fr_t": s["Q_frustum"],
-                     "ov_s": s["P_overlap"], "ov_t": s["Q_overlap"], "b": b})
-        dirs.append({"src": Q[b], "tgt": P[b], "idx": "idx_Q", "Tgt": Ti, "fs": fusedQ[b], "ls": logQ[b],
-                     "ft": fusedP[b], "lt": logP[b], "fr_s": s["Q_frustum"], "fr_t": s["P_frustum"],
-                     "ov_s": s["Q_overlap"], "ov_t": s["P_overlap"], "b": b})
+    dirs = _directions(samples, enc)
     # Stage 2 sees the ground-truth frustum sets in a share of the steps (the same for both clouds
     # of a step), the predicted ones otherwise: early in training the predicted sets are near
     # random, and stage 2 then learns only its base rate.
-    gt = rng.random() < cfg.stage2_gt_frustum
+    gt = rng.random() < cfg.loss.stage2_gt_frustum
     for d in dirs:
-        d["cur"] = d["src"]
-        d["T"] = torch.eye(4, dtype=torch.float64)
-        d["loss"] = []
-        d["pose"] = None
-        fr_t = torch.from_numpy(d["fr_t"])
-        d["ce_fr_t"] = F.cross_entropy(d["lt"], fr_t)
-        d["S_t"] = _cap(_stage1_set(d["lt"], d["fr_t"], cfg, rng, gt), cfg.train_max_stage1, rng)
-    n_it = max(1, cfg.train_iterations)
-    for it in range(n_it):
+        d.current = d.src
+        d.T = torch.eye(4, dtype=torch.float64)
+        logits_t = d.tgt_features.frustum_logits
+        d.ce_frustum_tgt = F.cross_entropy(logits_t, torch.from_numpy(d.frustum_tgt))
+        d.stage1_tgt = _cap(_stage1_set(logits_t, d.frustum_tgt, cfg, rng, gt), cfg.loss.train_max_stage1, rng)
+    for it in range(max(1, cfg.loss.train_iterations)):
         if it > 0:
-            pts = torch.stack([d["cur"] for d in dirs])
-            moved = [moved_inputs(samples[d["b"]][d["idx"]], d["T"][:3, :3].numpy()) for d in dirs]
-            idx = [torch.from_numpy(np.stack([m[n] for m in moved])) for n in names]
-            fe = net.point_encoder(pts, *idx)
-            if use_img:
-                sel = torch.tensor([d["b"] for d in dirs])
-                fu, fl = net.fusion(fe, f2d[sel], f3d[sel])
-            else:
-                fu, fl = net.fusion(fe)
-            for j, d in enumerate(dirs):
-                d["fs"], d["ls"] = fu[j], fl[j]
+            _reencode(net, samples, dirs, enc)
         for d in dirs:
-            fr_s = torch.from_numpy(d["fr_s"])
-            ce_fr_s = F.cross_entropy(d["ls"], fr_s)
-            S_s = _cap(_stage1_set(d["ls"], d["fr_s"], cfg, rng, gt), cfg.train_max_stage1, rng)
-            S_t = d["S_t"]
-            S_s_t, S_t_t = torch.from_numpy(S_s), torch.from_numpy(S_t)
-            ols, olt, ds, dt = net.overlap(d["fs"][S_s_t][None], d["ft"][S_t_t][None])
-            ols, olt, ds, dt = ols[0], olt[0], ds[0], dt[0]
-            ov_s = torch.from_numpy(d["ov_s"][S_s])
-            ov_t = torch.from_numpy(d["ov_t"][S_t])
-            ce_ov = F.cross_entropy(ols, ov_s) + F.cross_entropy(olt, ov_t)
-            ps = torch.softmax(ols, -1)[:, 1]
-            pt = torch.softmax(olt, -1)[:, 1]
-            ls = torch.from_numpy(select(ps.detach().numpy(), cfg.overlap_threshold, cfg.min_points_overlap))
-            lt = torch.from_numpy(select(pt.detach().numpy(), cfg.overlap_threshold, cfg.min_points_overlap))
-            tgt_pts = d["tgt"][S_t_t[lt]].double()
-            logit = (ds[ls] @ dt[lt].T) / cfg.temperature
-            loga = torch.log_softmax(logit, dim=1)
-            target = torch.exp(loga).double() @ tgt_pts
-            # auxiliary matching loss (ours): every stage-1 source point whose ground-truth position has
-            # a stage-1 target point within corr_radius is a positive for that point, all other stage-1
-            # target points are its negatives (more pairs per step than the stage-2 sets alone).
-            with torch.no_grad():
-                gt_pos = _apply(d["Tgt"], d["src"][S_s_t].double())
-                dist = torch.cdist(gt_pos, d["tgt"][S_t_t].double())
-                dmin, jmin = dist.min(dim=1)
-                valid = dmin < cfg.corr_radius
-            if valid.any():
-                loga_all = torch.log_softmax((ds[valid] @ dt.T) / cfg.temperature, dim=1)
-                L_corr = -loga_all.gather(1, jmin[valid][:, None]).mean()
-            else:
-                L_corr = torch.zeros(())
-            src_pts = d["cur"][S_s_t[ls]].double()
-            R, t = kabsch_torch(src_pts, target, ps[ls].detach() if cfg.detach_pose_weights else ps[ls])
-            Tstep = torch.eye(4, dtype=torch.float64)
-            Tstep = torch.cat([torch.cat([R, t[:, None]], 1), Tstep[3:]], 0)
-            Tnew = Tstep @ d["T"].detach()
-            m = torch.from_numpy(d["ov_s"]).bool()
-            if m.sum() < 3:
-                m = torch.ones_like(m)
-            x = d["src"][m].double()
-            pose = torch.linalg.norm(_apply(Tnew, x) - _apply(d["Tgt"], x), dim=1).mean()
-            l_it = cfg.alpha * (ce_fr_s + ce_ov) + beta_scale * cfg.beta * pose + cfg.gamma * L_corr
-            d["loss"].append(l_it)
-            d["pose"] = pose.detach()
-            d["T"] = Tnew.detach()
-            d["cur"] = _apply(Tnew.detach(), d["src"].double()).float()
-            d.setdefault("parts", []).append([float(ce_fr_s.detach()), float(ce_ov.detach()), float(pose.detach()),
-                                              float(L_corr.detach())])
+            logits_s = d.src_features.frustum_logits
+            S_s = _cap(_stage1_set(logits_s, d.frustum_src, cfg, rng, gt), cfg.loss.train_max_stage1, rng)
+            out = net(d.src_features, d.tgt_features, FrustumSelection(S_s, d.stage1_tgt), d.current, d.tgt,
+                      detach_weights=cfg.loss.detach_pose_weights)
+            ce_fr_s, ce_ov = total.classification(logits_s, d.frustum_src, out, d.overlap_src, d.overlap_tgt)
+            L_match = total.matching(out, d.src, d.tgt, d.T_gt)
+            R, t = out.step.R, out.step.t
+            T_step = torch.cat([torch.cat([R, t[:, None]], 1), torch.eye(4, dtype=torch.float64)[3:]], 0)
+            T_new = T_step @ d.T.detach()
+            pose = total.pose(T_new, d.T_gt, d.src, d.overlap_src)
+            d.losses.append(total.iteration(ce_fr_s, ce_ov, pose, L_match, beta_scale))
+            d.pose = pose.detach()
+            d.T = T_new.detach()
+            d.current = _apply(T_new.detach(), d.src.double()).float()
+            d.parts.append([float(ce_fr_s.detach()), float(ce_ov.detach()), float(pose.detach()),
+                            float(L_match.detach())])
     per_sample = []
+    stats: Dict[str, List[float]] = {}
     for b in range(B):
         a, c = dirs[2 * b], dirs[2 * b + 1]
-        best = a if float(a["pose"]) <= float(c["pose"]) else c
-        per_sample.append(cfg.alpha * best["ce_fr_t"] + torch.stack(best["loss"]).mean())
-        stats.setdefault("pose_last", []).append(float(best["pose"]))
-        parts = np.array(best["parts"]).mean(0)
+        best = a if float(a.pose) <= float(c.pose) else c
+        per_sample.append(total.sample(best.ce_frustum_tgt, best.losses))
+        stats.setdefault("pose_last", []).append(float(best.pose))
+        parts = np.array(best.parts).mean(0)
         for k, v in zip(("ce_frustum_src", "ce_overlap", "pose", "corr"), parts):
             stats.setdefault(k, []).append(float(v))
-    loss = L_F + torch.stack(per_sample).mean()
-    out = {"loss": loss, "L_F": float(L_F.detach())}
+    out = {"loss": total(L_F, per_sample), "L_F": float(L_F.detach())}
     out.update({k: float(np.mean(v)) for k, v in stats.items()})
     return out
+
+
+def aligned_only_loss(net, samples: List[Dict], rng=None) -> Dict[str, torch.Tensor]:
+    """The loss of `train --train-only aligned_overlap`: L_A alone, everything before the head
+    frozen (run without gradients)."""
+    rng = rng if rng is not None else np.random.default_rng()
+    B = len(samples)
+    with torch.no_grad():
+        enc = encode_and_fuse(net, samples, with_pi=False)
+    L_A = AlignedOverlapLoss()(net, samples, enc.fused[:B], enc.fused[B:], rng)
+    return {"loss": L_A, "L_A": float(L_A.detach())}

@@ -1,5 +1,4 @@
 """Exported ONNX graphs vs the PyTorch modules (max abs diff <= 1e-4), and the inference path."""
-import dataclasses
 
 import numpy as np
 import pytest
@@ -14,7 +13,7 @@ from imlove.model import ImLoveNet
 
 def _net(use_image, seed=0):
     torch.manual_seed(seed)
-    cfg = dataclasses.replace(PRESETS["tiny"], use_image=use_image)
+    cfg = PRESETS["tiny"].replace(use_image=use_image)
     net = ImLoveNet(cfg).eval()
     # make batch norms non-trivial so the check is meaningful
     with torch.no_grad():
@@ -45,7 +44,7 @@ def test_paper_config_shapes():
     s = graph_specs(cfg)
     assert s["image_encoder"][1][0][2] == [1, 3, 480, 640]
     assert s["image_encoder"][2][0][2] == [1, 256, 60, 80]
-    assert cfg.level_sizes() == [1500, 375, 94]
+    assert cfg.model.level_sizes() == [1500, 375, 94]
 
 
 def test_register_identity_and_determinism():
@@ -53,12 +52,12 @@ def test_register_identity_and_determinism():
     rng = np.random.default_rng(0)
     P = rng.normal(size=(256, 3)).astype(np.float32)
     idx = cloud_inputs(P, net.cfg)
-    img = rng.normal(size=(1, 3, net.cfg.image_height, net.cfg.image_width)).astype(np.float32)
+    img = rng.normal(size=(1, 3, net.cfg.model.image_height, net.cfg.model.image_width)).astype(np.float32)
     r1 = register(net, P, P, idx, idx, img)
     r2 = register(net, P, P, idx, idx, img)
-    assert np.array_equal(r1["T"], r2["T"])
-    T = r1["T"]
+    assert np.array_equal(r1.T, r2.T)
+    T = r1.T
     assert np.allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-9)
     assert np.isclose(np.linalg.det(T[:3, :3]), 1.0)
-    assert r1["direction"] in ("p_to_q", "q_to_p")
-    assert len(r1["directions"]["p_to_q"]["iterations"]) == 3
+    assert r1.direction in ("p_to_q", "q_to_p")
+    assert len(r1.directions["p_to_q"].iterations) == 3

@@ -92,15 +92,15 @@ def test_normals_of_a_plane_face_the_sensor():
 
 
 def test_ppf_encoder_is_rotation_invariant():
-    import dataclasses
+    import copy
     import torch
     from imlove.config import PRESETS
     from imlove.geometry import random_rotation
     from imlove.indices import cloud_inputs, encoder_input_names, moved_inputs
     from imlove.model import PointEncoder
     torch.manual_seed(0)
-    cfg = dataclasses.replace(PRESETS["tiny"])
-    assert cfg.point_input == "ppf"
+    cfg = copy.deepcopy(PRESETS["tiny"])
+    assert cfg.model.point_input == "ppf"
     enc = PointEncoder(cfg).eval()
     rng = np.random.default_rng(2)
     P = (rng.normal(size=(256, 3)) * [1.0, 0.5, 0.3] + [0, 0, 2]).astype(np.float32)
@@ -119,7 +119,7 @@ def test_ppf_encoder_is_rotation_invariant():
     assert np.abs(f0).max() > 1e-2
     assert np.abs(f0 - f1).max() < 1e-3
     # the paper's "xyz" grouping is not invariant: the same check fails for it
-    cx = dataclasses.replace(cfg, point_input="xyz", normal_k=0)
+    cx = cfg.replace(point_input="xyz", normal_k=0)
     ex = PointEncoder(cx).eval()
     ix = cloud_inputs(P, cx)
     with torch.no_grad():

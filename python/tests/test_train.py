@@ -2,7 +2,6 @@
 
 The binary is taken from $IMLOVE_BIN or <repo>/target/release/imlove; without it the test is skipped.
 """
-import dataclasses
 import json
 import os
 import shutil
@@ -44,7 +43,7 @@ def test_loss_falls_on_synthetic_triplets(triplets):
     from imlove.model import ImLoveNet
 
     torch.manual_seed(0)
-    cfg = dataclasses.replace(PRESETS["tiny"], aug_rotation_deg=0.0)
+    cfg = PRESETS["tiny"].replace(aug_rotation_deg=0.0)
     ts = [Triplet(f, cfg) for f in list_triplets(triplets)[:2]]
     rng = np.random.default_rng(0)
     batch = [make_sample(t, cfg, rng, train=True) for t in ts]
