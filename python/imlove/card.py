@@ -129,7 +129,8 @@ def _pipeline_section(name, evals, identities):
     if all(j.get("overlap_masks") for j, _ in cols):
         where = cols[0][0]["overlap_masks"].get("from", "after registration")
         for key, label in OVERLAP_ROWS:
-            base = (lambda j, i: _f(j["overlap_masks"]["label_rate"], "pct")) if key == "precision" else (lambda j, i: _f(1.0, "pct"))
+            base = ((lambda j, i: _f(j["overlap_masks"]["label_rate"], "pct")) if key == "precision"
+                    else (lambda j, i: _f(1.0, "pct")))
             rows.append(row(f"{label} ({where})", lambda j, key=key: _f(j["overlap_masks"][key], "pct"), base,
                             _f(PAPER["overlap_precision"], "pct") if key == "precision" else "–"))
     rows.append(row("seconds per pair", lambda j: f"{j['summary']['seconds_per_pair']:.2f}", lambda j, i: "–"))
@@ -161,7 +162,8 @@ def main(argv=None):
     ap.add_argument("--cli-identity", action="append", default=[],
                     help="LABEL=summary.json of `imlove eval --method identity` on the same split as --cli-eval LABEL")
     ap.add_argument("--head-metrics", default=None,
-                    help="metrics.json of the after-registration overlap head's run (train --train-only aligned_overlap)")
+                    help="metrics.json of the after-registration overlap head's run "
+                         "(train --train-only aligned_overlap)")
     ap.add_argument("--checkpoint-kind", choices=["best", "last", "selected"], default="best",
                     help="which checkpoint was exported: best.pt (validation-selected), last.pt (end of schedule) "
                          "or selected.pt (scripts/select_checkpoint.sh: best CLI validation recall)")
@@ -220,7 +222,8 @@ def main(argv=None):
           f"- config: N={m['config']['num_points']}, C={m['config']['channels']}, image "
           f"{m['config']['image_width']}x{m['config']['image_height']}, levels "
           f"{man['points']['level_sizes_for_num_points']}, k={m['config']['knn']}, "
-          f"{m['config']['train_iterations']} unrolled iterations in training, {m['config']['iterations']} at inference",
+          f"{m['config']['train_iterations']} unrolled iterations in training, "
+          f"{m['config']['iterations']} at inference",
           ""]
     if args.head_metrics:
         h = json.load(open(args.head_metrics))
@@ -236,7 +239,8 @@ def main(argv=None):
         L += _pipeline_section(name, _named_json(args.cli_eval), dict(_named_json(args.cli_identity)))
     L += ["## Validation metrics of the paper's soft-SVD path", "",
           f"Measured by `imlove.train` on the {m['val_triplets']} validation triplets with the inference path of "
-          f"`imlove.infer.register` (the paper's soft-SVD estimate, the Rust CLI's `--estimator soft`), copied from `metrics.json`. "
+          f"`imlove.infer.register` (the paper's soft-SVD estimate, the Rust CLI's `--estimator soft`), "
+          f"copied from `metrics.json`. "
           f"The frustum and overlap rows are the stage-1 and stage-2 heads before registration.", ""]
     hdr = ["metric", f"**{name}**"] + [k for k, _ in others] + ["identity / all-points baseline",
                                                                   "paper (BundleFusion)"]

@@ -53,7 +53,8 @@ class Triplet:
         pi_path = os.path.join(folder, "PI.npy")
         self.PI = np.load(pi_path).astype(np.float32) if os.path.exists(pi_path) else np.zeros((0, 3), np.float32)
         pix_path = os.path.join(folder, "PI_pixels.npy")
-        self.PI_pixels = np.load(pix_path).astype(np.float32) if os.path.exists(pix_path) else np.zeros((0, 2), np.float32)
+        self.PI_pixels = (np.load(pix_path).astype(np.float32) if os.path.exists(pix_path)
+                          else np.zeros((0, 2), np.float32))
         # P_I's colours: I's pixels under its points (P_I is I's own depth cloud).
         self.PI_rgb = None
         if cfg.model.point_colors and len(self.PI) > 0:
@@ -176,7 +177,8 @@ def make_sample(t: Triplet, cfg: Config, rng: Optional[np.random.Generator], tra
             T = A @ T
             idx_Q = moved_inputs(idx_Q, Ra)
         for X in (P, Q):
-            X += np.clip(rng.normal(scale=cfg.augment.aug_jitter_sigma, size=X.shape), -cfg.augment.aug_jitter_clip, cfg.augment.aug_jitter_clip)
+            clip = cfg.augment.aug_jitter_clip
+            X += np.clip(rng.normal(scale=cfg.augment.aug_jitter_sigma, size=X.shape), -clip, clip)
         if cfg.augment.aug_color > 0:
             img = color_jitter(rng, img, cfg.augment.aug_color)
     if cfg.model.point_colors:

@@ -9,7 +9,6 @@ import argparse
 import json
 import time
 
-import numpy as np
 import torch
 
 from .data import Triplet, list_triplets, make_sample
@@ -25,8 +24,8 @@ def main(argv=None):
     ap.add_argument("--threads", type=int, default=1)
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
-    from .validation import evaluate, fmt, identity_metrics
     from .infer import OnnxRunner, TorchRunner
+    from .validation import evaluate, fmt, identity_metrics
     if args.model:
         runner = OnnxRunner(args.model, args.threads)
     else:

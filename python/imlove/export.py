@@ -18,8 +18,8 @@ import torch.nn as nn
 
 from .config import Config
 from .data import load_image, normalise_image
-from .indices import cloud_inputs, index_names, sample_input
 from .geometry import nearest_distances
+from .indices import cloud_inputs, sample_input
 from .infer import register
 from .model import IMAGENET_MEAN, IMAGENET_STD, ImLoveNet
 from .ply import read_ply
@@ -117,7 +117,8 @@ def example_inputs(cfg: Config, n=None, seed=0):
     idx = cloud_inputs(pts, cfg, colors=rng.integers(0, 256, size=(n, 3)))
     C, h, w = cfg.model.channels, cfg.model.feature_height, cfg.model.feature_width
     ex = {
-        "image_encoder": {"image": rng.normal(size=(1, 3, cfg.model.image_height, cfg.model.image_width)).astype(np.float32)},
+        "image_encoder": {"image": rng.normal(size=(1, 3, cfg.model.image_height,
+                                                     cfg.model.image_width)).astype(np.float32)},
         "point_encoder": dict({"points": pts[None]}, **{k: v[None] for k, v in idx.items()}),
         "fusion": {"point_features": rng.normal(size=(1, n, C)).astype(np.float32),
                    "f2d": np.abs(rng.normal(size=(1, C, h, w))).astype(np.float32),
@@ -206,7 +207,8 @@ def build_manifest(cfg: Config, specs, out_dir, model_name, training=None):
                       f"{cfg.model.image_width}x{cfg.model.image_height}, no crop, no letterbox",
             "normalisation": "x = (pixel / 255 - mean[c]) / std[c]",
             "mean": IMAGENET_MEAN, "std": IMAGENET_STD,
-            "feature_map": {"width": cfg.model.feature_width, "height": cfg.model.feature_height, "stride": cfg.model.feature_stride},
+            "feature_map": {"width": cfg.model.feature_width, "height": cfg.model.feature_height,
+                            "stride": cfg.model.feature_stride},
         },
         "points": {
             "num_points": cfg.model.num_points,

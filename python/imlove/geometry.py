@@ -50,7 +50,8 @@ def kabsch_torch(src, tgt, w):
     H = H + 1e-9 * torch.randn_like(H)  # break exact singular-value ties (SVD backward)
     U, S, Vt = torch.linalg.svd(H)
     d = torch.det(Vt.T @ U.T).detach()
-    D = torch.diag(torch.stack([torch.ones_like(d), torch.ones_like(d), torch.where(d < 0, -torch.ones_like(d), torch.ones_like(d))]))
+    one = torch.ones_like(d)
+    D = torch.diag(torch.stack([one, one, torch.where(d < 0, -one, one)]))
     R = Vt.T @ D @ U.T
     return R, ct - R @ cs
 

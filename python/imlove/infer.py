@@ -27,8 +27,17 @@ import torch
 from .config import Config
 from .geometry import inv_T, kabsch_np, make_T, nearest_distances, prob1_np, select, transform_np
 from .indices import encoder_input_names, moved_inputs
-from .stages import (CloudFeatures, DirectionResult, DirectionStep, FrustumSelection, IterationResult, KabschStep,
-                     OverlapStage, Registration, SoftCorrespondences)
+from .stages import (
+    CloudFeatures,
+    DirectionResult,
+    DirectionStep,
+    FrustumSelection,
+    IterationResult,
+    KabschStep,
+    OverlapStage,
+    Registration,
+    SoftCorrespondences,
+)
 
 
 def _t(x, dtype=torch.float32):
@@ -52,7 +61,8 @@ class TorchRunner:
     @torch.no_grad()
     def encode(self, pts, idx):
         names = encoder_input_names(self.cfg)
-        return self.net.point_encoder(_t(pts)[None], *[torch.from_numpy(np.ascontiguousarray(idx[n]))[None] for n in names])
+        return self.net.point_encoder(_t(pts)[None],
+                                      *[torch.from_numpy(np.ascontiguousarray(idx[n]))[None] for n in names])
 
     @torch.no_grad()
     def fuse(self, feats, f2d, f3d):
@@ -112,8 +122,8 @@ def register_direction(run, src: np.ndarray, idx_src: Dict[str, np.ndarray], tgt
         lt = select(po_t, cfg.inference.overlap_threshold, cfg.inference.min_points_overlap)
         stage2 = OverlapStage(ol_s, ol_t, d_s, d_t, po_s, po_t, ls, lt)
         # soft correspondences and the weighted Kabsch step
-        corr = SoftCorrespondences(cur[stage1.src[ls]], soft_targets(d_s[ls], d_t[lt], tgt[S_t[lt]], cfg.inference.temperature),
-                                   po_s[ls])
+        target = soft_targets(d_s[ls], d_t[lt], tgt[S_t[lt]], cfg.inference.temperature)
+        corr = SoftCorrespondences(cur[stage1.src[ls]], target, po_s[ls])
         R, tv = kabsch_np(corr.src, corr.target, corr.weight)
         w = corr.weight
         res = float((w * np.linalg.norm(corr.src @ R.T + tv - corr.target, axis=1)).sum() / max(w.sum(), 1e-12))
@@ -134,7 +144,8 @@ def register(net, P: np.ndarray, Q: np.ndarray, idx_P: Dict[str, np.ndarray], id
     run = runner or TorchRunner(net)
     f2d, f3d = run.image(image)
     # encoding and fusion of both clouds
-    enc = {key: CloudFeatures(*run.fuse(run.encode(X, idx), f2d, f3d)) for key, X, idx in (("p", P, idx_P), ("q", Q, idx_Q))}
+    enc = {key: CloudFeatures(*run.fuse(run.encode(X, idx), f2d, f3d))
+           for key, X, idx in (("p", P, idx_P), ("q", Q, idx_Q))}
     # both directions
     directions = {"p_to_q": register_direction(run, P, idx_P, Q, enc["p"], enc["q"], f2d, f3d),
                   "q_to_p": register_direction(run, Q, idx_Q, P, enc["q"], enc["p"], f2d, f3d)}
@@ -153,6 +164,7 @@ class OnnxRunner:
     def __init__(self, model_dir: str, threads: int = 1):
         import json
         import os
+
         import onnxruntime as ort
         man = json.load(open(os.path.join(model_dir, "manifest.json")))
         self.cfg = Config.from_dict(man["config"])
@@ -165,7 +177,8 @@ class OnnxRunner:
     def image(self, image):
         if not self.cfg.model.use_image or image is None:
             return None, None
-        return tuple(self.s["image_encoder"].run(["f2d", "f3d_mimic"], {"image": np.ascontiguousarray(image, np.float32)}))
+        feeds = {"image": np.ascontiguousarray(image, np.float32)}
+        return tuple(self.s["image_encoder"].run(["f2d", "f3d_mimic"], feeds))
 
     def encode(self, pts, idx):
         feeds = {"points": np.ascontiguousarray(pts, np.float32)[None]}
@@ -188,5 +201,6 @@ class OnnxRunner:
     def aligned(self, fp, fq, near_p, near_q):
         out = self.s["aligned_overlap"].run(["aligned_logits_p", "aligned_logits_q"], {
             "fused_p": np.ascontiguousarray(fp), "fused_q": np.ascontiguousarray(fq),
-            "near_p": np.asarray(near_p, np.float32)[None, :, None], "near_q": np.asarray(near_q, np.float32)[None, :, None]})
+            "near_p": np.asarray(near_p, np.float32)[None, :, None],
+            "near_q": np.asarray(near_q, np.float32)[None, :, None]})
         return tuple(o[0] for o in out)

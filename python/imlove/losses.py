@@ -49,7 +49,8 @@ def _stage1_set(logits, labels, cfg, rng, use_labels: bool) -> np.ndarray:
             extra = rng.choice(rest, min(len(rest), cfg.inference.min_points_frustum - len(idx)), replace=False)
             idx = np.sort(np.concatenate([idx, extra]))
         return idx
-    return select(torch.softmax(logits.detach(), -1)[:, 1].numpy(), cfg.inference.frustum_threshold, cfg.inference.min_points_frustum)
+    prob = torch.softmax(logits.detach(), -1)[:, 1].numpy()
+    return select(prob, cfg.inference.frustum_threshold, cfg.inference.min_points_frustum)
 
 
 # ---------------------------------------------------------------------------

@@ -193,7 +193,10 @@ def train_epoch(run: Run):
                 g["lr"] = lr * max(0.05, 0.5 * (1 + math.cos(math.pi * frac)))
         prog = _progress(run)
         beta_scale = float(np.clip((prog - cfg.loss.pose_warmup) / 0.1, 0.0, 1.0)) if cfg.loss.pose_warmup > 0 else 1.0
-        out = aligned_only_loss(run.net, batch, rng) if args.train_only else forward_loss(run.net, batch, rng, beta_scale)
+        if args.train_only:
+            out = aligned_only_loss(run.net, batch, rng)
+        else:
+            out = forward_loss(run.net, batch, rng, beta_scale)
         out["beta_scale"] = beta_scale
         loss = out["loss"]
         opt.zero_grad()

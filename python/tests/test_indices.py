@@ -93,7 +93,9 @@ def test_normals_of_a_plane_face_the_sensor():
 
 def test_ppf_encoder_is_rotation_invariant():
     import copy
+
     import torch
+
     from imlove.config import PRESETS
     from imlove.geometry import random_rotation
     from imlove.indices import cloud_inputs, encoder_input_names, moved_inputs
@@ -123,5 +125,7 @@ def test_ppf_encoder_is_rotation_invariant():
     ex = PointEncoder(cx).eval()
     ix = cloud_inputs(P, cx)
     with torch.no_grad():
-        g = lambda pts: ex(torch.from_numpy(pts)[None], *[torch.from_numpy(ix[n])[None] for n in encoder_input_names(cx)])[0].numpy()
+        def g(pts):
+            idx = [torch.from_numpy(ix[n])[None] for n in encoder_input_names(cx)]
+            return ex(torch.from_numpy(pts)[None], *idx)[0].numpy()
         assert np.abs(g(P) - g((P.astype(np.float64) @ R.T).astype(np.float32))).max() > 1e-2

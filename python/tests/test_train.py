@@ -104,7 +104,8 @@ def test_after_registration_head_learns_alone(triplets, tmp_path):
 
     torch.manual_seed(0)
     cfg = PRESETS["tiny"]
-    batch = [make_sample(Triplet(f, cfg), cfg, np.random.default_rng(0), train=True) for f in list_triplets(triplets)[:2]]
+    batch = [make_sample(Triplet(f, cfg), cfg, np.random.default_rng(0), train=True)
+             for f in list_triplets(triplets)[:2]]
     net = ImLoveNet(cfg).eval()
     opt = torch.optim.Adam(net.overlap.aligned_head.parameters(), lr=1e-2)
     losses = []
