@@ -29,3 +29,25 @@ def test_presets_are_not_shared():
     cfg.model.use_image = False
     assert PRESETS["tiny"].model.use_image
     assert PRESETS["tiny"].replace(use_image=False).model.use_image is False
+
+
+# The flat form of the tiny preset as checkpoints, config.json and manifest.json held it before the
+# sections: old files must keep loading, and new ones keep the same keys and values.
+TINY_FLAT = {
+    'name': 'tiny', 'num_points': 256, 'channels': 32, 'image_width': 64, 'image_height': 48, 'feature_stride': 8,
+    'pyramid_bins': [1, 2, 3, 6], 'level_ratios': [4, 4, 4], 'knn': [8, 8, 8],
+    'sa_mlps': [[16, 32], [32, 32], [32, 64]], 'interp_k': 3, 'point_input': 'ppf', 'normal_k': 8,
+    'point_colors': False, 'attn_heads': 2, 'freeze_backbone_blocks': 5, 'use_image': True, 'overlap_evidence': True,
+    'aligned_overlap': True, 'aligned_rot_deg': 3.0, 'aligned_trans_m': 0.05, 'aligned_bad_fraction': 0.25,
+    'frustum_threshold': 0.5, 'overlap_threshold': 0.5, 'min_points_frustum': 32, 'min_points_overlap': 16,
+    'temperature': 0.07, 'iterations': 3, 'alpha': 1.0, 'beta': 1.0, 'gamma': 1.0, 'corr_radius': 0.1,
+    'train_iterations': 2, 'detach_pose_weights': False, 'pose_warmup': 0.3, 'train_max_stage1': 384,
+    'stage2_gt_frustum': 0.0, 'lr': 0.001, 'backbone_lr': 0.0001, 'weight_decay': 0.0001, 'batch_size': 2,
+    'epochs': 1000, 'seed': 0, 'aug_rotation_deg': 20.0, 'aug_rotation_prob': 0.5, 'aug_jitter_sigma': 0.005,
+    'aug_jitter_clip': 0.02, 'aug_dropout': 0.2, 'aug_color': 0.2, 'aug_color_dropout': 0.3,
+    'train_cached_draws': 0, 'train_sampling': 'random'}
+
+
+def test_flat_form_is_unchanged():
+    assert PRESETS["tiny"].to_dict() == TINY_FLAT
+    assert Config.from_dict(TINY_FLAT) == PRESETS["tiny"]
