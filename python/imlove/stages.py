@@ -23,7 +23,9 @@ Array = Any  # torch.Tensor (training) or np.ndarray (inference)
 
 @dataclass
 class CloudFeatures:
-    """Encoding and fusion of one cloud: fused [N,C] point features and frustum logits [N,2]."""
+    """Encoding and fusion of one cloud: fused point features and frustum logits [N,2]. `fused` is
+    [N,C] in training and [1,N,C] in inference (as the fusion graph returns it, the overlap graphs'
+    input)."""
     fused: Array
     frustum_logits: Array
 
