@@ -3,6 +3,8 @@
 
 pub mod camera;
 pub mod cloud;
+pub mod fpfh;
+pub mod hybrid;
 pub mod icp;
 pub mod kabsch;
 pub mod neighbours;
