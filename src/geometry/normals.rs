@@ -3,6 +3,7 @@
 
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
+use crate::geometry::hybrid::{HybridIndex, HybridSearch};
 use crate::geometry::neighbours::NeighbourIndex;
 
 /// The unit eigenvector of the smallest eigenvalue of the neighbours' covariance (float64, the
@@ -39,6 +40,23 @@ pub fn sensor_facing_normals(points: &[[f32; 3]], k: usize) -> Vec<[f32; 3]> {
         .collect()
 }
 
+/// Normals over each point's hybrid neighbours (Open3D's `estimate_normals` with
+/// `KDTreeSearchParamHybrid`; +z with fewer than three), facing the sensor at the origin as
+/// [`sensor_facing_normals`]; f64, for the FPFH.
+pub fn hybrid_sensor_facing_normals(points: &[[f32; 3]], search: &HybridSearch) -> Vec<[f64; 3]> {
+    use rayon::prelude::*;
+    let wide: Vec<[f64; 3]> = points.iter().map(|p| p.map(|c| c as f64)).collect();
+    let index = HybridIndex::new(&wide);
+    wide.par_iter()
+        .map(|p| {
+            let neighbours: Vec<usize> = index.search(p, search).iter().map(|n| n.index).collect();
+            let n = pca_normal(points, &neighbours);
+            let n = if n.x * p[0] + n.y * p[1] + n.z * p[2] > 0.0 { -n } else { n };
+            [n.x, n.y, n.z]
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -60,6 +78,10 @@ mod tests {
         for m in normals {
             let d = m[0] as f64 * n.x + m[1] as f64 * n.y + m[2] as f64 * n.z;
             assert!(d > 0.999, "normal {m:?} vs {n:?}");
+        }
+        let hybrid = hybrid_sensor_facing_normals(&pts, &HybridSearch { radius: 0.25, max_nn: 30 });
+        for m in hybrid {
+            assert!(m[0] * n.x + m[1] * n.y + m[2] * n.z > 0.999, "hybrid normal {m:?} vs {n:?}");
         }
     }
 }

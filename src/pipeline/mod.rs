@@ -4,7 +4,10 @@
 //! the overlap after registration.
 
 pub mod aligned;
+pub mod checked_ransac;
 pub mod correspondence;
+pub mod feature_matches;
+pub mod fpfh_registration;
 pub mod indices;
 pub mod prepare;
 pub mod register;

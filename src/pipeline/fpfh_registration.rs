@@ -1,0 +1,148 @@
+//! The classical back-end: FPFH + RANSAC with Open3D's usual settings, no network. Both clouds
+//! are voxelised (5 cm), given hybrid PCA normals facing their sensor (2 voxels, 30
+//! neighbours) and FPFH features (5 voxels, 100 neighbours); the features are matched by mutual
+//! nearest neighbours, and RANSAC estimates T (T·P ≈ Q) from those matches, either the
+//! project's length-consistent sampler ([`compatible_ransac_kabsch`]) or Open3D's checked one
+//! ([`checked_ransac`]). The matches are plain point pairs, ready to pool with learned ones.
+
+use crate::geometry::cloud::PointCloud;
+use crate::geometry::fpfh::{compute_fpfh, FpfhError, Histogram};
+use crate::geometry::hybrid::HybridSearch;
+use crate::geometry::normals::hybrid_sensor_facing_normals;
+use crate::geometry::sampling::voxel_downsample;
+use crate::geometry::Rigid;
+use crate::pipeline::checked_ransac::{checked_ransac, CheckedRansacOptions};
+use crate::pipeline::feature_matches::mutual_matches;
+use crate::pipeline::robust::{compatible_ransac_kabsch, inlier_weight, RobustOptions};
+
+/// Preprocessing and matching settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FpfhOptions {
+    /// Voxel side (metres); 0 keeps every point.
+    pub voxel: f32,
+    pub normal_search: HybridSearch,
+    pub feature_search: HybridSearch,
+}
+
+impl FpfhOptions {
+    /// Open3D's pipeline for `voxel`: normals over 2 voxels / 30, FPFH over 5 voxels / 100.
+    pub fn for_voxel(voxel: f32) -> Self {
+        let v = voxel as f64;
+        FpfhOptions {
+            voxel,
+            normal_search: HybridSearch { radius: 2.0 * v, max_nn: 30 },
+            feature_search: HybridSearch { radius: 5.0 * v, max_nn: 100 },
+        }
+    }
+
+    /// The inlier distance that goes with these settings: 1.5 voxels, as in Open3D's pipeline.
+    pub fn inlier_distance(&self) -> f64 {
+        1.5 * self.voxel as f64
+    }
+}
+
+impl Default for FpfhOptions {
+    fn default() -> Self {
+        FpfhOptions::for_voxel(0.05)
+    }
+}
+
+/// Which RANSAC runs on the matches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FpfhRansac {
+    /// [`compatible_ransac_kabsch`]: samples among length-consistent matches, then reweighted Kabsch.
+    Compatible,
+    /// [`checked_ransac`]: Open3D's uniform samples, edge-length and distance checkers.
+    Open3dLike,
+    /// The same, then one Kabsch fit on the inliers.
+    Open3dLikeRefit,
+}
+
+/// A cloud ready for matching: its voxel points (f64) and their features.
+#[derive(Debug, Clone, Default)]
+pub struct FpfhCloud {
+    pub points: Vec<[f64; 3]>,
+    pub features: Vec<Histogram>,
+}
+
+/// Point pairs `src[i] ↔ dst[i]` (P's frame, Q's frame).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Matches {
+    pub src: Vec<[f64; 3]>,
+    pub dst: Vec<[f64; 3]>,
+}
+
+impl Matches {
+    pub fn len(&self) -> usize {
+        self.src.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.src.is_empty()
+    }
+}
+
+/// The estimate of [`register_fpfh`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct FpfhRegistration {
+    /// T with T·P ≈ Q.
+    pub transform: Rigid,
+    /// Fraction of the matches within the inlier distance under `transform`.
+    pub inlier_fraction: f64,
+    pub matches: Matches,
+}
+
+/// Voxelises `cloud` and computes its sensor-facing normals and FPFH features. Non-finite
+/// points are dropped; an empty cloud gives an empty result.
+pub fn fpfh_cloud(cloud: &PointCloud, opts: &FpfhOptions) -> Result<FpfhCloud, FpfhError> {
+    let mut finite = PointCloud::new(cloud.points.clone());
+    finite.retain_finite();
+    let down = voxel_downsample(&finite, opts.voxel);
+    let normals = hybrid_sensor_facing_normals(&down.points, &opts.normal_search);
+    let points: Vec<[f64; 3]> = down.points.iter().map(|p| p.map(|c| c as f64)).collect();
+    let features = compute_fpfh(&points, &normals, &opts.feature_search)?;
+    Ok(FpfhCloud { points, features })
+}
+
+/// Mutual nearest-neighbour matches between the features of `p` and `q`, as point pairs.
+pub fn fpfh_matches(p: &FpfhCloud, q: &FpfhCloud) -> Matches {
+    let pairs = mutual_matches(&p.features, &q.features);
+    Matches { src: pairs.iter().map(|&(i, _)| p.points[i]).collect(), dst: pairs.iter().map(|&(_, j)| q.points[j]).collect() }
+}
+
+/// RANSAC over `matches` with the chosen sampler and the inlier distance of `opts`; `None` with
+/// fewer than three matches or no hypothesis.
+pub fn ransac_on_matches(matches: &Matches, opts: &FpfhOptions, ransac: FpfhRansac, seed: u64) -> Option<(Rigid, f64)> {
+    let distance = opts.inlier_distance();
+    let t = match ransac {
+        FpfhRansac::Compatible => {
+            let w = vec![1.0; matches.len()];
+            let robust = RobustOptions { iterations: 10_000, threshold: distance, seed, max_rotation_deg: 180.0 };
+            compatible_ransac_kabsch(&matches.src, &matches.dst, &w, &robust)?.0
+        }
+        FpfhRansac::Open3dLike | FpfhRansac::Open3dLikeRefit => {
+            let refit = ransac == FpfhRansac::Open3dLikeRefit;
+            let checked = CheckedRansacOptions { distance, seed, refit, ..CheckedRansacOptions::default() };
+            checked_ransac(&matches.src, &matches.dst, &checked)?.transform
+        }
+    };
+    let ones = vec![1.0; matches.len()];
+    Some((t, inlier_weight(&t, &matches.src, &matches.dst, &ones, distance)))
+}
+
+/// FPFH + RANSAC on two clouds (each in its sensor's frame): T with T·P ≈ Q, the inlier
+/// fraction on the matches and the matches; `Ok(None)` when there are too few matches.
+pub fn register_fpfh(
+    p: &PointCloud,
+    q: &PointCloud,
+    opts: &FpfhOptions,
+    ransac: FpfhRansac,
+    seed: u64,
+) -> Result<Option<FpfhRegistration>, FpfhError> {
+    let matches = fpfh_matches(&fpfh_cloud(p, opts)?, &fpfh_cloud(q, opts)?);
+    Ok(ransac_on_matches(&matches, opts, ransac, seed).map(|(transform, inlier_fraction)| FpfhRegistration {
+        transform,
+        inlier_fraction,
+        matches,
+    }))
+}
