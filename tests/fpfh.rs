@@ -144,3 +144,30 @@ mod registration {
         }
     }
 }
+
+/// Timing of the 33-D mutual matching, kiddo tree against brute force, on one real pair
+/// voxelised at 5 cm: `IMLOVE_FPFH_PAIR=<triplet folder> cargo test --release --test fpfh --
+/// --ignored --nocapture`.
+#[test]
+#[ignore]
+fn time_feature_matching() {
+    use imlove::io::ply::read_ply;
+    use imlove::pipeline::feature_matches::{nearest_features, nearest_features_brute_force};
+    use imlove::pipeline::fpfh_registration::{fpfh_cloud, FpfhOptions};
+    use std::time::Instant;
+    let Some(dir) = std::env::var_os("IMLOVE_FPFH_PAIR") else { return eprintln!("set IMLOVE_FPFH_PAIR") };
+    let dir = Path::new(&dir);
+    let opts = FpfhOptions::default();
+    let t = Instant::now();
+    let p = fpfh_cloud(&read_ply(&dir.join("P.ply")).unwrap(), &opts).unwrap();
+    let q = fpfh_cloud(&read_ply(&dir.join("Q.ply")).unwrap(), &opts).unwrap();
+    eprintln!("features: {} + {} points in {:.3} s", p.points.len(), q.points.len(), t.elapsed().as_secs_f64());
+    let t = Instant::now();
+    let tree = nearest_features(&p.features, &q.features);
+    eprintln!("kiddo 33-D tree: {:.3} s", t.elapsed().as_secs_f64());
+    let t = Instant::now();
+    let brute = nearest_features_brute_force(&p.features, &q.features);
+    eprintln!("brute force: {:.3} s", t.elapsed().as_secs_f64());
+    let same = tree.iter().zip(&brute).filter(|(a, b)| a == b).count();
+    eprintln!("same nearest neighbour for {same} of {}", tree.len());
+}
