@@ -40,7 +40,7 @@ impl<'a> HybridIndex<'a> {
     pub fn search(&self, q: &[f64; 3], rule: &HybridSearch) -> Vec<Neighbour> {
         let Some(tree) = self.tree.as_ref() else { return Vec::new() };
         let k = rule.max_nn.min(self.points.len());
-        if k == 0 || !(rule.radius > 0.0) {
+        if k == 0 || rule.radius.is_nan() || rule.radius <= 0.0 {
             return Vec::new();
         }
         // A few more than k so that ties at the k-th distance resolve by index.

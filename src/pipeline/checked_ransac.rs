@@ -65,7 +65,7 @@ const CHUNKS: u64 = 8;
 /// three, or when no sample passes the checkers.
 pub fn checked_ransac(src: &[[f64; 3]], dst: &[[f64; 3]], opts: &CheckedRansacOptions) -> Option<RansacResult> {
     let n = src.len().min(dst.len());
-    if n < 3 || !(opts.distance > 0.0) {
+    if n < 3 || opts.distance.is_nan() || opts.distance <= 0.0 {
         return None;
     }
     let per_chunk = opts.max_iterations.div_ceil(CHUNKS as usize);

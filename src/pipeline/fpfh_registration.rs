@@ -80,6 +80,11 @@ impl Matches {
     pub fn is_empty(&self) -> bool {
         self.src.is_empty()
     }
+
+    /// The two point lists, to pool with other matches.
+    pub fn into_pairs(self) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+        (self.src, self.dst)
+    }
 }
 
 /// The estimate of [`register_fpfh`].
@@ -117,6 +122,7 @@ pub fn ransac_on_matches(matches: &Matches, opts: &FpfhOptions, ransac: FpfhRans
     let t = match ransac {
         FpfhRansac::Compatible => {
             let w = vec![1.0; matches.len()];
+            // 10 000 hypotheses (the pipeline's default is 1000, for a few hundred matches).
             let robust = RobustOptions { iterations: 10_000, threshold: distance, seed, max_rotation_deg: 180.0 };
             compatible_ransac_kabsch(&matches.src, &matches.dst, &w, &robust)?.0
         }
