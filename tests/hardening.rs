@@ -121,7 +121,7 @@ fn images_of_every_kind_or_a_clear_error() {
 }
 
 fn copy_model(to: &Path) -> PathBuf {
-    let src = imlove::cli::register::default_model_dir();
+    let src = imlove::cli::flags::default_model_dir();
     std::fs::create_dir_all(to).unwrap();
     for e in std::fs::read_dir(&src).unwrap() {
         let e = e.unwrap();
@@ -154,6 +154,19 @@ fn model_and_runtime_problems_say_what_to_do() {
     let text = std::fs::read_to_string(m.join("manifest.json")).unwrap().replacen("\"version\": 1", "\"version\": 99", 1);
     std::fs::write(m.join("manifest.json"), text).unwrap();
     assert_one_line_error(&run(&m, None), "version 99");
+    // A tensor renamed in the manifest's listing, and a graph whose own tensors are not the
+    // contract's (the overlap graph's file replaced by the fusion graph): load errors naming them.
+    let m = copy_model(&dir.path().join("m5"));
+    let text = std::fs::read_to_string(m.join("manifest.json")).unwrap().replacen("\"desc_q\"", "\"descriptors_q\"", 1);
+    std::fs::write(m.join("manifest.json"), text).unwrap();
+    assert_one_line_error(&run(&m, None), "no output 'desc_q'");
+    let m = copy_model(&dir.path().join("m6"));
+    let mut manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(m.join("manifest.json")).unwrap()).unwrap();
+    let fusion = manifest["graphs"]["fusion"].clone();
+    manifest["graphs"]["overlap"]["file"] = fusion["file"].clone();
+    manifest["graphs"]["overlap"]["sha256"] = fusion["sha256"].clone();
+    std::fs::write(m.join("manifest.json"), serde_json::to_string(&manifest).unwrap()).unwrap();
+    assert_one_line_error(&run(&m, None), "no input 'fused_p'");
     let good = copy_model(&dir.path().join("m4"));
     assert_one_line_error(&run(&good, Some(("ORT_DYLIB_PATH", "/nonexistent/libonnxruntime.so"))), "ORT_DYLIB_PATH");
     let fake = dir.path().join("libonnxruntime.so");

@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use imlove::data::triplets::{build, plan, Manifest, Protocol, TripletFolder};
+use imlove::data::triplets::{build, plan, DatasetManifest, Protocol, TripletFolder};
 use imlove::geometry::sampling::dist_sq;
 use imlove::geometry::se3::RigidExt;
 use imlove::io::image::read_depth;
@@ -136,7 +136,7 @@ fn make_triplets_writes_complete_folders_and_a_manifest() {
         "10",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let m = Manifest::read(&out).unwrap();
+    let m = DatasetManifest::read(&out).unwrap();
     assert_eq!(m.triplets, vec!["000000_000010_000020", "000010_000020_000030", "000020_000030_000040"]);
     for name in &m.triplets {
         let t = TripletFolder::read(&out.join(name)).unwrap();
@@ -144,9 +144,9 @@ fn make_triplets_writes_complete_folders_and_a_manifest() {
         assert_eq!(t.q_frustum.len(), t.q.len());
         // gt.txt round-trips the transform that meta.json holds.
         let rows = t.gt.to_rows();
-        for i in 0..4 {
-            for j in 0..4 {
-                assert!((rows[i][j] - t.meta.gt[i][j]).abs() < 1e-12);
+        for (row, want) in rows.iter().zip(&t.meta.gt) {
+            for (x, y) in row.iter().zip(want) {
+                assert!((x - y).abs() < 1e-12);
             }
         }
         for f in ["I.png", "PI.npy", "PI_pixels.npy"] {
@@ -200,7 +200,7 @@ fn bad_frames_stop_the_run_or_are_skipped_with_a_report() {
     let err = stderr(&o);
     assert!(err.contains("skipped 4 triplets"), "{err}");
     assert!(err.contains("frame-000035.pose.txt") && err.contains("expected 16 numbers"), "{err}");
-    let m = Manifest::read(&out).unwrap();
+    let m = DatasetManifest::read(&out).unwrap();
     assert_eq!(m.triplets, vec!["000005_000015_000025".to_string()]);
     assert_eq!(m.skipped.len(), 4);
 }

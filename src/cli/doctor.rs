@@ -1,6 +1,8 @@
 //! `imlove doctor`: which ONNX Runtime and model would be used, and whether they load.
 
-use super::register::{describe_model, ModelArgs};
+use std::path::Path;
+
+use super::flags::ModelArgs;
 use crate::model::runtime::{build_info, find_library, runtime};
 
 #[derive(clap::Args, Debug)]
@@ -43,4 +45,26 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         anyhow::bail!("doctor found a problem (see above)");
     }
     Ok(())
+}
+
+/// Is `dir` a loadable model? Its name, version and sizes, or why not.
+pub fn describe_model(dir: &Path) -> String {
+    match crate::model::Manifest::read(dir) {
+        Ok(m) => format!(
+            "{} v{} ({}): N {}, C {}, point input {}, image {}, {} iterations",
+            m.model,
+            m.version,
+            dir.display(),
+            m.points.num_points,
+            m.points.channels,
+            if m.points.normal_k > 0 {
+                format!("{} (normals over {} neighbours)", m.points.point_input, m.points.normal_k)
+            } else {
+                m.points.point_input.clone()
+            },
+            m.image.as_ref().map_or("none".into(), |i| format!("{}x{}", i.width, i.height)),
+            m.inference.iterations
+        ),
+        Err(e) => format!("not usable: {e}"),
+    }
 }

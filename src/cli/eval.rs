@@ -1,23 +1,25 @@
 //! `imlove eval`: register every pair of a dataset with a method, record each pair as it
 //! finishes (JSONL), and summarise; or `--compare` several record folders in one table.
 
-use std::path::PathBuf;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{bail, Context};
 use serde_json::json;
 
-use super::make_triplets::{parse_range, resolve_intrinsics};
-use super::register::{register_pair, Estimator, ModelArgs, PipelineArgs, Refine};
+use super::flags::{parse_range, resolve_intrinsics, DatasetArg, EstimatorArg, ModelArgs, PipelineArgs, RefineArg, SplitArg};
 use super::Log;
 use crate::data::triplets::Protocol;
-use crate::eval::datasets::{reduce_overlap, sample_overlap_labels, Dataset, DatasetKind, ImagePosition, Split};
+use crate::eval::datasets::{reduce_overlap, sample_overlap_labels, Dataset, DatasetKind, ImagePosition};
 use crate::eval::metrics::{pair_errors, MaskCounts, Recall};
 use crate::eval::records::{
     done_names, overlap_mask_totals, read_records, summarise_by_overlap, summarise_records, table, PairRecord, RecordFile,
 };
 use crate::geometry::se3::RigidExt;
 use crate::geometry::Rigid;
+use crate::model::Graphs;
+use crate::pipeline::{register_pair, PipelineOptions};
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Method {
@@ -34,13 +36,13 @@ pub enum Method {
 pub struct Args {
     /// The pairs to evaluate.
     #[arg(long, value_enum, required_unless_present = "compare")]
-    pub dataset: Option<DatasetKind>,
+    pub dataset: Option<DatasetArg>,
     /// Dataset folder.
     #[arg(long, required_unless_present = "compare")]
     pub root: Option<PathBuf>,
     /// BundleFusion split (sequences sorted by name: 0-3 train, 4 val, 5-6 test).
     #[arg(long, value_enum)]
-    pub split: Option<Split>,
+    pub split: Option<SplitArg>,
     /// Sequences: frame range FIRST..LAST all triplet frames lie in.
     #[arg(long, value_parser = parse_range)]
     pub frames: Option<(usize, usize)>,
@@ -95,7 +97,59 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     if !a.compare.is_empty() {
         return compare(&a, &recall);
     }
-    let (kind, root) = (a.dataset.unwrap(), a.root.clone().unwrap());
+    let (kind, root): (DatasetKind, PathBuf) = (a.dataset.unwrap().into(), a.root.clone().unwrap());
+    let dataset = open_dataset(&a, kind, &root)?;
+    let mut method = MethodRun {
+        graphs: match a.method {
+            Method::Imlove => Some(a.model.load()?),
+            _ => None,
+        },
+        estimates: match (a.method, &a.estimates) {
+            (Method::Estimates, Some(f)) => Some(read_estimates(f)?),
+            (Method::Estimates, None) => bail!("--method estimates needs --estimates FILE.jsonl"),
+            _ => None,
+        },
+        options: PipelineOptions::from(&a.pipeline),
+        overlap_target: a.overlap_target,
+    };
+    let label = a.label.clone().unwrap_or_else(|| default_label(&a, method.graphs.as_ref()));
+    let (mut file, mut records) = match &a.output {
+        Some(dir) => {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+            let (f, done) = RecordFile::open(&dir.join("pairs.jsonl"), a.resume)?;
+            (Some(f), done)
+        }
+        None => (None, Vec::new()),
+    };
+    if a.resume && a.output.is_none() {
+        bail!("--resume needs --output (the folder whose pairs.jsonl lists the pairs done)");
+    }
+    let done = done_names(&records);
+    let todo: Vec<usize> = (0..dataset.len()).filter(|&i| !done.contains(dataset.name(i))).take(a.limit.unwrap_or(usize::MAX)).collect();
+    log.info(format!("{label}: {} pairs ({} already done) from {}", todo.len(), done.len(), root.display()));
+    let bar = log.progress(todo.len() as u64, "pairs");
+    for i in todo {
+        let rec = method.pair(&dataset, i, &label);
+        if let Some(e) = &rec.error {
+            bar.suspend(|| log.info(format!("{}: failed: {e}", rec.name)));
+        }
+        match file.as_mut() {
+            Some(f) => f.push(&rec)?,
+            None => println!("{}", serde_json::to_string(&rec)?),
+        }
+        records.push(rec);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let overlap_from = match &method.graphs {
+        Some(g) if g.has_aligned_overlap() => "after registration",
+        _ => "stage 2",
+    };
+    summarise(&a, &label, kind, &root, &records, &recall, overlap_from)
+}
+
+/// The pairs of `--dataset` under the protocol of the flags.
+fn open_dataset(a: &Args, kind: DatasetKind, root: &Path) -> anyhow::Result<Dataset> {
     let image_position = match a.image_offset.as_deref() {
         None => ImagePosition::Offset(a.gap / 2),
         Some("random") => ImagePosition::Random,
@@ -114,49 +168,48 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     };
     protocol.validate().map_err(|e| anyhow::anyhow!("invalid protocol: {e}"))?;
     let intrinsics = a.intrinsics.as_deref().map(resolve_intrinsics).transpose()?;
-    let dataset = Dataset::open(kind, &root, &protocol, image_position, a.split, intrinsics)?;
-    let mut graphs = match a.method {
-        Method::Imlove => Some(a.model.load()?),
-        _ => None,
-    };
-    let estimates = match (a.method, &a.estimates) {
-        (Method::Estimates, Some(f)) => Some(read_estimates(f)?),
-        (Method::Estimates, None) => bail!("--method estimates needs --estimates FILE.jsonl"),
-        _ => None,
-    };
-    let label = a.label.clone().unwrap_or_else(|| match (&graphs, a.method) {
+    Ok(Dataset::open(kind, root, &protocol, image_position, a.split.map(Into::into), intrinsics)?)
+}
+
+/// The method and model, e.g. `imlove-kitchen-soft+icp`, `identity`, or the estimates' file stem.
+fn default_label(a: &Args, graphs: Option<&Graphs>) -> String {
+    match (graphs, a.method) {
         (Some(g), _) => format!(
             "{}{}{}",
             g.manifest.model,
-            if a.pipeline.estimator == Estimator::Soft { "-soft" } else { "" },
-            if a.pipeline.refine == Refine::Icp { "+icp" } else { "" }
+            if a.pipeline.estimator == EstimatorArg::Soft { "-soft" } else { "" },
+            if a.pipeline.refine == RefineArg::Icp { "+icp" } else { "" }
         ),
         (None, Method::Estimates) => {
             a.estimates.as_ref().and_then(|f| f.file_stem()).map_or("estimates".into(), |s| s.to_string_lossy().into_owned())
         }
         _ => "identity".into(),
-    });
-    let (mut file, mut records) = match &a.output {
-        Some(dir) => {
-            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-            let (f, done) = RecordFile::open(&dir.join("pairs.jsonl"), a.resume)?;
-            (Some(f), done)
-        }
-        None => (None, Vec::new()),
-    };
-    if a.resume && a.output.is_none() {
-        bail!("--resume needs --output (the folder whose pairs.jsonl lists the pairs done)");
     }
-    let done = done_names(&records);
-    let todo: Vec<usize> = (0..dataset.len()).filter(|&i| !done.contains(dataset.name(i))).take(a.limit.unwrap_or(usize::MAX)).collect();
-    log.info(format!("{label}: {} pairs ({} already done) from {}", todo.len(), done.len(), root.display()));
-    let bar = log.progress(todo.len() as u64, "pairs");
-    for i in todo {
+}
+
+/// What each pair is estimated with.
+struct MethodRun {
+    graphs: Option<Graphs>,
+    estimates: Option<HashMap<String, (Rigid, f64)>>,
+    options: PipelineOptions,
+    overlap_target: Option<f64>,
+}
+
+/// A pair's estimate and what the network says about it (estimated overlap, confidence).
+struct PairOutcome {
+    estimate: Rigid,
+    gt: Rigid,
+    network: Option<(f64, f64)>,
+}
+
+impl MethodRun {
+    /// The record of pair `i`: its estimate and errors, or why it failed.
+    fn pair(&mut self, dataset: &Dataset, i: usize, label: &str) -> PairRecord {
         let name = dataset.name(i).to_string();
         let t0 = Instant::now();
         let mut rec = PairRecord {
             name: name.clone(),
-            method: label.clone(),
+            method: label.to_string(),
             transform: None,
             errors: None,
             error: None,
@@ -167,70 +220,71 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
             overlap_masks: None,
         };
         let mut extra_seconds = None;
-        let outcome = (|| -> anyhow::Result<(Rigid, Rigid, Option<(f64, f64)>)> {
-            let mut pair = dataset.load(i)?;
-            if let Some(target) = a.overlap_target {
-                reduce_overlap(&mut pair, target, i as u64).map_err(|e| anyhow::anyhow!("{e}"))?;
-            }
-            rec.overlap = Some(pair.overlap);
-            let est = match graphs.as_mut() {
-                Some(g) => {
-                    let r = register_pair(g, &pair.p, &pair.q, Some(&pair.image), &a.pipeline)?;
-                    let ov = r.estimated_overlap().0;
-                    let (lp, lq) = sample_overlap_labels(&pair, &r.p_points, &r.q_points);
-                    let (pp, pq) = r.overlap_probs();
-                    let threshold = g.manifest.inference.stage2.threshold;
-                    let mut counts = MaskCounts::of(pp, threshold, &lp);
-                    counts.add(&MaskCounts::of(pq, threshold, &lq));
-                    rec.overlap_masks = Some(counts);
-                    (r.transform, Some((ov, r.confidence)))
-                }
-                None => match &estimates {
-                    Some(est) => {
-                        let (t, secs) = est.get(&name).ok_or_else(|| anyhow::anyhow!("no estimate for this pair"))?;
-                        extra_seconds = Some(*secs);
-                        (*t, None)
-                    }
-                    None => (Rigid::identity(), None),
-                },
-            };
-            Ok((est.0, pair.gt, est.1))
-        })();
+        let outcome = self.estimate(dataset, i, &mut rec, &mut extra_seconds);
         rec.seconds = extra_seconds.unwrap_or_else(|| t0.elapsed().as_secs_f64());
         match outcome {
-            Ok((est, gt, extra)) => {
-                rec.transform = Some(est.to_rows());
-                rec.errors = Some(pair_errors(&est, &gt));
-                if let Some((o, c)) = extra {
+            Ok(PairOutcome { estimate, gt, network }) => {
+                rec.transform = Some(estimate.to_rows());
+                rec.errors = Some(pair_errors(&estimate, &gt));
+                if let Some((o, c)) = network {
                     rec.estimated_overlap = Some(o);
                     rec.confidence = Some(c);
                 }
             }
-            Err(e) => {
-                rec.error = Some(crate::error::one_line(format!("{e:#}")));
-                bar.suspend(|| log.info(format!("{name}: failed: {}", rec.error.as_deref().unwrap_or(""))));
-            }
+            Err(e) => rec.error = Some(crate::error::one_line(format!("{e:#}"))),
         }
-        match file.as_mut() {
-            Some(f) => f.push(&rec)?,
-            None => println!("{}", serde_json::to_string(&rec)?),
-        }
-        records.push(rec);
-        bar.inc(1);
+        rec
     }
-    bar.finish_and_clear();
-    let summary = summarise_records(&records, &recall);
-    let bins = summarise_by_overlap(&records, &recall);
-    let mut rows = vec![(label.clone(), summary.clone())];
+
+    fn estimate(&mut self, dataset: &Dataset, i: usize, rec: &mut PairRecord, seconds: &mut Option<f64>) -> anyhow::Result<PairOutcome> {
+        let mut pair = dataset.load(i)?;
+        if let Some(target) = self.overlap_target {
+            reduce_overlap(&mut pair, target, i as u64).map_err(|e| anyhow::anyhow!("{e}"))?;
+        }
+        rec.overlap = Some(pair.overlap);
+        let (estimate, network) = match self.graphs.as_mut() {
+            Some(g) => {
+                let r = register_pair(g, &pair.p, &pair.q, Some(&pair.image), &self.options)?;
+                let ov = r.estimated_overlap().0;
+                let (lp, lq) = sample_overlap_labels(&pair, &r.p_points, &r.q_points);
+                let (pp, pq) = r.overlap_probs();
+                let threshold = g.manifest.inference.stage2.threshold;
+                let mut counts = MaskCounts::of(pp, threshold, &lp);
+                counts.add(&MaskCounts::of(pq, threshold, &lq));
+                rec.overlap_masks = Some(counts);
+                (r.transform, Some((ov, r.confidence)))
+            }
+            None => match &self.estimates {
+                Some(est) => {
+                    let (t, secs) = est.get(&rec.name).ok_or_else(|| anyhow::anyhow!("no estimate for this pair"))?;
+                    *seconds = Some(*secs);
+                    (*t, None)
+                }
+                None => (Rigid::identity(), None),
+            },
+        };
+        Ok(PairOutcome { estimate, gt: pair.gt, network })
+    }
+}
+
+/// The table (stdout with `--output`, else stderr) and `summary.json`.
+fn summarise(
+    a: &Args,
+    label: &str,
+    kind: DatasetKind,
+    root: &Path,
+    records: &[PairRecord],
+    recall: &Recall,
+    overlap_from: &str,
+) -> anyhow::Result<()> {
+    let summary = summarise_records(records, recall);
+    let bins = summarise_by_overlap(records, recall);
+    let mut rows = vec![(label.to_string(), summary.clone())];
     for ((lo, hi), s) in &bins {
         rows.push((format!("  overlap {:.0}-{:.0}%", lo * 100.0, hi.min(1.0) * 100.0), s.clone()));
     }
     let mut text = table(&rows);
-    let overlap_from = match &graphs {
-        Some(g) if g.has_aligned_overlap() => "after registration",
-        _ => "stage 2",
-    };
-    let masks = overlap_mask_totals(&records);
+    let masks = overlap_mask_totals(records);
     if let Some(m) = &masks {
         let (precision, recall, rate) = m.rates();
         text += &format!(
@@ -301,7 +355,7 @@ fn compare(a: &Args, recall: &Recall) -> anyhow::Result<()> {
 }
 
 /// Reads `{"name", "T", "seconds"}` lines.
-fn read_estimates(path: &std::path::Path) -> anyhow::Result<std::collections::HashMap<String, (Rigid, f64)>> {
+fn read_estimates(path: &Path) -> anyhow::Result<HashMap<String, (Rigid, f64)>> {
     #[derive(serde::Deserialize)]
     struct Line {
         name: String,
@@ -311,7 +365,7 @@ fn read_estimates(path: &std::path::Path) -> anyhow::Result<std::collections::Ha
         seconds: f64,
     }
     let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let mut out = std::collections::HashMap::new();
+    let mut out = HashMap::new();
     for (i, l) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
         let e: Line = serde_json::from_str(l).with_context(|| format!("{}: line {}", path.display(), i + 1))?;
         let m = nalgebra::Matrix4::from_row_slice(&e.t.concat());

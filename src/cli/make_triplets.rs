@@ -7,10 +7,10 @@ use std::time::Instant;
 use anyhow::{bail, Context};
 use rayon::prelude::*;
 
+use super::flags::{parse_range, resolve_intrinsics, LayoutArg};
 use super::Log;
-use crate::data::triplets::{build, plan, Manifest, Protocol, Skipped, FORMAT, FORMAT_VERSION};
-use crate::geometry::Intrinsics;
-use crate::io::sequence::{parse_intrinsics, Layout, OpenOptions, Sequence};
+use crate::data::triplets::{build, plan, DatasetManifest, Protocol, Skipped, FORMAT, FORMAT_VERSION};
+use crate::io::sequence::{OpenOptions, Sequence};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -22,7 +22,7 @@ pub struct Args {
     pub out: PathBuf,
     /// Layout of the sequence (default: detected).
     #[arg(long, value_enum)]
-    pub layout: Option<Layout>,
+    pub layout: Option<LayoutArg>,
     /// Frames between P and Q.
     #[arg(long, default_value_t = 100)]
     pub gap: usize,
@@ -62,40 +62,10 @@ pub struct Args {
     pub jobs: Option<usize>,
 }
 
-pub fn parse_range(s: &str) -> Result<(usize, usize), String> {
-    let (a, b) = s.split_once("..").ok_or("expected FIRST..LAST, e.g. 250..749")?;
-    let a: usize = a.trim().parse().map_err(|_| format!("'{a}' is not a frame number"))?;
-    let b: usize = b.trim().parse().map_err(|_| format!("'{b}' is not a frame number"))?;
-    if b < a {
-        return Err(format!("empty range {a}..{b}"));
-    }
-    Ok((a, b))
-}
-
-/// The `--intrinsics` value: a preset, inline numbers, or a file with the numbers.
-pub fn resolve_intrinsics(s: &str) -> anyhow::Result<Intrinsics> {
-    // The TUM presets, from the TUM RGB-D benchmark's calibration page (ROS default camera).
-    let preset = match s {
-        "tum-fr1" => Some("517.3,516.5,318.6,255.3,640,480"),
-        "tum-fr2" => Some("520.9,521.0,325.1,249.7,640,480"),
-        "tum-fr3" => Some("535.4,539.2,320.1,247.6,640,480"),
-        _ => None,
-    };
-    if let Some(p) = preset {
-        return Ok(parse_intrinsics(p).expect("valid preset"));
-    }
-    if std::path::Path::new(s).is_file() {
-        let text = std::fs::read_to_string(s).with_context(|| format!("reading intrinsics file {s}"))?;
-        let joined = text.split(|c: char| c == ',' || c.is_whitespace()).filter(|t| !t.is_empty()).collect::<Vec<_>>().join(",");
-        return parse_intrinsics(&joined).map_err(|e| anyhow::anyhow!("{s}: {e}"));
-    }
-    parse_intrinsics(s).map_err(|e| anyhow::anyhow!("--intrinsics: {e}"))
-}
-
 pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     let started = Instant::now();
     let intrinsics = a.intrinsics.as_deref().map(resolve_intrinsics).transpose()?;
-    let opts = OpenOptions { layout: a.layout, intrinsics, depth_scale: a.depth_scale };
+    let opts = OpenOptions { layout: a.layout.map(Into::into), intrinsics, depth_scale: a.depth_scale };
     let seq = Sequence::open(&a.root, &opts)?;
     let protocol = Protocol {
         gap: a.gap,
@@ -149,7 +119,7 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     if triplets.is_empty() {
         bail!("{}: every triplet failed; first: {}", a.root.display(), skipped.first().map_or("", |s| s.reason.as_str()));
     }
-    let manifest = Manifest {
+    let manifest = DatasetManifest {
         format: FORMAT.into(),
         version: FORMAT_VERSION,
         created_by: format!("imlove {}", env!("CARGO_PKG_VERSION")),

@@ -1,7 +1,9 @@
-//! The command line: argument definitions and one module per subcommand.
+//! The command line: argument definitions (`flags` for the shared ones) and one module per
+//! subcommand, each parsing its arguments, reading inputs, calling the library and writing outputs.
 
 mod doctor;
 mod eval;
+pub mod flags;
 pub mod inputs;
 mod make_triplets;
 pub mod register;

@@ -270,7 +270,7 @@ impl Triplet {
 
 /// `manifest.json` of a triplet dataset.
 #[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct Manifest {
+pub struct DatasetManifest {
     pub format: String,
     pub version: u32,
     pub created_by: String,
@@ -291,11 +291,11 @@ pub struct Skipped {
     pub reason: String,
 }
 
-impl Manifest {
-    pub fn read(root: &Path) -> Result<Manifest> {
+impl DatasetManifest {
+    pub fn read(root: &Path) -> Result<DatasetManifest> {
         let path = root.join("manifest.json");
         let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
-        let m: Manifest =
+        let m: DatasetManifest =
             serde_json::from_str(&text).map_err(|e| Error::Invalid(format!("{}: not a triplet manifest ({e})", path.display())))?;
         if m.format != FORMAT || m.version != FORMAT_VERSION {
             return Err(Error::Invalid(format!(

@@ -8,7 +8,7 @@ use image::RgbImage;
 
 use crate::data::labels::{overlap_labels, ratio};
 use crate::data::synthetic::Rng;
-use crate::data::triplets::{build, plan, Manifest, Protocol, TripletFrames, TripletMeta};
+use crate::data::triplets::{build, plan, DatasetManifest, Protocol, TripletFrames, TripletMeta};
 use crate::error::{Error, Result};
 use crate::geometry::neighbours::NeighbourIndex;
 use crate::geometry::sampling::voxel_downsample;
@@ -18,14 +18,13 @@ use crate::io::matrix::read_rigid;
 use crate::io::ply::read_ply;
 use crate::io::sequence::{Layout, OpenOptions, Sequence};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DatasetKind {
     /// DIR/<pair>/{P.ply, Q.ply, I.png, gt.txt}
     Pairs,
     /// make-triplets output (manifest.json + folders)
     Triplets,
     /// a 7-Scenes / 3DMatch RGB-D sequence folder
-    #[value(name = "7scenes")]
     SevenScenes,
     /// a TUM RGB-D sequence folder (needs --intrinsics)
     Tum,
@@ -33,7 +32,7 @@ pub enum DatasetKind {
     Bundlefusion,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Split {
     Train,
     Val,
@@ -102,7 +101,7 @@ impl Dataset {
                 }
             }
             DatasetKind::Triplets => {
-                let m = Manifest::read(root)?;
+                let m = DatasetManifest::read(root)?;
                 for name in m.triplets {
                     jobs.push((name.clone(), Job::Folder(root.join(name))));
                 }

@@ -28,7 +28,7 @@ pub fn weighted_kabsch(src: &[[f64; 3]], dst: &[[f64; 3]], w: &[f64]) -> Result<
         return Err(KabschError::TooFew(src.len()));
     }
     let total: f64 = w.iter().sum();
-    if !(total > 1e-12) || !total.is_finite() {
+    if total <= 1e-12 || !total.is_finite() {
         return Err(KabschError::NoWeight(total));
     }
     let v = |p: &[f64; 3]| Vector3::new(p[0], p[1], p[2]);

@@ -24,12 +24,12 @@ pub fn voxel_downsample(cloud: &PointCloud, voxel: f32) -> PointCloud {
             sums.len() - 1
         });
         let e = &mut sums[s];
-        for k in 0..3 {
-            e.0[k] += p[k] as f64;
+        for (sum, &x) in e.0.iter_mut().zip(p) {
+            *sum += x as f64;
         }
         if let Some(c) = &cloud.colors {
-            for k in 0..3 {
-                e.1[k] += c[i][k] as u32;
+            for (sum, &x) in e.1.iter_mut().zip(&c[i]) {
+                *sum += x as u32;
             }
         }
         e.2 += 1;
@@ -53,6 +53,13 @@ pub fn dist_sq(a: &[f32; 3], b: &[f32; 3]) -> f32 {
     let dy = a[1] - b[1];
     let dz = a[2] - b[2];
     dx * dx + dy * dy + dz * dz
+}
+
+/// Squared Euclidean distance in f64, summed in x, y, z order: the one distance the pipeline's
+/// residuals, inlier tests and edge lengths use.
+#[inline]
+pub fn dist_sq64(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)
 }
 
 /// Indices of `m` points chosen by farthest point sampling from point 0 (all indices, in order,

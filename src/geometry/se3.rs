@@ -47,6 +47,11 @@ impl RigidExt for Rigid {
     }
 }
 
+/// `t · p` for a point in f64 (through the isometry's quaternion, like every f64 path).
+pub fn transform_point(t: &Rigid, p: &[f64; 3]) -> [f64; 3] {
+    (t * nalgebra::Point3::from(*p)).coords.into()
+}
+
 /// Builds a rigid transform from rotation and translation parts.
 pub fn rigid(rotation: Rotation3<f64>, translation: Vector3<f64>) -> Rigid {
     Isometry3::from_parts(Translation3::from(translation), UnitQuaternion::from_rotation_matrix(&rotation))

@@ -1,16 +1,18 @@
 //! Sessions for a model's graphs and typed calls into them. Tensors cross as plain row-major
 //! `Vec`s; shapes follow the manifest (`[1, N, C]` features, `[1, N, 2]` logits).
 
+use std::collections::BTreeMap;
 use std::path::Path;
 
 use ort::session::builder::GraphOptimizationLevel;
 use ort::session::Session;
 use ort::value::{DynValue, Tensor};
 
+use super::contract::{self, aligned_overlap as ao, fusion as fu, image_encoder as ie, overlap as ov, point_encoder as pe};
+use super::inputs::EncoderInputs;
 use super::manifest::{Manifest, ALIGNED_OVERLAP};
 use super::runtime::runtime;
 use super::ModelError;
-use crate::pipeline::indices::EncoderInputs;
 
 /// Per-point features, row-major `n x c`.
 #[derive(Debug, Clone, PartialEq)]
@@ -70,10 +72,11 @@ pub struct Graphs {
     aligned_overlap: Option<Session>,
 }
 
-fn open(path: &Path, threads: usize) -> Result<Session, ModelError> {
+/// Opens the graph at `path` and checks its tensor names against the contract `want`.
+fn open(path: &Path, threads: usize, want: &contract::GraphTensors) -> Result<Session, ModelError> {
     let rt = runtime()?;
     let gerr = |d: String| ModelError::Graph { path: path.display().to_string(), detail: d };
-    Session::builder(&rt.environment)
+    let session = Session::builder(&rt.environment)
         .map_err(|e| gerr(e.to_string()))?
         // Basic optimisations only: the extended fusions (Level3) changed the numerics enough that
         // three soft-correspondence iterations drifted past 1e-3 deg from PyTorch (tests/parity.rs).
@@ -82,7 +85,11 @@ fn open(path: &Path, threads: usize) -> Result<Session, ModelError> {
         .with_intra_threads(threads.max(1))
         .map_err(|e| gerr(e.to_string()))?
         .commit_from_file(path)
-        .map_err(|e| gerr(format!("not a loadable ONNX graph ({e})")))
+        .map_err(|e| gerr(format!("not a loadable ONNX graph ({e})")))?;
+    let inputs: Vec<&str> = session.inputs().iter().map(|o| o.name()).collect();
+    let outputs: Vec<&str> = session.outputs().iter().map(|o| o.name()).collect();
+    want.check(&inputs, &outputs).map_err(gerr)?;
+    Ok(session)
 }
 
 type Feed = Vec<(String, DynValue)>;
@@ -98,7 +105,13 @@ fn i64_tensor(name: &str, shape: Vec<usize>, data: Vec<i64>) -> Result<(String, 
 }
 
 /// Runs `session` and returns the named f32 outputs as (shape, data).
-fn run(session: &mut Session, graph: &str, feed: Feed, outputs: &[&str]) -> Result<Vec<(Vec<usize>, Vec<f32>)>, ModelError> {
+/// One output tensor: shape and row-major data.
+type Output = (Vec<usize>, Vec<f32>);
+
+/// Per-point 2-class logits of P and of Q.
+pub type LogitPair = (Vec<[f32; 2]>, Vec<[f32; 2]>);
+
+fn run(session: &mut Session, graph: &str, feed: Feed, outputs: &[&str]) -> Result<Vec<Output>, ModelError> {
     let rerr = |d: String| ModelError::Run { graph: graph.into(), detail: d };
     let out = session.run(feed).map_err(|e| rerr(e.to_string()))?;
     outputs
@@ -119,17 +132,18 @@ impl Graphs {
     /// Reads the manifest in `dir` and opens its graphs with `threads` intra-op threads each.
     pub fn load(dir: &Path, threads: usize) -> Result<Graphs, ModelError> {
         let manifest = Manifest::read(dir)?;
-        let path = |n: &str| manifest.graph_path(n).expect("checked by Manifest::read");
-        let image = if manifest.uses_image { Some(open(&path("image_encoder"), threads)?) } else { None };
+        let mut sessions: BTreeMap<&str, Session> = BTreeMap::new();
+        for want in contract::graphs(&manifest.shape()) {
+            let path = manifest.graph_path(want.graph).expect("checked by Manifest::read");
+            sessions.insert(want.graph, open(&path, threads, &want)?);
+        }
+        let mut take = |g: &str| sessions.remove(g);
         Ok(Graphs {
-            points: open(&path("point_encoder"), threads)?,
-            fusion: open(&path("fusion"), threads)?,
-            overlap: open(&path("overlap"), threads)?,
-            aligned_overlap: match manifest.graphs.contains_key(ALIGNED_OVERLAP) {
-                true => Some(open(&path(ALIGNED_OVERLAP), threads)?),
-                false => None,
-            },
-            image,
+            image: take(ie::GRAPH),
+            points: take(pe::GRAPH).expect("every model has a point encoder"),
+            fusion: take(fu::GRAPH).expect("every model has a fusion graph"),
+            overlap: take(ov::GRAPH).expect("every model has an overlap graph"),
+            aligned_overlap: take(ALIGNED_OVERLAP),
             manifest,
         })
     }
@@ -139,8 +153,8 @@ impl Graphs {
         let Some(session) = self.image.as_mut() else { return Ok(None) };
         let spec = self.manifest.image.as_ref().expect("checked");
         let (h, w) = (spec.height as usize, spec.width as usize);
-        let feed = vec![f32_tensor("image", vec![1, 3, h, w], image.to_vec())?];
-        let mut out = run(session, "image_encoder", feed, &["f2d", "f3d_mimic"])?;
+        let feed = vec![f32_tensor(ie::IMAGE, vec![1, 3, h, w], image.to_vec())?];
+        let mut out = run(session, ie::GRAPH, feed, &[ie::F2D, ie::F3D_MIMIC])?;
         let (shape, f3d) = out.pop().unwrap();
         let (_, f2d) = out.pop().unwrap();
         let shape = [shape[0], shape[1], shape[2], shape[3]];
@@ -151,32 +165,32 @@ impl Graphs {
     /// model that takes them, normals.
     pub fn encode(&mut self, points: &[[f32; 3]], inputs: &EncoderInputs) -> Result<Features, ModelError> {
         let n = points.len();
-        let mut feed = vec![f32_tensor("points", vec![1, n, 3], points.iter().flatten().copied().collect())?];
+        let mut feed = vec![f32_tensor(pe::POINTS, vec![1, n, 3], points.iter().flatten().copied().collect())?];
         if self.manifest.points.normal_k > 0 {
             let normals = inputs.normals.as_ref().filter(|v| v.len() == n).ok_or_else(|| ModelError::Run {
-                graph: "point_encoder".into(),
+                graph: pe::GRAPH.into(),
                 detail: format!("this model needs one normal per point ({n} points)"),
             })?;
-            feed.push(f32_tensor("normals", vec![1, n, 3], normals.iter().flatten().copied().collect())?);
+            feed.push(f32_tensor(pe::NORMALS, vec![1, n, 3], normals.iter().flatten().copied().collect())?);
         }
         for (name, shape, data) in &inputs.indices {
             let mut s = vec![1];
             s.extend_from_slice(shape);
             feed.push(i64_tensor(name, s, data.clone())?);
         }
-        let (shape, data) = run(&mut self.points, "point_encoder", feed, &["features"])?.pop().unwrap();
+        let (shape, data) = run(&mut self.points, pe::GRAPH, feed, &[pe::FEATURES])?.pop().unwrap();
         Ok(Features { data, n, c: shape[2] })
     }
 
     /// Image fusion and the stage-1 (frustum) head: (fused features, frustum logits).
     pub fn fuse(&mut self, features: &Features, image: Option<&ImageFeatures>) -> Result<(Features, Vec<[f32; 2]>), ModelError> {
-        let mut feed = vec![f32_tensor("point_features", vec![1, features.n, features.c], features.data.clone())?];
+        let mut feed = vec![f32_tensor(fu::POINT_FEATURES, vec![1, features.n, features.c], features.data.clone())?];
         if self.manifest.uses_image {
-            let img = image.ok_or_else(|| ModelError::Run { graph: "fusion".into(), detail: "model needs an image".into() })?;
-            feed.push(f32_tensor("f2d", img.shape.to_vec(), img.f2d.clone())?);
-            feed.push(f32_tensor("f3d_mimic", img.shape.to_vec(), img.f3d_mimic.clone())?);
+            let img = image.ok_or_else(|| ModelError::Run { graph: fu::GRAPH.into(), detail: "model needs an image".into() })?;
+            feed.push(f32_tensor(fu::F2D, img.shape.to_vec(), img.f2d.clone())?);
+            feed.push(f32_tensor(fu::F3D_MIMIC, img.shape.to_vec(), img.f3d_mimic.clone())?);
         }
-        let mut out = run(&mut self.fusion, "fusion", feed, &["fused", "frustum_logits"])?;
+        let mut out = run(&mut self.fusion, fu::GRAPH, feed, &[fu::FUSED, fu::FRUSTUM_LOGITS])?;
         let (_, l) = out.pop().unwrap();
         let (shape, f) = out.pop().unwrap();
         Ok((Features { data: f, n: features.n, c: shape[2] }, logits(&l)))
@@ -185,10 +199,10 @@ impl Graphs {
     /// The second fusion (P with Q) and the stage-2 head on the stage-1 points of both clouds.
     pub fn overlap(&mut self, fused_p: &Features, fused_q: &Features) -> Result<OverlapOutput, ModelError> {
         let feed = vec![
-            f32_tensor("fused_p", vec![1, fused_p.n, fused_p.c], fused_p.data.clone())?,
-            f32_tensor("fused_q", vec![1, fused_q.n, fused_q.c], fused_q.data.clone())?,
+            f32_tensor(ov::FUSED_P, vec![1, fused_p.n, fused_p.c], fused_p.data.clone())?,
+            f32_tensor(ov::FUSED_Q, vec![1, fused_q.n, fused_q.c], fused_q.data.clone())?,
         ];
-        let mut out = run(&mut self.overlap, "overlap", feed, &["overlap_logits_p", "overlap_logits_q", "desc_p", "desc_q"])?;
+        let mut out = run(&mut self.overlap, ov::GRAPH, feed, &[ov::LOGITS_P, ov::LOGITS_Q, ov::DESC_P, ov::DESC_Q])?;
         let (sq, dq) = out.pop().unwrap();
         let (sp, dp) = out.pop().unwrap();
         let (_, lq) = out.pop().unwrap();
@@ -214,15 +228,15 @@ impl Graphs {
         fused_q: &Features,
         near_p: &[f32],
         near_q: &[f32],
-    ) -> Result<Option<(Vec<[f32; 2]>, Vec<[f32; 2]>)>, ModelError> {
+    ) -> Result<Option<LogitPair>, ModelError> {
         let Some(session) = self.aligned_overlap.as_mut() else { return Ok(None) };
         let feed = vec![
-            f32_tensor("fused_p", vec![1, fused_p.n, fused_p.c], fused_p.data.clone())?,
-            f32_tensor("fused_q", vec![1, fused_q.n, fused_q.c], fused_q.data.clone())?,
-            f32_tensor("near_p", vec![1, near_p.len(), 1], near_p.to_vec())?,
-            f32_tensor("near_q", vec![1, near_q.len(), 1], near_q.to_vec())?,
+            f32_tensor(ao::FUSED_P, vec![1, fused_p.n, fused_p.c], fused_p.data.clone())?,
+            f32_tensor(ao::FUSED_Q, vec![1, fused_q.n, fused_q.c], fused_q.data.clone())?,
+            f32_tensor(ao::NEAR_P, vec![1, near_p.len(), 1], near_p.to_vec())?,
+            f32_tensor(ao::NEAR_Q, vec![1, near_q.len(), 1], near_q.to_vec())?,
         ];
-        let mut out = run(session, ALIGNED_OVERLAP, feed, &["aligned_logits_p", "aligned_logits_q"])?;
+        let mut out = run(session, ao::GRAPH, feed, &[ao::LOGITS_P, ao::LOGITS_Q])?;
         let (_, lq) = out.pop().unwrap();
         let (_, lp) = out.pop().unwrap();
         Ok(Some((logits(&lp), logits(&lq))))

@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 use sha2::{Digest, Sha256};
 
+use super::contract::{self, ModelShape};
 use super::ModelError;
 
 /// The manifest format this binary reads.
@@ -86,12 +87,9 @@ pub struct InferenceSpec {
     pub iterations: usize,
 }
 
-/// The graphs every model has; `image_encoder` too when `uses_image`.
-pub const GRAPHS: [&str; 3] = ["point_encoder", "fusion", "overlap"];
-
 /// The after-registration overlap head's graph (its rule: `inference.aligned_overlap`); a model
 /// has the head when `graphs` lists it.
-pub const ALIGNED_OVERLAP: &str = "aligned_overlap";
+pub const ALIGNED_OVERLAP: &str = contract::aligned_overlap::GRAPH;
 
 impl Manifest {
     /// Reads and checks `dir/manifest.json`: format and version, the graphs listed and present,
@@ -118,16 +116,10 @@ impl Manifest {
         }
         let mut m: Manifest = serde_json::from_value(head).map_err(|e| err(format!("missing or malformed field ({e})")))?;
         m.dir = dir.to_path_buf();
-        let mut needed: Vec<&str> = GRAPHS.to_vec();
-        if m.uses_image {
-            needed.push("image_encoder");
-            if m.image.is_none() {
-                return Err(err("uses_image is true but there is no 'image' section".into()));
-            }
+        if m.uses_image && m.image.is_none() {
+            return Err(err("uses_image is true but there is no 'image' section".into()));
         }
-        if m.graphs.contains_key(ALIGNED_OVERLAP) {
-            needed.push(ALIGNED_OVERLAP);
-        }
+        let needed: Vec<&str> = contract::graphs(&m.shape()).iter().map(|g| g.graph).collect();
         for g in needed {
             let spec = m.graphs.get(g).ok_or_else(|| err(format!("graph '{g}' is not listed")))?;
             let file = dir.join(&spec.file);
@@ -147,7 +139,10 @@ impl Manifest {
         if p.level_ratios.is_empty() || p.level_ratios.len() != p.knn.len() || p.num_points < 16 || p.interp_k == 0 {
             return Err(err("points: level_ratios and knn must be non-empty and of equal length, num_points >= 16".into()));
         }
-        let has_normals = m.graphs.get("point_encoder").is_some_and(|g| g.inputs.iter().any(|i| i.name == "normals"));
+        let has_normals = m
+            .graphs
+            .get(contract::point_encoder::GRAPH)
+            .is_some_and(|g| g.inputs.iter().any(|i| i.name == contract::point_encoder::NORMALS));
         if !matches!(p.point_input.as_str(), "xyz" | "ppf")
             || (p.point_input == "ppf") != (p.normal_k > 0)
             || has_normals != (p.normal_k > 0)
@@ -159,8 +154,15 @@ impl Manifest {
                 if has_normals { "taking" } else { "without" }
             )));
         }
-        if m.inference.iterations == 0 || !(m.inference.temperature > 0.0) {
+        if m.inference.iterations == 0 || m.inference.temperature.is_nan() || m.inference.temperature <= 0.0 {
             return Err(err("inference: iterations must be >= 1 and temperature > 0".into()));
+        }
+        // The listed tensors against the contract the graphs are fed and read by.
+        for want in contract::graphs(&m.shape()) {
+            let spec = &m.graphs[want.graph];
+            let inputs: Vec<&str> = spec.inputs.iter().map(|x| x.name.as_str()).collect();
+            let outputs: Vec<&str> = spec.outputs.iter().map(|x| x.name.as_str()).collect();
+            want.check(&inputs, &outputs).map_err(err)?;
         }
         Ok(m)
     }
@@ -171,13 +173,16 @@ impl Manifest {
 
     /// Index tensor names in the point encoder's input order (after `points`).
     pub fn index_names(&self) -> Vec<String> {
-        let l = self.points.level_ratios.len();
-        let mut names = Vec::new();
-        for i in 1..=l {
-            names.push(format!("fps{i}"));
-            names.push(format!("group{i}"));
+        contract::point_encoder::index_names(self.points.level_ratios.len())
+    }
+
+    /// What this model's settings ask of its graphs (see [`contract::graphs`]).
+    pub fn shape(&self) -> ModelShape {
+        ModelShape {
+            uses_image: self.uses_image,
+            normals: self.points.normal_k > 0,
+            levels: self.points.level_ratios.len(),
+            aligned_overlap: self.graphs.contains_key(ALIGNED_OVERLAP),
         }
-        names.extend((1..=l).map(|i| format!("interp{i}")));
-        names
     }
 }

@@ -1,7 +1,11 @@
 //! The exported network: locating and loading ONNX Runtime, reading and checking a model's
-//! manifest, and running its graphs (image encoder, point encoder, fusion, overlap).
+//! manifest against the model contract (every graph's tensor names), the point encoder's inputs,
+//! and running the graphs (image encoder, point encoder, fusion, overlap, after-registration
+//! overlap).
 
+pub mod contract;
 pub mod graphs;
+pub mod inputs;
 pub mod manifest;
 pub mod runtime;
 

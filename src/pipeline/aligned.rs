@@ -2,23 +2,21 @@
 //! final estimate, and the after-registration overlap head's per-point probabilities (the
 //! manifest's `inference.aligned_overlap`; Python twin `imlove.infer.aligned_overlap`).
 
-use nalgebra::Point3;
-
 use crate::geometry::neighbours::NeighbourIndex;
+use crate::geometry::sampling::dist_sq64;
+use crate::geometry::se3::transform_point;
 use crate::geometry::Rigid;
 use crate::model::{Graphs, ModelError};
 use crate::pipeline::register::Registration;
-use crate::pipeline::stages::probability;
+use crate::pipeline::selection::probability;
 
 /// Under `t` (t·src ≈ tgt): for each source point, the distance from t·src_i to its nearest
 /// target point; for each target point, the distance to its nearest moved source point (metres;
 /// nearest found in f32, distance evaluated in f64).
 pub fn nearest_distances(src: &[[f32; 3]], tgt: &[[f32; 3]], t: &Rigid) -> (Vec<f32>, Vec<f32>) {
-    let moved64: Vec<[f64; 3]> = src.iter().map(|p| (t * Point3::new(p[0] as f64, p[1] as f64, p[2] as f64)).coords.into()).collect();
+    let moved64: Vec<[f64; 3]> = src.iter().map(|p| transform_point(t, &p.map(|c| c as f64))).collect();
     let moved32: Vec<[f32; 3]> = moved64.iter().map(|p| p.map(|c| c as f32)).collect();
-    let dist = |a: &[f64; 3], b: &[f32; 3]| {
-        ((a[0] - b[0] as f64).powi(2) + (a[1] - b[1] as f64).powi(2) + (a[2] - b[2] as f64).powi(2)).sqrt() as f32
-    };
+    let dist = |a: &[f64; 3], b: &[f32; 3]| dist_sq64(a, &b.map(|c| c as f64)).sqrt() as f32;
     let (tgt_index, moved_index) = (NeighbourIndex::new(tgt), NeighbourIndex::new(&moved32));
     let near_src =
         moved64.iter().zip(&moved32).map(|(m, m32)| tgt_index.nearest(m32).map_or(f32::INFINITY, |(j, _)| dist(m, &tgt[j]))).collect();
@@ -64,7 +62,7 @@ pub fn aligned_overlap(
 mod tests {
     use super::*;
     use crate::geometry::se3::{axis_angle, rigid};
-    use nalgebra::Vector3;
+    use nalgebra::{Point3, Vector3};
 
     #[test]
     fn distances_under_the_true_motion_are_zero_for_shared_points_only() {

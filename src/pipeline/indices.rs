@@ -4,41 +4,18 @@
 //! level-l points of each level l-1 point); for point-pair-feature models, the sensor-facing
 //! normals too. Together: what the point encoder takes besides the points.
 
-use nalgebra::Rotation3;
-
 use crate::geometry::neighbours::NeighbourIndex;
 use crate::geometry::normals::sensor_facing_normals;
 use crate::geometry::sampling::farthest_point_sampling;
+use crate::model::contract::point_encoder;
+pub use crate::model::inputs::{EncoderInputs, IndexTensor};
 use crate::model::manifest::PointSpec;
-
-/// One index tensor: name, shape without the batch axis, row-major data.
-pub type IndexTensor = (String, Vec<usize>, Vec<i64>);
-
-/// The point encoder's inputs after `points`: index tensors, and normals when the model takes them.
-#[derive(Debug, Clone)]
-pub struct EncoderInputs {
-    pub indices: Vec<IndexTensor>,
-    pub normals: Option<Vec<[f32; 3]>>,
-}
 
 impl EncoderInputs {
     /// Computes them for `points` by the manifest's rules.
     pub fn new(points: &[[f32; 3]], spec: &PointSpec) -> EncoderInputs {
         let normals = (spec.normal_k > 0).then(|| sensor_facing_normals(points, spec.normal_k));
         EncoderInputs { indices: pointnet_indices(points, spec), normals }
-    }
-
-    /// The inputs of the same cloud after the rotation `r`: indices kept, normals rotated.
-    pub fn rotated(&self, r: &Rotation3<f64>) -> EncoderInputs {
-        let normals = self.normals.as_ref().map(|ns| {
-            ns.iter()
-                .map(|n| {
-                    let m = r * nalgebra::Vector3::new(n[0] as f64, n[1] as f64, n[2] as f64);
-                    [m.x as f32, m.y as f32, m.z as f32]
-                })
-                .collect()
-        });
-        EncoderInputs { indices: self.indices.clone(), normals }
     }
 }
 
@@ -63,12 +40,12 @@ pub fn pointnet_indices(points: &[[f32; 3]], spec: &PointSpec) -> Vec<IndexTenso
         let prev = &levels[l];
         let fps = farthest_point_sampling(prev, m);
         let cur: Vec<[f32; 3]> = fps.iter().map(|&i| prev[i]).collect();
-        sampling.push((format!("fps{}", l + 1), vec![fps.len()], fps.iter().map(|&i| i as i64).collect()));
-        sampling.push(knn_tensor(format!("group{}", l + 1), &cur, prev, k));
+        sampling.push((point_encoder::fps(l + 1), vec![fps.len()], fps.iter().map(|&i| i as i64).collect()));
+        sampling.push(knn_tensor(point_encoder::group(l + 1), &cur, prev, k));
         levels.push(cur);
     }
     for l in 1..levels.len() {
-        sampling.push(knn_tensor(format!("interp{l}"), &levels[l - 1], &levels[l], spec.interp_k));
+        sampling.push(knn_tensor(point_encoder::interp(l), &levels[l - 1], &levels[l], spec.interp_k));
     }
     sampling
 }

@@ -88,7 +88,7 @@ fn read_info_txt(path: &Path) -> Result<(Intrinsics, Intrinsics, f32)> {
     let color = k4("m_calibrationColorIntrinsic", "m_colorWidth", "m_colorHeight")?;
     let depth = k4("m_calibrationDepthIntrinsic", "m_depthWidth", "m_depthHeight")?;
     let shift = num("m_depthShift")? as f32;
-    if !(shift > 0.0) {
+    if shift.is_nan() || shift <= 0.0 {
         return Err(Error::sequence(path, "m_depthShift must be positive"));
     }
     Ok((color, depth, shift))

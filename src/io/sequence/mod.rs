@@ -19,11 +19,10 @@ use crate::io::matrix::read_rigid;
 pub const POSE_TOLERANCE: f64 = 1e-2;
 
 /// The on-disk layout of a sequence.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Layout {
     /// `frame-%06d.*` with `camera-intrinsics.txt` (7-Scenes, 3DMatch RGB-D).
-    #[value(name = "7scenes")]
     #[serde(rename = "7scenes")]
     SevenScenes,
     /// `frame-%06d.*` with BundleFusion's `info.txt`.

@@ -1,40 +1,21 @@
-//! Correspondences from the network's descriptors: soft ones between the predicted overlap
-//! points (each source point's target is the softmax(similarity / temperature)-weighted mean of
-//! the target points, the paper's), and hard mutual nearest neighbours in descriptor space (for
-//! the robust estimator).
+//! The pooled descriptor matches: mutual nearest neighbours in descriptor space between the
+//! network points of P and Q (the whole clouds), between their stage-1 points, and between
+//! further farthest-point samples of the same clouds. The robust estimates are found and scored
+//! on them.
 
-use crate::model::graphs::Features;
+use crate::geometry::sampling::farthest_point_sampling_from;
+use crate::model::graphs::{Features, Graphs, ImageFeatures, OverlapOutput};
+use crate::model::inputs::EncoderInputs;
+use crate::model::ModelError;
+use crate::pipeline::encode::encode_and_fuse;
+use crate::pipeline::prepare::Sampled;
+use crate::pipeline::timings::{timed, Timings};
 
-/// Descriptor similarity (dot product, accumulated in f64).
-fn dot(a: &[f32], b: &[f32]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| *x as f64 * *y as f64).sum()
-}
+/// A further sample of each cloud `(P', Q')`.
+pub type SamplePair = (Vec<[f32; 3]>, Vec<[f32; 3]>);
 
-/// For each row of `desc_src`: Σ_j softmax_j(d_i · d_j / τ) tgt_j over the rows of `desc_tgt`
-/// (f64, max-subtracted for stability).
-pub fn soft_targets(desc_src: &Features, desc_tgt: &Features, tgt: &[[f64; 3]], temperature: f64) -> Vec<[f64; 3]> {
-    assert_eq!(desc_tgt.n, tgt.len());
-    let mut out = Vec::with_capacity(desc_src.n);
-    let mut sim = vec![0f64; desc_tgt.n];
-    for i in 0..desc_src.n {
-        let a = desc_src.row(i);
-        for (j, s) in sim.iter_mut().enumerate() {
-            *s = dot(a, desc_tgt.row(j)) / temperature;
-        }
-        let max = sim.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-        let mut total = 0.0;
-        let mut acc = [0f64; 3];
-        for (j, s) in sim.iter().enumerate() {
-            let e = (s - max).exp();
-            total += e;
-            for k in 0..3 {
-                acc[k] += e * tgt[j][k];
-            }
-        }
-        out.push([acc[0] / total, acc[1] / total, acc[2] / total]);
-    }
-    out
-}
+/// A descriptor match as points `(P point, Q point)`, each in its own cloud's frame.
+pub type PointMatch = ([f64; 3], [f64; 3]);
 
 /// `a · b` in f32 with eight partial sums in a fixed order (vectorises, and gives the same bits
 /// on every machine: no run-time kernel choice, no fused multiply-add).
@@ -57,7 +38,7 @@ fn dot8(a: &[f32], b: &[f32]) -> f32 {
 /// [`dot8`] of `a` with four rows at once (the same operations in the same order, so the same
 /// bits, with `a` loaded once).
 fn dot8x4(a: &[f32], b: [&[f32]; 4]) -> [f32; 4] {
-    if a.len() % 8 != 0 {
+    if !a.len().is_multiple_of(8) {
         return b.map(|r| dot8(a, r));
     }
     let mut acc = [[0f32; 8]; 4];
@@ -115,6 +96,51 @@ pub fn mutual_nearest(desc_src: &Features, desc_tgt: &Features) -> Vec<(usize, u
         .collect()
 }
 
+/// The mutual nearest neighbours of an overlap call's descriptors as point pairs `(P point, Q
+/// point)`: `p_at(i)` and `q_at(j)` give the points of its rows.
+pub fn point_matches(ov: &OverlapOutput, p_at: impl Fn(usize) -> [f32; 3], q_at: impl Fn(usize) -> [f32; 3]) -> Vec<PointMatch> {
+    let as64 = |x: [f32; 3]| x.map(|c| c as f64);
+    mutual_nearest(&ov.desc_p, &ov.desc_q).into_iter().map(|(i, j, _)| (as64(p_at(i)), as64(q_at(j)))).collect()
+}
+
+/// The mutual matches of each further sample pair `(P', Q')`: both encoded and fused with the
+/// image, the overlap graph on the whole samples, their descriptors matched.
+pub fn sample_matches(
+    graphs: &mut Graphs,
+    samples: &[SamplePair],
+    image: Option<&ImageFeatures>,
+    tm: &mut Timings,
+) -> Result<Vec<PointMatch>, ModelError> {
+    let spec = graphs.manifest.points.clone();
+    let mut out = Vec::new();
+    for (ps, qs) in samples {
+        let (ips, iqs) = timed(&mut tm.indices, || (EncoderInputs::new(ps, &spec), EncoderInputs::new(qs, &spec)));
+        let (fps, _) = encode_and_fuse(graphs, ps, &ips, image, tm)?;
+        let (fqs, _) = encode_and_fuse(graphs, qs, &iqs, image, tm)?;
+        let ov = timed(&mut tm.overlap, || graphs.overlap(&fps, &fqs))?;
+        out.extend(timed(&mut tm.correspondence_kabsch, || point_matches(&ov, |i| ps[i], |j| qs[j])));
+    }
+    Ok(out)
+}
+
+/// `count - 1` further samples of both voxelised clouds: farthest point sampling from start
+/// points spread evenly through each cloud; a cloud of at most `n` points gives all its points
+/// each time (none when both are that small: every pair would repeat the network's own).
+pub fn further_samples(p: &Sampled, q: &Sampled, n: usize, count: usize) -> Vec<SamplePair> {
+    use rayon::prelude::*;
+    let resample = |s: &Sampled, k: usize| -> Vec<[f32; 3]> {
+        let pts = &s.voxelised.points;
+        if pts.len() <= n {
+            return s.points.clone();
+        }
+        farthest_point_sampling_from(pts, n, k * pts.len() / count).into_iter().map(|i| pts[i]).collect()
+    };
+    if p.voxelised.len() <= n && q.voxelised.len() <= n {
+        return Vec::new();
+    }
+    (1..count).into_par_iter().map(|k| (resample(p, k), resample(q, k))).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -145,18 +171,5 @@ mod tests {
             let exact: f64 = a.iter().zip(&b[k]).map(|(x, y)| *x as f64 * *y as f64).sum();
             assert!((four[k] as f64 - exact).abs() < 1e-4);
         }
-    }
-
-    #[test]
-    fn sharp_similarities_pick_the_matching_point() {
-        let d = |rows: &[[f32; 2]]| Features { data: rows.iter().flatten().copied().collect(), n: rows.len(), c: 2 };
-        let src = d(&[[1.0, 0.0], [0.0, 1.0]]);
-        let tgt = d(&[[0.0, 1.0], [1.0, 0.0]]);
-        let pts = [[0.0, 0.0, 5.0], [1.0, 2.0, 3.0]];
-        let t = soft_targets(&src, &tgt, &pts, 0.01);
-        assert!((t[0][0] - 1.0).abs() < 1e-9 && (t[1][2] - 5.0).abs() < 1e-9);
-        // A flat softmax averages.
-        let t = soft_targets(&src, &tgt, &pts, 1e9);
-        assert!((t[0][1] - 1.0).abs() < 1e-6);
     }
 }

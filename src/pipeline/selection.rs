@@ -1,5 +1,6 @@
-//! The two classification stages' selection rule: from per-point probabilities (stage 1: in
-//! the image frustum; stage 2: in the P-Q overlap) to the indices kept.
+//! The rule both classification stages share (stage 1: in the image frustum, `frustum.rs`;
+//! stage 2: in the P-Q overlap, `overlap.rs`): from a head's logits to probabilities, and from
+//! probabilities to the indices kept.
 
 /// Positive-class probability of a 2-class logit pair: 1 / (1 + exp(l0 − l1)), in f64.
 pub fn probability(logits: &[f32; 2]) -> f64 {

@@ -1,0 +1,218 @@
+//! Flags shared by several subcommands, and the CLI's own value enums: clap stays in `cli`, and
+//! each flag group converts into the plain type the library takes.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+
+use crate::eval::datasets::{DatasetKind, Split};
+use crate::geometry::Intrinsics;
+use crate::io::sequence::{parse_intrinsics, Layout};
+use crate::model::Graphs;
+use crate::pipeline::estimate::{Estimator, PipelineOptions, Refine};
+
+/// The model used when `--model` is not given.
+pub const DEFAULT_MODEL: &str = "imlove-kitchen";
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RefineArg {
+    None,
+    Icp,
+}
+
+/// How the final transform is estimated from the network's correspondences.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EstimatorArg {
+    /// The paper's: weighted SVD over the soft correspondences (3 iterations).
+    Soft,
+    /// Also RANSAC + reweighted Kabsch over the final correspondences; keeps the candidate that
+    /// explains more correspondence weight.
+    Robust,
+}
+
+/// How a pair is registered (shared by `register` and `eval`).
+#[derive(clap::Args, Debug, Clone)]
+pub struct PipelineArgs {
+    /// Voxel size (metres) the clouds are averaged on before sampling (the training's 0.025).
+    #[arg(long, default_value_t = 0.025)]
+    pub voxel: f32,
+    #[arg(long, value_enum, default_value_t = EstimatorArg::Robust)]
+    pub estimator: EstimatorArg,
+    /// Refine the network's estimate on the clouds.
+    #[arg(long, value_enum, default_value_t = RefineArg::None)]
+    pub refine: RefineArg,
+    /// Voxel size (metres) of the clouds ICP runs on (0 = every point).
+    #[arg(long, default_value_t = 0.01)]
+    pub icp_voxel: f32,
+    /// RANSAC hypotheses over the descriptor matches (robust estimator).
+    #[arg(long, default_value_t = 50_000)]
+    pub ransac_iterations: usize,
+    /// The robust estimator considers only rotations up to this many degrees between P and Q
+    /// (scans along one walk-through rarely turn further; 180 = any rotation).
+    #[arg(long, default_value_t = 90.0)]
+    pub max_rotation: f64,
+    /// Samples of each cloud the descriptors are matched on (robust estimator): the network's
+    /// sample plus this many minus one further farthest-point samples from other start points
+    /// (a cloud with no more points than the model's N is used whole each time).
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=8))]
+    pub match_samples: u32,
+}
+
+impl From<&PipelineArgs> for PipelineOptions {
+    fn from(a: &PipelineArgs) -> PipelineOptions {
+        PipelineOptions {
+            voxel: a.voxel,
+            estimator: match a.estimator {
+                EstimatorArg::Soft => Estimator::Soft,
+                EstimatorArg::Robust => Estimator::Robust,
+            },
+            refine: match a.refine {
+                RefineArg::None => Refine::None,
+                RefineArg::Icp => Refine::Icp,
+            },
+            icp_voxel: a.icp_voxel,
+            ransac_iterations: a.ransac_iterations,
+            max_rotation: a.max_rotation,
+            match_samples: a.match_samples as usize,
+        }
+    }
+}
+
+#[derive(clap::Args, Debug, Clone)]
+pub struct ModelArgs {
+    /// Model folder (default: $IMLOVE_MODEL, else models/imlove-kitchen of the repo).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// ONNX Runtime intra-op threads.
+    #[arg(long, default_value_t = 2)]
+    pub threads: usize,
+}
+
+impl ModelArgs {
+    pub fn dir(&self) -> PathBuf {
+        self.model.clone().unwrap_or_else(default_model_dir)
+    }
+
+    pub fn load(&self) -> anyhow::Result<Graphs> {
+        Ok(Graphs::load(&self.dir(), self.threads)?)
+    }
+}
+
+/// `$IMLOVE_MODEL`, else `models/imlove-kitchen` beside the binary's repo, else in the working
+/// directory.
+pub fn default_model_dir() -> PathBuf {
+    if let Some(p) = std::env::var_os("IMLOVE_MODEL") {
+        return PathBuf::from(p);
+    }
+    if let Ok(exe) = std::env::current_exe() {
+        for a in exe.ancestors().skip(1).take(4) {
+            let m = a.join("models").join(DEFAULT_MODEL);
+            if m.join("manifest.json").is_file() {
+                return m;
+            }
+        }
+    }
+    PathBuf::from("models").join(DEFAULT_MODEL)
+}
+
+/// `eval --dataset`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum DatasetArg {
+    /// DIR/<pair>/{P.ply, Q.ply, I.png, gt.txt}
+    Pairs,
+    /// make-triplets output (manifest.json + folders)
+    Triplets,
+    /// a 7-Scenes / 3DMatch RGB-D sequence folder
+    #[value(name = "7scenes")]
+    SevenScenes,
+    /// a TUM RGB-D sequence folder (needs --intrinsics)
+    Tum,
+    /// BundleFusion: a folder of sequences (sorted: 0-3 train, 4 val, 5-6 test) or one sequence
+    Bundlefusion,
+}
+
+impl From<DatasetArg> for DatasetKind {
+    fn from(a: DatasetArg) -> DatasetKind {
+        match a {
+            DatasetArg::Pairs => DatasetKind::Pairs,
+            DatasetArg::Triplets => DatasetKind::Triplets,
+            DatasetArg::SevenScenes => DatasetKind::SevenScenes,
+            DatasetArg::Tum => DatasetKind::Tum,
+            DatasetArg::Bundlefusion => DatasetKind::Bundlefusion,
+        }
+    }
+}
+
+/// `eval --split`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SplitArg {
+    Train,
+    Val,
+    Test,
+}
+
+impl From<SplitArg> for Split {
+    fn from(a: SplitArg) -> Split {
+        match a {
+            SplitArg::Train => Split::Train,
+            SplitArg::Val => Split::Val,
+            SplitArg::Test => Split::Test,
+        }
+    }
+}
+
+/// `make-triplets --layout`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LayoutArg {
+    /// `frame-%06d.*` with `camera-intrinsics.txt` (7-Scenes, 3DMatch RGB-D).
+    #[value(name = "7scenes")]
+    SevenScenes,
+    /// `frame-%06d.*` with BundleFusion's `info.txt`.
+    Bundlefusion,
+    /// TUM RGB-D: `rgb.txt`, `depth.txt` (or `associate.txt`), `groundtruth.txt`.
+    Tum,
+    /// Made by `imlove synth` (the per-frame layout with exact poses).
+    Synthetic,
+}
+
+impl From<LayoutArg> for Layout {
+    fn from(a: LayoutArg) -> Layout {
+        match a {
+            LayoutArg::SevenScenes => Layout::SevenScenes,
+            LayoutArg::Bundlefusion => Layout::Bundlefusion,
+            LayoutArg::Tum => Layout::Tum,
+            LayoutArg::Synthetic => Layout::Synthetic,
+        }
+    }
+}
+
+/// A `--frames FIRST..LAST` value.
+pub fn parse_range(s: &str) -> Result<(usize, usize), String> {
+    let (a, b) = s.split_once("..").ok_or("expected FIRST..LAST, e.g. 250..749")?;
+    let a: usize = a.trim().parse().map_err(|_| format!("'{a}' is not a frame number"))?;
+    let b: usize = b.trim().parse().map_err(|_| format!("'{b}' is not a frame number"))?;
+    if b < a {
+        return Err(format!("empty range {a}..{b}"));
+    }
+    Ok((a, b))
+}
+
+/// The `--intrinsics` value: a preset, inline numbers, or a file with the numbers.
+pub fn resolve_intrinsics(s: &str) -> anyhow::Result<Intrinsics> {
+    // The TUM presets, from the TUM RGB-D benchmark's calibration page (ROS default camera).
+    let preset = match s {
+        "tum-fr1" => Some("517.3,516.5,318.6,255.3,640,480"),
+        "tum-fr2" => Some("520.9,521.0,325.1,249.7,640,480"),
+        "tum-fr3" => Some("535.4,539.2,320.1,247.6,640,480"),
+        _ => None,
+    };
+    if let Some(p) = preset {
+        return Ok(parse_intrinsics(p).expect("valid preset"));
+    }
+    if std::path::Path::new(s).is_file() {
+        let text = std::fs::read_to_string(s).with_context(|| format!("reading intrinsics file {s}"))?;
+        let joined = text.split(|c: char| c == ',' || c.is_whitespace()).filter(|t| !t.is_empty()).collect::<Vec<_>>().join(",");
+        return parse_intrinsics(&joined).map_err(|e| anyhow::anyhow!("{s}: {e}"));
+    }
+    parse_intrinsics(s).map_err(|e| anyhow::anyhow!("--intrinsics: {e}"))
+}

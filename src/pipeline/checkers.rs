@@ -1,0 +1,81 @@
+//! Correspondence checkers (Open3D's `CorrespondenceChecker`): cheap tests that reject a RANSAC
+//! sample or hypothesis before it is scored.
+
+use crate::geometry::sampling::dist_sq64;
+use crate::geometry::Rigid;
+use crate::pipeline::correspondences::Correspondences;
+
+/// Edge length: a rigid motion keeps lengths, so correspondences `i` and `j` may be sampled
+/// together when their source points are more than `tolerance` apart and that length differs
+/// from their target points' by less than `tolerance`.
+#[derive(Debug, Clone, Copy)]
+pub struct EdgeLength {
+    /// Metres.
+    pub tolerance: f64,
+}
+
+impl EdgeLength {
+    pub fn compatible(&self, c: &Correspondences, i: usize, j: usize) -> bool {
+        let ls = dist_sq64(&c.src[i], &c.src[j]).sqrt();
+        let ld = dist_sq64(&c.dst[i], &c.dst[j]).sqrt();
+        ls > self.tolerance && (ls - ld).abs() < self.tolerance
+    }
+
+    /// [`Self::compatible`] for every pair, row-major `n x n` (false on the diagonal).
+    pub fn graph(&self, c: &Correspondences) -> Vec<bool> {
+        let n = c.len();
+        let mut g = vec![false; n * n];
+        for i in 0..n {
+            for j in i + 1..n {
+                let ok = self.compatible(c, i, j);
+                g[i * n + j] = ok;
+                g[j * n + i] = ok;
+            }
+        }
+        g
+    }
+}
+
+/// Maximum rotation: hypotheses that turn by more than `degrees` are not considered (180 = any).
+#[derive(Debug, Clone, Copy)]
+pub struct MaxRotation {
+    pub degrees: f64,
+}
+
+impl MaxRotation {
+    /// Whether `t` turns by no more than the limit.
+    pub fn allows(&self, t: &Rigid) -> bool {
+        t.rotation.angle().to_degrees() <= self.degrees
+    }
+}
+
+impl Default for MaxRotation {
+    fn default() -> Self {
+        MaxRotation { degrees: 180.0 }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::se3::{axis_angle, rigid};
+    use nalgebra::Vector3;
+
+    #[test]
+    fn edge_length_keeps_rigid_pairs_and_rotation_limit_is_inclusive() {
+        // 0 and 1 keep their 1 m distance; 2 is 0.5 m further from 0 in the target.
+        let c = Correspondences::new(
+            vec![[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.01, 0.0, 0.0]],
+            vec![[5.0, 0.0, 0.0], [5.0, 1.0, 0.0], [5.0, 0.0, 1.5], [5.0, 0.0, 0.0]],
+            vec![1.0; 4],
+        );
+        let e = EdgeLength { tolerance: 0.1 };
+        assert!(e.compatible(&c, 0, 1));
+        assert!(!e.compatible(&c, 0, 2), "length changed by 0.5 m");
+        assert!(!e.compatible(&c, 0, 3), "source points closer than the tolerance");
+        assert_eq!(e.graph(&c)[1], e.graph(&c)[4]);
+        let t = rigid(axis_angle([0.0, 1.0, 0.0], 30f64.to_radians()), Vector3::zeros());
+        assert!(MaxRotation { degrees: 30.0 + 1e-9 }.allows(&t));
+        assert!(!MaxRotation { degrees: 29.0 }.allows(&t));
+    }
+}

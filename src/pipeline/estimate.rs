@@ -1,0 +1,189 @@
+//! The final estimate for one pair of clouds: prepare the inputs, run the network's
+//! registration, then (robust estimator) score the candidates — the network's soft-SVD
+//! estimate, RANSAC over its final soft correspondences, RANSAC over the pooled descriptor
+//! matches — on one yardstick and keep the best, optionally refine by ICP, and predict the
+//! overlap after registration. `register` and `eval` both call [`register_pair`].
+
+use std::time::Instant;
+
+use image::RgbImage;
+
+use crate::geometry::icp::{point_to_plane, IcpOptions, IcpResult};
+use crate::geometry::sampling::voxel_downsample;
+use crate::geometry::{PointCloud, Rigid};
+use crate::model::{Graphs, ModelError};
+use crate::pipeline::aligned::{aligned_overlap, AlignedOverlap};
+use crate::pipeline::checkers::{EdgeLength, MaxRotation};
+use crate::pipeline::correspondences::RegistrationResult;
+use crate::pipeline::matches::further_samples;
+use crate::pipeline::prepare::{image_tensor, resize_image, sample_cloud};
+use crate::pipeline::ransac::{ransac, Ransac, RansacCriteria, Sampling};
+use crate::pipeline::register::{register, Direction, Registration, INLIER_DISTANCE};
+
+/// How the final transform is estimated from the network's correspondences.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Estimator {
+    /// The paper's: weighted SVD over the soft correspondences.
+    Soft,
+    /// Also RANSAC candidates; keeps the one that explains the most pooled matches.
+    Robust,
+}
+
+/// Refinement of the kept estimate on the clouds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Refine {
+    None,
+    Icp,
+}
+
+/// How a pair is registered (the CLI's `PipelineArgs` convert into this).
+#[derive(Clone, Debug)]
+pub struct PipelineOptions {
+    /// Voxel size (metres) the clouds are averaged on before sampling.
+    pub voxel: f32,
+    pub estimator: Estimator,
+    pub refine: Refine,
+    /// Voxel size (metres) of the clouds ICP runs on (0 = every point).
+    pub icp_voxel: f32,
+    /// RANSAC hypotheses over the pooled descriptor matches.
+    pub ransac_iterations: usize,
+    /// Robust candidates turn by at most this many degrees (180 = any rotation).
+    pub max_rotation: f64,
+    /// Samples of each cloud the descriptors are matched on: the network's and this many minus
+    /// one further ones.
+    pub match_samples: usize,
+}
+
+/// Everything `register` computes for one pair (shared with `eval`).
+pub struct PairResult {
+    pub registration: Registration,
+    /// Whether a robust estimate replaced the network's soft-SVD one.
+    pub robust_kept: bool,
+    /// With the robust estimator, the fraction of pooled descriptor matches within
+    /// INLIER_DISTANCE under the kept estimate; else the soft correspondences' weighted inlier fraction.
+    pub confidence: f64,
+    pub transform: Rigid,
+    pub refined: Option<IcpResult>,
+    /// The after-registration overlap head's probabilities under `transform` (models with it).
+    pub overlap: Option<AlignedOverlap>,
+    pub p_points: Vec<[f32; 3]>,
+    pub q_points: Vec<[f32; 3]>,
+    pub seconds_total: f64,
+    pub seconds_prepare: f64,
+    /// The robust estimator's RANSAC runs and scoring.
+    pub seconds_robust: f64,
+    pub seconds_icp: f64,
+    pub seconds_overlap: f64,
+}
+
+impl PairResult {
+    /// Fractions of P's and Q's network points predicted in the overlap: after registration
+    /// where the model has that head, else the last stage-2 selection's.
+    pub fn estimated_overlap(&self) -> (f64, f64) {
+        self.overlap.as_ref().map_or(self.registration.estimated_overlap, |o| o.ratios())
+    }
+
+    /// Per network point of P and of Q: the overlap probabilities shown in outputs.
+    pub fn overlap_probs(&self) -> (&[f64], &[f64]) {
+        match &self.overlap {
+            Some(o) => (&o.prob_p, &o.prob_q),
+            None => (&self.registration.overlap_prob_p, &self.registration.overlap_prob_q),
+        }
+    }
+}
+
+/// Registers one pair from already loaded inputs.
+pub fn register_pair(
+    graphs: &mut Graphs,
+    p: &PointCloud,
+    q: &PointCloud,
+    image: Option<&RgbImage>,
+    opts: &PipelineOptions,
+) -> Result<PairResult, ModelError> {
+    let t0 = Instant::now();
+    // 1. Inputs: both clouds voxelised and sampled to the model's N, the image resized and
+    // normalised, further samples for the matches.
+    let n = graphs.manifest.points.num_points;
+    let (sp, sq) = rayon::join(|| sample_cloud(p, opts.voxel, n), || sample_cloud(q, opts.voxel, n));
+    let tensor = match (&graphs.manifest.image, image) {
+        (Some(spec), Some(img)) if graphs.manifest.uses_image => Some(image_tensor(&resize_image(img, spec), spec)),
+        _ => None,
+    };
+    let robust = opts.estimator == Estimator::Robust;
+    let extra = if robust { further_samples(&sp, &sq, n, opts.match_samples) } else { Vec::new() };
+    let seconds_prepare = t0.elapsed().as_secs_f64();
+    // 2. The network's registration.
+    let registration = register(graphs, &sp.points, &sq.points, tensor.as_deref(), None, &extra)?;
+    // 3. The kept estimate among the candidates.
+    let t1 = Instant::now();
+    let kept = if robust { choose_estimate(&registration, opts) } else { None };
+    let (network_t, confidence, robust_kept) =
+        kept.map_or((registration.transform, registration.confidence, false), |(r, k)| (r.transform, r.fitness, k));
+    let seconds_robust = t1.elapsed().as_secs_f64();
+    // 4. ICP on the clouds.
+    let t1 = Instant::now();
+    let (transform, refined) = match opts.refine {
+        Refine::None => (network_t, None),
+        Refine::Icp => {
+            let (ps, qs) = (voxel_downsample(p, opts.icp_voxel), voxel_downsample(q, opts.icp_voxel));
+            let r = point_to_plane(&ps.points, &qs.points, &network_t, &IcpOptions::default());
+            (r.transform, Some(r))
+        }
+    };
+    let seconds_icp = t1.elapsed().as_secs_f64();
+    // 5. The overlap after registration.
+    let t1 = Instant::now();
+    let overlap = aligned_overlap(graphs, &registration, &sp.points, &sq.points, &transform)?;
+    let seconds_overlap = t1.elapsed().as_secs_f64();
+    Ok(PairResult {
+        overlap,
+        seconds_overlap,
+        transform,
+        robust_kept,
+        confidence,
+        refined,
+        p_points: sp.points,
+        q_points: sq.points,
+        seconds_total: t0.elapsed().as_secs_f64(),
+        seconds_prepare,
+        seconds_robust,
+        seconds_icp,
+        registration,
+    })
+}
+
+/// The robust estimator's choice: every candidate is measured on one yardstick, the pooled
+/// mutual descriptor matches, and one with a strictly higher fitness than the network's
+/// soft-SVD estimate replaces it (a network estimate outside the allowed rotations gives way to
+/// any candidate). Returns the kept result and whether it is a robust one; `None` when there are
+/// fewer than 3 matches.
+fn choose_estimate(reg: &Registration, opts: &PipelineOptions) -> Option<(RegistrationResult, bool)> {
+    let yardstick = &reg.matches;
+    if yardstick.len() < 3 {
+        return None;
+    }
+    let max_rotation = MaxRotation { degrees: opts.max_rotation };
+    let on_soft = Ransac { max_rotation, ..Ransac::new(RansacCriteria::default(), INLIER_DISTANCE) };
+    let on_matches = Ransac {
+        criteria: RansacCriteria { max_iterations: opts.ransac_iterations, ..RansacCriteria::default() },
+        sampling: Sampling::EdgeLength(EdgeLength { tolerance: INLIER_DISTANCE }),
+        ..on_soft
+    };
+    // RANSAC over the chosen direction's final soft correspondences (source to target), and
+    // over the pooled matches (P to Q).
+    let last = reg.chosen_result().iterations.last().expect("an iteration");
+    let soft = ransac(&last.correspondences, &on_soft).map(|r| match reg.chosen {
+        Direction::PToQ => r.transform,
+        Direction::QToP => r.transform.inverse(),
+    });
+    let hard = ransac(yardstick, &on_matches).map(|r| r.transform);
+    let mut best = yardstick.evaluate(reg.transform, INLIER_DISTANCE);
+    let mut best_allowed = max_rotation.allows(&best.transform);
+    let mut robust_kept = false;
+    for candidate in [soft, hard].into_iter().flatten().map(|t| yardstick.evaluate(t, INLIER_DISTANCE)) {
+        if !best_allowed || candidate.is_better_than(&best) {
+            (best, best_allowed, robust_kept) = (candidate, true, true);
+        }
+    }
+    Some((best, robust_kept))
+}

@@ -1,0 +1,257 @@
+//! RANSAC over correspondences (Open3D's `RegistrationRANSACBasedOnCorrespondence`): 3-point
+//! samples, each hypothesis the Kabsch estimate of its sample, rejected by the checkers, scored
+//! by its weighted inlier fraction; the best one refined by reweighted Kabsch under the robust
+//! kernel. Samples are uniform, or drawn among edge-length-compatible correspondences (for hard
+//! matches with few inliers, where uniform samples almost never hit three inliers).
+
+use crate::geometry::Rigid;
+use crate::pipeline::checkers::{EdgeLength, MaxRotation};
+use crate::pipeline::correspondences::{Correspondences, RegistrationResult};
+use crate::pipeline::robust_kernel::{reweighted_kabsch, GemanMcClure};
+use crate::rng::Rng;
+
+/// When RANSAC stops (Open3D's `RANSACConvergenceCriteria`).
+#[derive(Debug, Clone, Copy)]
+pub struct RansacCriteria {
+    pub max_iterations: usize,
+    /// Stop once the best hypothesis so far makes an all-inlier sample this likely to have been
+    /// drawn; 1 = run every iteration.
+    pub confidence: f64,
+    pub seed: u64,
+}
+
+impl Default for RansacCriteria {
+    fn default() -> Self {
+        RansacCriteria { max_iterations: 1000, confidence: 1.0, seed: 0 }
+    }
+}
+
+/// How the 3-point samples are drawn.
+#[derive(Debug, Clone, Copy)]
+pub enum Sampling {
+    Uniform,
+    /// A random first correspondence, a second compatible with it, a third compatible with both
+    /// (uniform when no correspondence has two compatible partners).
+    EdgeLength(EdgeLength),
+}
+
+/// RANSAC settings: criteria, inlier distance, sampling, checkers, refinement.
+#[derive(Debug, Clone, Copy)]
+pub struct Ransac {
+    pub criteria: RansacCriteria,
+    /// Inlier distance (metres).
+    pub inlier_distance: f64,
+    pub sampling: Sampling,
+    pub max_rotation: MaxRotation,
+    /// The refinement's kernel and rounds of reweighted Kabsch.
+    pub kernel: GemanMcClure,
+    pub refine_iterations: usize,
+}
+
+impl Ransac {
+    /// Uniform sampling, no rotation limit, refinement at the inlier distance's scale.
+    pub fn new(criteria: RansacCriteria, inlier_distance: f64) -> Ransac {
+        Ransac {
+            criteria,
+            inlier_distance,
+            sampling: Sampling::Uniform,
+            max_rotation: MaxRotation::default(),
+            kernel: GemanMcClure { scale: inlier_distance },
+            refine_iterations: 5,
+        }
+    }
+}
+
+/// Hypotheses are drawn in this many independent chunks (each with its own seed, run in
+/// parallel), so the result does not depend on the number of threads.
+const RANSAC_CHUNKS: u64 = 8;
+
+/// Iterations an all-inlier sample of 3 needs at inlier fraction `fitness` to be drawn with
+/// probability `confidence` (infinite at confidence 1).
+fn needed_iterations(fitness: f64, confidence: f64) -> f64 {
+    if confidence >= 1.0 {
+        return f64::INFINITY;
+    }
+    if fitness >= 1.0 {
+        return 0.0;
+    }
+    (1.0 - confidence).ln() / (1.0 - fitness.powi(3)).ln()
+}
+
+/// The best hypothesis, refined; `None` with fewer than 3 correspondences or when every
+/// hypothesis is rejected. Scores are [`Correspondences::inlier_fraction`].
+pub fn ransac(c: &Correspondences, r: &Ransac) -> Option<RegistrationResult> {
+    let n = c.len();
+    if n < 3 {
+        return None;
+    }
+    match r.sampling {
+        Sampling::Uniform => run(c, r, |rng, _| {
+            let (a, b, d) = (rng.index(n), rng.index(n), rng.index(n));
+            (a != b && b != d && a != d).then_some([a, b, d])
+        }),
+        Sampling::EdgeLength(edge) => {
+            let comp = edge.graph(c);
+            let partners: Vec<Vec<usize>> = (0..n).map(|i| (0..n).filter(|&j| comp[i * n + j]).collect()).collect();
+            let seeds: Vec<usize> = (0..n).filter(|&i| partners[i].len() >= 2).collect();
+            if seeds.is_empty() {
+                return ransac(c, &Ransac { sampling: Sampling::Uniform, ..*r });
+            }
+            run(c, r, |rng, third| {
+                let a = seeds[rng.index(seeds.len())];
+                let b = partners[a][rng.index(partners[a].len())];
+                third.clear();
+                third.extend(partners[a].iter().copied().filter(|&d| comp[b * n + d]));
+                (!third.is_empty()).then(|| [a, b, third[rng.index(third.len())]])
+            })
+        }
+    }
+}
+
+/// The loop shared by both samplers: `sample` proposes three correspondences (or none), given a
+/// generator and a scratch buffer; the best hypothesis (ties: the earliest chunk) is refined.
+fn run(
+    c: &Correspondences,
+    r: &Ransac,
+    sample: impl Fn(&mut Rng, &mut Vec<usize>) -> Option<[usize; 3]> + Sync,
+) -> Option<RegistrationResult> {
+    use rayon::prelude::*;
+    let per_chunk = r.criteria.max_iterations.div_ceil(RANSAC_CHUNKS as usize);
+    let best_of_chunk = |chunk: u64| -> Option<(Rigid, f64)> {
+        let mut rng = Rng::new(r.criteria.seed.wrapping_mul(RANSAC_CHUNKS).wrapping_add(chunk));
+        let mut scratch = Vec::new();
+        let mut best: Option<(Rigid, f64)> = None;
+        let mut needed = f64::INFINITY;
+        for k in 0..per_chunk {
+            if (k as f64) * RANSAC_CHUNKS as f64 >= needed {
+                break;
+            }
+            let Some(idx) = sample(&mut rng, &mut scratch) else { continue };
+            let Ok(t) = c.select(&idx).estimate_with(&[1.0; 3]) else { continue };
+            if !r.max_rotation.allows(&t) {
+                continue;
+            }
+            let score = c.inlier_fraction(&t, r.inlier_distance);
+            if best.as_ref().is_none_or(|b| score > b.1) {
+                best = Some((t, score));
+                needed = needed_iterations(score, r.criteria.confidence);
+            }
+        }
+        best
+    };
+    let chunks: Vec<Option<(Rigid, f64)>> = (0..RANSAC_CHUNKS).into_par_iter().map(best_of_chunk).collect();
+    let (t, _) = chunks.into_iter().flatten().fold(None, |acc: Option<(Rigid, f64)>, b| match acc {
+        Some(a) if a.1 >= b.1 => Some(a),
+        _ => Some(b),
+    })?;
+    let refined = reweighted_kabsch(t, c, &r.kernel, r.refine_iterations);
+    // The refinement may not leave the allowed rotations either.
+    let kept = if r.max_rotation.allows(&refined) { refined } else { t };
+    Some(c.evaluate(kept, r.inlier_distance))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::kabsch::weighted_kabsch;
+    use crate::geometry::se3::{axis_angle, isotropic_errors, rigid, transform_point};
+    use nalgebra::Vector3;
+
+    /// `n` random source points; every `every`-th target is `gt` of its source (plus `noise` in
+    /// x), the others random.
+    fn matches(seed: u64, n: usize, every: usize, gt: &Rigid, noise: f64) -> Correspondences {
+        let mut rng = Rng::new(seed);
+        let mut src = Vec::new();
+        let mut dst = Vec::new();
+        for i in 0..n {
+            let p = [rng.range(-2.0, 2.0), rng.range(-2.0, 2.0), rng.range(0.5, 4.0)];
+            src.push(p);
+            if i % every == 0 {
+                let m = transform_point(gt, &p);
+                dst.push([m[0] + rng.range(-noise, noise), m[1], m[2]]);
+            } else {
+                dst.push([rng.range(-3.0, 3.0), rng.range(-3.0, 3.0), rng.range(0.0, 5.0)]);
+            }
+        }
+        Correspondences::new(src, dst, vec![1.0; n])
+    }
+
+    /// `n` random source points first, then their targets: `gt` of the source where `inlier(i)`,
+    /// else random.
+    fn matches_after(seed: u64, n: usize, inlier: impl Fn(usize) -> bool, gt: &Rigid) -> Correspondences {
+        let mut rng = Rng::new(seed);
+        let src: Vec<[f64; 3]> = (0..n).map(|_| [rng.range(-2.0, 2.0), rng.range(-2.0, 2.0), rng.range(0.5, 4.0)]).collect();
+        let dst =
+            (0..n)
+                .map(|i| {
+                    if inlier(i) {
+                        transform_point(gt, &src[i])
+                    } else {
+                        [rng.range(-3.0, 3.0), rng.range(-3.0, 3.0), rng.range(0.0, 5.0)]
+                    }
+                })
+                .collect();
+        Correspondences::new(src, dst, vec![1.0; n])
+    }
+
+    #[test]
+    fn survives_half_wrong_correspondences() {
+        let gt = rigid(axis_angle([0.0, 1.0, 0.3], 0.5), Vector3::new(0.5, 0.1, -0.3));
+        let c = matches_after(9, 200, |i| i % 2 == 1, &gt);
+        let plain = weighted_kabsch(&c.src, &c.dst, &c.weight).unwrap();
+        assert!(isotropic_errors(&plain, &gt).0 > 5.0, "plain SVD is pulled off by the outliers");
+        let r = ransac(&c, &Ransac::new(RansacCriteria::default(), 0.1)).unwrap();
+        let (rre, rte) = isotropic_errors(&r.transform, &gt);
+        assert!(rre < 0.01 && rte < 1e-3, "{rre} {rte}");
+        assert!((r.fitness - 0.5).abs() < 0.05);
+        assert_eq!(r.correspondences.len(), 100);
+        assert!(r.inlier_rmse < 1e-3, "{}", r.inlier_rmse);
+    }
+
+    #[test]
+    fn compatible_sampling_finds_five_percent_inliers() {
+        // 15 true matches among 300: uniform 3-point samples are all inliers once in ~8000 draws.
+        let gt = rigid(axis_angle([0.2, 1.0, -0.4], 0.7), Vector3::new(-0.4, 0.2, 0.6));
+        let c = matches(4, 300, 20, &gt, 0.02);
+        let uniform = Ransac::new(RansacCriteria { max_iterations: 2000, confidence: 1.0, seed: 1 }, 0.1);
+        let guided = Ransac { sampling: Sampling::EdgeLength(EdgeLength { tolerance: 0.1 }), ..uniform };
+        let r = ransac(&c, &guided).unwrap();
+        let (rre, rte) = isotropic_errors(&r.transform, &gt);
+        assert!(rre < 1.0 && rte < 0.05, "{rre} {rte}");
+        assert!(r.fitness >= 14.0 / 300.0, "{}", r.fitness);
+        let u = ransac(&c, &uniform).unwrap();
+        assert!(isotropic_errors(&u.transform, &gt).0 > 5.0, "uniform sampling was expected to miss at this budget");
+    }
+
+    #[test]
+    fn confidence_stops_early_on_an_easy_set_and_rotation_limit_rejects() {
+        let gt = rigid(axis_angle([0.0, 1.0, 0.0], 0.4), Vector3::new(0.1, 0.0, 0.0));
+        let c = matches(3, 100, 1, &gt, 0.0);
+        // All inliers: the first hypothesis has fitness 1, and confidence < 1 needs no more.
+        assert_eq!(needed_iterations(1.0, 0.99), 0.0);
+        assert!(needed_iterations(0.5, 0.999) > 50.0 && needed_iterations(0.5, 1.0).is_infinite());
+        let r = ransac(&c, &Ransac::new(RansacCriteria { max_iterations: 100_000, confidence: 0.999, seed: 0 }, 0.05)).unwrap();
+        assert!(isotropic_errors(&r.transform, &gt).0 < 1e-6);
+        // 0.4 rad is about 23 degrees: a 20-degree limit rejects every hypothesis.
+        let limited = Ransac { max_rotation: MaxRotation { degrees: 20.0 }, ..Ransac::new(RansacCriteria::default(), 0.05) };
+        assert!(ransac(&c, &limited).is_none());
+    }
+
+    #[test]
+    fn the_result_does_not_depend_on_the_thread_count() {
+        let gt = rigid(axis_angle([1.0, 0.2, 0.0], 0.3), Vector3::new(0.1, -0.2, 0.3));
+        let c = matches_after(12, 120, |i| i % 3 == 0, &gt);
+        let r = Ransac {
+            sampling: Sampling::EdgeLength(EdgeLength { tolerance: 0.1 }),
+            ..Ransac::new(RansacCriteria { max_iterations: 500, ..RansacCriteria::default() }, 0.1)
+        };
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| ransac(&c, &r).unwrap())
+        };
+        let (a, b) = (run(1), run(3));
+        assert_eq!(a.transform.to_homogeneous(), b.transform.to_homogeneous());
+        assert_eq!(a.fitness, b.fitness);
+        assert!(isotropic_errors(&a.transform, &gt).0 < 0.1);
+    }
+}

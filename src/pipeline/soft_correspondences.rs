@@ -1,0 +1,193 @@
+//! Soft correspondences and weighted Kabsch for one direction (source → target), the paper's
+//! estimate: each iteration re-encodes the moved source (after the first), selects its stage-1
+//! points, runs stage 2 against the target's stage-1 points, gives each stage-2 source point a
+//! soft target (the softmax(similarity / temperature)-weighted mean of the stage-2 target
+//! points), solves weighted Kabsch with the source's overlap probabilities as weights, and moves
+//! the source.
+
+use serde::Serialize;
+
+use crate::geometry::se3::{transform_point, Rigid, RigidExt};
+use crate::model::graphs::{Features, Graphs, ImageFeatures, OverlapOutput};
+use crate::model::manifest::InferenceSpec;
+use crate::model::ModelError;
+use crate::pipeline::correspondences::Correspondences;
+use crate::pipeline::direction::Direction;
+use crate::pipeline::encode::{encode_and_fuse, EncodedCloud};
+use crate::pipeline::frustum::in_frustum;
+use crate::pipeline::overlap::{in_overlap, Stage2};
+use crate::pipeline::timings::{timed, Timings};
+
+/// Correspondences closer than this after the estimate count as inliers (confidence, RANSAC,
+/// the choice among estimates).
+pub const INLIER_DISTANCE: f64 = 0.1;
+
+/// One iteration of one direction.
+#[derive(Debug, Clone, Serialize)]
+pub struct Iteration {
+    /// This iteration's step and the composed transform so far (source to target).
+    pub step: [[f64; 4]; 4],
+    pub total: [[f64; 4]; 4],
+    pub residual: f64,
+    pub stage1_src: usize,
+    pub stage2_src: usize,
+    pub stage2_tgt: usize,
+    #[serde(skip)]
+    pub stage2_src_idx: Vec<usize>,
+    #[serde(skip)]
+    pub stage2_tgt_idx: Vec<usize>,
+    /// Weighted fraction of the correspondences within [`INLIER_DISTANCE`] after the step.
+    #[serde(skip)]
+    pub inlier_weight: f64,
+    /// The soft correspondences: source points in the source's own frame, their soft targets,
+    /// the source points' overlap probabilities as weights.
+    #[serde(skip)]
+    pub correspondences: Correspondences,
+    #[serde(skip)]
+    pub overlap_prob_src: Vec<(usize, f64)>,
+    #[serde(skip)]
+    pub overlap_prob_tgt: Vec<(usize, f64)>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct DirectionResult {
+    pub direction: Direction,
+    /// Source to target.
+    #[serde(skip)]
+    pub transform: Rigid,
+    pub residual: f64,
+    pub iterations: Vec<Iteration>,
+}
+
+/// Descriptor similarity (dot product, accumulated in f64).
+fn dot(a: &[f32], b: &[f32]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| *x as f64 * *y as f64).sum()
+}
+
+/// For each row of `desc_src`: Σ_j softmax_j(d_i · d_j / τ) tgt_j over the rows of `desc_tgt`
+/// (f64, max-subtracted for stability).
+pub fn soft_targets(desc_src: &Features, desc_tgt: &Features, tgt: &[[f64; 3]], temperature: f64) -> Vec<[f64; 3]> {
+    assert_eq!(desc_tgt.n, tgt.len());
+    let mut out = Vec::with_capacity(desc_src.n);
+    let mut sim = vec![0f64; desc_tgt.n];
+    for i in 0..desc_src.n {
+        let a = desc_src.row(i);
+        for (j, s) in sim.iter_mut().enumerate() {
+            *s = dot(a, desc_tgt.row(j)) / temperature;
+        }
+        let max = sim.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let mut total = 0.0;
+        let mut acc = [0f64; 3];
+        for (j, s) in sim.iter().enumerate() {
+            let e = (s - max).exp();
+            total += e;
+            for k in 0..3 {
+                acc[k] += e * tgt[j][k];
+            }
+        }
+        out.push([acc[0] / total, acc[1] / total, acc[2] / total]);
+    }
+    out
+}
+
+/// One iteration's soft correspondences (in the current frame of the source) from an overlap
+/// call on the source's stage-1 points `s_s` and the target's `s_t`.
+fn soft_correspondences(
+    ov: &OverlapOutput,
+    st2: &Stage2,
+    src_now: &[[f64; 3]],
+    s_s: &[usize],
+    tgt_pts: &[[f64; 3]],
+    s_t: &[usize],
+    temperature: f64,
+) -> Correspondences {
+    let tgt_sel: Vec<[f64; 3]> = st2.tgt.iter().map(|&j| tgt_pts[s_t[j]]).collect();
+    let targets = soft_targets(&ov.desc_p.select(&st2.src), &ov.desc_q.select(&st2.tgt), &tgt_sel, temperature);
+    let weight: Vec<f64> = st2.src.iter().map(|&i| st2.prob_src[i]).collect();
+    let src_sel: Vec<[f64; 3]> = st2.src.iter().map(|&i| src_now[s_s[i]]).collect();
+    Correspondences::new(src_sel, targets, weight)
+}
+
+/// The iterations of one direction from `src` to `tgt`; `first` is the overlap call of the
+/// first iteration (shared by both directions, its sides in this direction's order).
+pub fn register_direction(
+    graphs: &mut Graphs,
+    direction: Direction,
+    (src, tgt): (&EncodedCloud, &EncodedCloud),
+    image: Option<&ImageFeatures>,
+    inf: &InferenceSpec,
+    first: OverlapOutput,
+    tm: &mut Timings,
+) -> Result<DirectionResult, ModelError> {
+    let as64 = |x: &[f32; 3]| x.map(|c| c as f64);
+    let tgt_pts: Vec<[f64; 3]> = tgt.points.iter().map(as64).collect();
+    let s_t = &tgt.stage1;
+    let fused_t = tgt.fused.select(s_t);
+    let mut cur: Vec<[f64; 3]> = src.points.iter().map(as64).collect();
+    let mut total = Rigid::identity();
+    let mut first = Some(first);
+    let mut iters = Vec::new();
+    for it in 0..inf.iterations {
+        // Stage 1 on the moved source (the first iteration: as encoded), then stage 2.
+        let (fused_s, prob_s) = if it == 0 {
+            (src.fused.clone(), src.frustum.clone())
+        } else {
+            let pts32: Vec<[f32; 3]> = cur.iter().map(|x| x.map(|c| c as f32)).collect();
+            encode_and_fuse(graphs, &pts32, &src.inputs.rotated(&total.rotation.to_rotation_matrix()), image, tm)?
+        };
+        let s_s = in_frustum(&prob_s, &inf.stage1);
+        let ov = match first.take() {
+            Some(ov) => ov,
+            None => timed(&mut tm.overlap, || graphs.overlap(&fused_s.select(&s_s), &fused_t))?,
+        };
+        let t0 = std::time::Instant::now();
+        let st2 = in_overlap(&ov, &inf.stage2);
+        // Soft correspondences and weighted Kabsch. A degenerate set (e.g. every weight
+        // underflowing to 0) keeps the current estimate for this step; its zero inlier weight
+        // then reports zero confidence.
+        let corr = soft_correspondences(&ov, &st2, &cur, &s_s, &tgt_pts, s_t, inf.temperature);
+        let step = corr.estimate().unwrap_or_else(|_| Rigid::identity());
+        let residual = corr.weighted_mean_residual(&step);
+        let inlier_weight = corr.inlier_fraction(&step, INLIER_DISTANCE);
+        let in_source_frame = corr.moved_src(&total.inverse());
+        for x in cur.iter_mut() {
+            *x = transform_point(&step, x);
+        }
+        total = step * total;
+        tm.correspondence_kabsch += t0.elapsed().as_secs_f64();
+        iters.push(Iteration {
+            step: step.to_rows(),
+            total: total.to_rows(),
+            residual,
+            stage1_src: s_s.len(),
+            stage2_src: st2.src.len(),
+            stage2_tgt: st2.tgt.len(),
+            stage2_src_idx: st2.src.iter().map(|&i| s_s[i]).collect(),
+            stage2_tgt_idx: st2.tgt.iter().map(|&j| s_t[j]).collect(),
+            inlier_weight,
+            correspondences: in_source_frame,
+            overlap_prob_src: s_s.iter().zip(&st2.prob_src).map(|(&i, &p)| (i, p)).collect(),
+            overlap_prob_tgt: s_t.iter().zip(&st2.prob_tgt).map(|(&j, &p)| (j, p)).collect(),
+        });
+    }
+    let residual = iters.last().expect("at least one iteration").residual;
+    Ok(DirectionResult { direction, transform: total, residual, iterations: iters })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sharp_similarities_pick_the_matching_point() {
+        let d = |rows: &[[f32; 2]]| Features { data: rows.iter().flatten().copied().collect(), n: rows.len(), c: 2 };
+        let src = d(&[[1.0, 0.0], [0.0, 1.0]]);
+        let tgt = d(&[[0.0, 1.0], [1.0, 0.0]]);
+        let pts = [[0.0, 0.0, 5.0], [1.0, 2.0, 3.0]];
+        let t = soft_targets(&src, &tgt, &pts, 0.01);
+        assert!((t[0][0] - 1.0).abs() < 1e-9 && (t[1][2] - 5.0).abs() < 1e-9);
+        // A flat softmax averages.
+        let t = soft_targets(&src, &tgt, &pts, 1e9);
+        assert!((t[0][1] - 1.0).abs() < 1e-6);
+    }
+}
