@@ -2,7 +2,7 @@
 //! are voxelised (5 cm), given hybrid PCA normals facing their sensor (2 voxels, 30
 //! neighbours) and FPFH features (5 voxels, 100 neighbours); the features are matched by mutual
 //! nearest neighbours, and RANSAC estimates T (T·P ≈ Q) from those matches, either the
-//! project's length-consistent sampler ([`compatible_ransac_kabsch`]) or Open3D's checked one
+//! project's length-consistent sampler ([`crate::pipeline::ransac::ransac`] with [`Sampling::EdgeLength`]) or Open3D's checked one
 //! ([`checked_ransac`]). The matches are plain point pairs, ready to pool with learned ones.
 
 use crate::geometry::cloud::PointCloud;
@@ -13,7 +13,9 @@ use crate::geometry::sampling::voxel_downsample;
 use crate::geometry::Rigid;
 use crate::pipeline::checked_ransac::{checked_ransac, CheckedRansacOptions};
 use crate::pipeline::feature_matches::mutual_matches;
-use crate::pipeline::robust::{compatible_ransac_kabsch, inlier_weight, RobustOptions};
+use crate::pipeline::checkers::EdgeLength;
+use crate::pipeline::correspondences::Correspondences;
+use crate::pipeline::ransac::{Ransac, RansacCriteria, Sampling};
 
 /// Preprocessing and matching settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -50,7 +52,7 @@ impl Default for FpfhOptions {
 /// Which RANSAC runs on the matches.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FpfhRansac {
-    /// [`compatible_ransac_kabsch`]: samples among length-consistent matches, then reweighted Kabsch.
+    /// [`crate::pipeline::ransac::ransac`] with [`Sampling::EdgeLength`]: samples among length-consistent matches, then reweighted Kabsch.
     Compatible,
     /// [`checked_ransac`]: Open3D's uniform samples, edge-length and distance checkers.
     Open3dLike,
@@ -121,10 +123,11 @@ pub fn ransac_on_matches(matches: &Matches, opts: &FpfhOptions, ransac: FpfhRans
     let distance = opts.inlier_distance();
     let t = match ransac {
         FpfhRansac::Compatible => {
-            let w = vec![1.0; matches.len()];
+            let c = Correspondences::new(matches.src.clone(), matches.dst.clone(), vec![1.0; matches.len()]);
             // 10 000 hypotheses (the pipeline's default is 1000, for a few hundred matches).
-            let robust = RobustOptions { iterations: 10_000, threshold: distance, seed, max_rotation_deg: 180.0 };
-            compatible_ransac_kabsch(&matches.src, &matches.dst, &w, &robust)?.0
+            let criteria = RansacCriteria { max_iterations: 10_000, confidence: 1.0, seed };
+            let r = Ransac { sampling: Sampling::EdgeLength(EdgeLength { tolerance: distance }), ..Ransac::new(criteria, distance) };
+            crate::pipeline::ransac::ransac(&c, &r)?.transform
         }
         FpfhRansac::Open3dLike | FpfhRansac::Open3dLikeRefit => {
             let refit = ransac == FpfhRansac::Open3dLikeRefit;
@@ -132,8 +135,8 @@ pub fn ransac_on_matches(matches: &Matches, opts: &FpfhOptions, ransac: FpfhRans
             checked_ransac(&matches.src, &matches.dst, &checked)?.transform
         }
     };
-    let ones = vec![1.0; matches.len()];
-    Some((t, inlier_weight(&t, &matches.src, &matches.dst, &ones, distance)))
+    let c = Correspondences::new(matches.src.clone(), matches.dst.clone(), vec![1.0; matches.len()]);
+    Some((t, c.inlier_fraction(&t, distance)))
 }
 
 /// FPFH + RANSAC on two clouds (each in its sensor's frame): T with T·P ≈ Q, the inlier
