@@ -177,13 +177,45 @@ fn choose_estimate(reg: &Registration, opts: &PipelineOptions) -> Option<(Regist
         Direction::QToP => r.transform.inverse(),
     });
     let hard = ransac(yardstick, &on_matches).map(|r| r.transform);
-    let mut best = yardstick.evaluate(reg.transform, INLIER_DISTANCE);
-    let mut best_allowed = max_rotation.allows(&best.transform);
-    let mut robust_kept = false;
-    for candidate in [soft, hard].into_iter().flatten().map(|t| yardstick.evaluate(t, INLIER_DISTANCE)) {
+    let network = yardstick.evaluate(reg.transform, INLIER_DISTANCE);
+    let allowed = max_rotation.allows(&network.transform);
+    let candidates: Vec<RegistrationResult> = [soft, hard].into_iter().flatten().map(|t| yardstick.evaluate(t, INLIER_DISTANCE)).collect();
+    Some(choose(network, allowed, candidates))
+}
+
+/// The comparison of results measured on the same correspondences: the network's estimate is
+/// kept unless a candidate has a strictly higher fitness, or unless it is not `allowed` (then the
+/// first candidate replaces it, and later ones must beat that). Returns the kept result and
+/// whether it is a candidate.
+fn choose(network: RegistrationResult, allowed: bool, candidates: Vec<RegistrationResult>) -> (RegistrationResult, bool) {
+    let (mut best, mut best_allowed, mut replaced) = (network, allowed, false);
+    for candidate in candidates {
         if !best_allowed || candidate.is_better_than(&best) {
-            (best, best_allowed, robust_kept) = (candidate, true, true);
+            (best, best_allowed, replaced) = (candidate, true, true);
         }
     }
-    Some((best, robust_kept))
+    (best, replaced)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn result(fitness: f64, x: f64) -> RegistrationResult {
+        let transform = Rigid::translation(x, 0.0, 0.0);
+        RegistrationResult { transform, fitness, inlier_rmse: 0.0, correspondences: Vec::new() }
+    }
+
+    #[test]
+    fn a_candidate_must_beat_the_network_unless_the_network_turns_too_far() {
+        // Ties keep the network's estimate; a strictly better candidate replaces it.
+        assert!(!choose(result(0.4, 0.0), true, vec![result(0.4, 1.0)]).1);
+        let (kept, replaced) = choose(result(0.4, 0.0), true, vec![result(0.3, 1.0), result(0.5, 2.0)]);
+        assert!(replaced && kept.transform.translation.x == 2.0);
+        // An estimate outside the allowed rotations gives way to the first candidate, however
+        // poor; a later one must beat that candidate.
+        let (kept, replaced) = choose(result(0.9, 0.0), false, vec![result(0.1, 1.0), result(0.1, 2.0)]);
+        assert!(replaced && kept.transform.translation.x == 1.0);
+        assert!(!choose(result(0.9, 0.0), false, Vec::new()).1);
+    }
 }
