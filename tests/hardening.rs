@@ -101,7 +101,9 @@ fn images_of_every_kind_or_a_clear_error() {
     rgb.to_rgba8().save(d("rgba.png")).unwrap();
     rgb.to_rgb16().save(d("deep.png")).unwrap();
     image::RgbImage::from_pixel(1, 1, image::Rgb([90, 90, 90])).save(d("tiny.png")).unwrap();
-    for ok in ["grey.png", "rgba.png", "deep.png", "tiny.png"] {
+    image::RgbImage::from_pixel(31, 200, image::Rgb([90, 90, 90])).save(d("narrow.png")).unwrap();
+    image::RgbImage::from_pixel(32, 32, image::Rgb([90, 90, 90])).save(d("small.png")).unwrap();
+    for ok in ["grey.png", "rgba.png", "deep.png", "small.png"] {
         let o = register(&ex("P.ply"), &ex("Q.ply"), &d(ok), &[]);
         assert!(o.status.success(), "{ok}: {}", stderr(&o));
     }
@@ -118,6 +120,39 @@ fn images_of_every_kind_or_a_clear_error() {
         let o = register(&ex("P.ply"), &ex("Q.ply"), &d(bad), &[]);
         assert_one_line_error(&o, needle);
     }
+    // Images under 32 pixels on a side are refused (they used to be upscaled), naming the minimum.
+    for (bad, size) in [("tiny.png", "1x1"), ("narrow.png", "31x200")] {
+        let o = register(&ex("P.ply"), &ex("Q.ply"), &d(bad), &[]);
+        assert_one_line_error(&o, &format!("{bad}: bad image: {size} pixels, at least 32 on each side"));
+    }
+}
+
+#[test]
+fn clouds_too_small_after_voxelising_are_refused_and_small_ones_work() {
+    let dir = tempfile::tempdir().unwrap();
+    // 500 points in a 5 cm cube: 500 read, but only 8 voxels of 2.5 cm.
+    let mut s = 7u64;
+    let mut r = || {
+        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((s >> 40) as f32 / (1u64 << 24) as f32) * 0.049
+    };
+    let clump: Vec<[f32; 3]> = (0..500).map(|_| [1.0 + r(), 0.5 + r(), 2.0 + r()]).collect();
+    let path = dir.path().join("clump.ply");
+    std::fs::write(&path, binary_ply(&clump)).unwrap();
+    let o = register(path.to_str().unwrap(), &ex("Q.ply"), &ex("I.png"), &[]);
+    assert_one_line_error(&o, "clump.ply: bad point cloud: 8 points after voxel averaging at 0.025 m (of 500 read), at least 32");
+    // Without voxel averaging the same cloud has enough points.
+    let o = register(path.to_str().unwrap(), &ex("Q.ply"), &ex("I.png"), &["--voxel", "0"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // A cloud of fewer points than the model's N (but above the minimum) is used whole.
+    let p = imlove::io::ply::read_ply(&example().join("P.ply")).unwrap();
+    let few: Vec<[f32; 3]> = p.points.iter().step_by(p.len() / 300).copied().collect();
+    assert!(few.len() < 1024, "{}", few.len());
+    let path = dir.path().join("few.ply");
+    std::fs::write(&path, binary_ply(&few)).unwrap();
+    let o = register(path.to_str().unwrap(), &ex("Q.ply"), &ex("I.png"), &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(String::from_utf8_lossy(&o.stdout).lines().count(), 4);
 }
 
 fn copy_model(to: &Path) -> PathBuf {

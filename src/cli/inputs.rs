@@ -5,14 +5,17 @@ use std::path::Path;
 use anyhow::bail;
 
 use super::Log;
+use crate::geometry::sampling::voxel_downsample;
 use crate::geometry::PointCloud;
 use crate::io::ply::read_ply;
 
-/// Fewer points than this cannot be registered.
+/// Fewer points than this cannot be registered (as read, and after voxel averaging).
 pub const MIN_POINTS: usize = 32;
 
-/// Reads a PLY cloud, drops NaN/Inf points (saying how many), and requires [`MIN_POINTS`].
-pub fn load_cloud(path: &Path, log: &Log) -> anyhow::Result<PointCloud> {
+/// Reads a PLY cloud, drops NaN/Inf points (saying how many), and requires [`MIN_POINTS`] points,
+/// both as read and after voxel averaging at `voxel` metres (what the network samples from; 0
+/// skips it). Clouds with fewer points than the model's N but at least the minimum are used whole.
+pub fn load_cloud(path: &Path, voxel: f32, log: &Log) -> anyhow::Result<PointCloud> {
     let mut cloud = read_ply(path)?;
     let total = cloud.len();
     let dropped = cloud.retain_finite();
@@ -25,6 +28,14 @@ pub fn load_cloud(path: &Path, log: &Log) -> anyhow::Result<PointCloud> {
     let first = cloud.points[0];
     if cloud.points.iter().all(|p| *p == first) {
         bail!("{}: bad point cloud: all points are identical", path.display());
+    }
+    let voxelised = voxel_downsample(&cloud, voxel).len();
+    if voxelised < MIN_POINTS {
+        bail!(
+            "{}: bad point cloud: {voxelised} points after voxel averaging at {voxel} m (of {} read), at least {MIN_POINTS} are needed (a smaller --voxel keeps more)",
+            path.display(),
+            cloud.len()
+        );
     }
     Ok(cloud)
 }

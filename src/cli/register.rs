@@ -321,8 +321,8 @@ fn write_outputs(a: &Args, r: &PairResult) -> anyhow::Result<()> {
 }
 
 pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
-    let p = load_cloud(&a.p, log)?;
-    let q = load_cloud(&a.q, log)?;
+    let p = load_cloud(&a.p, a.pipeline.voxel, log)?;
+    let q = load_cloud(&a.q, a.pipeline.voxel, log)?;
     let img = read_rgb(&a.image)?;
     let mut graphs = a.model.load()?;
     log.info(format!("model {} ({}), P {} points, Q {} points", graphs.manifest.model, graphs.manifest.dir.display(), p.len(), q.len()));

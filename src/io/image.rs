@@ -36,11 +36,20 @@ fn decode(path: &Path) -> Result<DynamicImage> {
     reader.decode().map_err(|e| Error::image(path, format!("could not decode ({e})")))
 }
 
-/// Reads a colour image of any supported format as 8-bit RGB.
+/// Colour images narrower or lower than this many pixels are refused: they carry no usable
+/// picture, and upscaling them to the model's size would only feed it noise.
+pub const MIN_IMAGE_SIDE: u32 = 32;
+
+/// Reads a colour image of any supported format as 8-bit RGB; refuses one with a side under
+/// [`MIN_IMAGE_SIDE`] pixels.
 pub fn read_rgb(path: &Path) -> Result<RgbImage> {
     let img = decode(path)?;
-    if img.width() == 0 || img.height() == 0 {
+    let (w, h) = (img.width(), img.height());
+    if w == 0 || h == 0 {
         return Err(Error::image(path, "image is empty"));
+    }
+    if w < MIN_IMAGE_SIDE || h < MIN_IMAGE_SIDE {
+        return Err(Error::image(path, format!("{w}x{h} pixels, at least {MIN_IMAGE_SIDE} on each side are needed")));
     }
     Ok(img.into_rgb8())
 }
