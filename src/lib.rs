@@ -12,6 +12,7 @@ pub mod geometry;
 pub mod io;
 pub mod model;
 pub mod pipeline;
+pub mod render;
 pub mod rng;
 
 pub use error::{Error, Result};

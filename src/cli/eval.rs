@@ -85,6 +85,9 @@ pub struct Args {
     pub rre: f64,
     #[arg(long, default_value_t = 0.3)]
     pub rte: f64,
+    /// Write a picture of each registered pair (PNG, named after the pair) into this folder.
+    #[arg(long)]
+    pub render_dir: Option<PathBuf>,
     /// Compare record folders (each with pairs.jsonl) in one table instead of evaluating.
     #[arg(long, num_args = 1..)]
     pub compare: Vec<PathBuf>,
@@ -147,6 +150,9 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     if a.resume && a.output.is_none() {
         bail!("--resume needs --output (the folder whose pairs.jsonl lists the pairs done)");
     }
+    if let Some(dir) = &a.render_dir {
+        std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create the folder", dir.display()))?;
+    }
     let done = done_names(&records);
     let todo: Vec<usize> = (0..dataset.len()).filter(|&i| !done.contains(dataset.name(i))).take(a.limit.unwrap_or(usize::MAX)).collect();
     log.info(format!("{label}: {} pairs ({} already done) from {}", todo.len(), done.len(), root.display()));
@@ -167,6 +173,7 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
             overlap_masks: None,
         };
         let mut extra_seconds = None;
+        let mut picture = None;
         let outcome = (|| -> anyhow::Result<(Rigid, Rigid, Option<(f64, f64)>)> {
             let mut pair = dataset.load(i)?;
             if let Some(target) = a.overlap_target {
@@ -183,6 +190,7 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
                     let mut counts = MaskCounts::of(pp, threshold, &lp);
                     counts.add(&MaskCounts::of(pq, threshold, &lq));
                     rec.overlap_masks = Some(counts);
+                    picture = a.render_dir.as_ref().map(|_| super::picture::picture_of(&r, &pair.p, &pair.q, Some((&name, &pair.gt))));
                     (r.transform, Some((ov, r.confidence)))
                 }
                 None => match &estimates {
@@ -210,6 +218,9 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
                 rec.error = Some(crate::error::one_line(format!("{e:#}")));
                 bar.suspend(|| log.info(format!("{name}: failed: {}", rec.error.as_deref().unwrap_or(""))));
             }
+        }
+        if let (Some(dir), Some(img)) = (&a.render_dir, picture) {
+            super::picture::save_picture(&super::picture::picture_path(dir, &name), &img)?;
         }
         match file.as_mut() {
             Some(f) => f.push(&rec)?,

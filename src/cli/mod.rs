@@ -4,6 +4,7 @@ mod doctor;
 mod eval;
 pub mod inputs;
 mod make_triplets;
+mod picture;
 pub mod register;
 mod synth;
 

@@ -61,6 +61,9 @@ pub struct Args {
     /// Write per-point frustum and overlap probabilities of P and Q (PLY) into this folder.
     #[arg(long)]
     pub masks: Option<PathBuf>,
+    /// Write a picture of the result (PNG): P and Q before and after registration, side by side.
+    #[arg(long)]
+    pub render: Option<PathBuf>,
 }
 
 /// How a pair is registered (shared by `register` and `eval`).
@@ -328,6 +331,9 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     log.info(format!("model {} ({}), P {} points, Q {} points", graphs.manifest.model, graphs.manifest.dir.display(), p.len(), q.len()));
     let r = register_pair(&mut graphs, &p, &q, Some(&img), &a.pipeline)?;
     write_outputs(&a, &r)?;
+    if let Some(path) = &a.render {
+        super::picture::save_picture(path, &super::picture::picture_of(&r, &p, &q, None))?;
+    }
     let reg = &r.registration;
     log.info(format!(
         "direction {:?}, estimated overlap P {:.2} Q {:.2}, confidence {:.2}, {:.0} ms",
