@@ -85,7 +85,7 @@ pub struct Args {
     pub rre: f64,
     #[arg(long, default_value_t = 0.3)]
     pub rte: f64,
-    /// Write a picture of each registered pair (PNG, named after the pair) into this folder.
+    /// Write a picture of each pair the model registers (PNG, named after the pair) into this folder.
     #[arg(long)]
     pub render_dir: Option<PathBuf>,
     /// Compare record folders (each with pairs.jsonl) in one table instead of evaluating.

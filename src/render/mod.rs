@@ -108,6 +108,9 @@ fn draw_cloud(canvas: &mut Canvas, panels: &Panels, points: &[[f32; 3]], base: [
     let span = (hi - lo).max(1e-9);
     for (k, p) in points.iter().enumerate() {
         let s = panels.view.project(p);
+        if !(s.x.is_finite() && s.y.is_finite() && s.depth.is_finite()) {
+            continue;
+        }
         let colour = point_colour(base, probs.get(k).copied().unwrap_or(0.0));
         let shade = 1.0 - 0.45 * ((s.depth - lo) / span) as f32;
         canvas.splat(s.x, s.y, s.depth as f32, radius, colour.map(|c| c * shade));
