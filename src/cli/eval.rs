@@ -86,6 +86,9 @@ pub struct Args {
     /// Evaluate at most this many pairs.
     #[arg(long)]
     pub limit: Option<usize>,
+    /// Write a picture of each pair the model registers (PNG, named after the pair) into this folder.
+    #[arg(long)]
+    pub render_dir: Option<PathBuf>,
     /// Registration recall thresholds.
     #[arg(long, default_value_t = 15.0)]
     pub rre: f64,
@@ -116,7 +119,11 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
         options: PipelineOptions::from(&a.pipeline),
         overlap_target: a.overlap_target,
         image: a.image.into(),
+        render_dir: a.render_dir.clone(),
     };
+    if let Some(dir) = &a.render_dir {
+        std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create the folder", dir.display()))?;
+    }
     let label = a.label.clone().unwrap_or_else(|| default_label(&a, method.graphs.as_ref()));
     let (mut file, mut records) = match &a.output {
         Some(dir) => {
@@ -199,6 +206,8 @@ struct MethodRun {
     options: PipelineOptions,
     overlap_target: Option<f64>,
     image: ImageSource,
+    /// `--render-dir`: one picture per registered pair.
+    render_dir: Option<PathBuf>,
 }
 
 /// A pair's estimate and what the network says about it (estimated overlap, confidence).
@@ -259,6 +268,10 @@ impl MethodRun {
                 let mut counts = MaskCounts::of(pp, threshold, &lp);
                 counts.add(&MaskCounts::of(pq, threshold, &lq));
                 rec.overlap_masks = Some(counts);
+                if let Some(dir) = &self.render_dir {
+                    let img = super::picture::picture_of(&r, &pair.p, &pair.q, Some((&rec.name, &pair.gt)));
+                    super::picture::save_picture(&super::picture::picture_path(dir, &rec.name), &img)?;
+                }
                 (r.transform, Some((ov, r.confidence)))
             }
             None => match &self.estimates {

@@ -9,7 +9,7 @@ use crate::eval::datasets::{DatasetKind, ImageSource, Split};
 use crate::geometry::Intrinsics;
 use crate::io::sequence::{parse_intrinsics, Layout};
 use crate::model::Graphs;
-use crate::pipeline::estimate::{Estimator, PipelineOptions, Refine};
+use crate::pipeline::estimate::{Estimator, Features, PipelineOptions, Refine};
 
 /// The model used when `--model` is not given.
 pub const DEFAULT_MODEL: &str = "imlove-kitchen";
@@ -28,6 +28,17 @@ pub enum EstimatorArg {
     /// Also RANSAC + reweighted Kabsch over the final correspondences; keeps the candidate that
     /// explains more correspondence weight.
     Robust,
+}
+
+/// Which matches the robust estimator uses (`--features`).
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FeaturesArg {
+    /// The network's learned descriptors.
+    Learned,
+    /// FPFH on 5 cm voxels, guided by the network's predicted overlap (--overlap-guide).
+    Fpfh,
+    /// Both; each gives a RANSAC candidate, all scored on the union of the matches.
+    Both,
 }
 
 /// How a pair is registered (shared by `register` and `eval`).
@@ -56,6 +67,19 @@ pub struct PipelineArgs {
     /// (a cloud with no more points than the model's N is used whole each time).
     #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=8))]
     pub match_samples: u32,
+    /// Matches the robust estimator's RANSAC runs on and scores candidates by.
+    #[arg(long, value_enum, default_value_t = FeaturesArg::Learned)]
+    pub features: FeaturesArg,
+    /// With FPFH matches: the fraction of each cloud's 5 cm voxel points kept for matching, those
+    /// the network predicts most likely in the overlap (1 = all points; the network then plays no
+    /// part in the FPFH matches).
+    #[arg(long, default_value_t = 1.0, value_parser = parse_fraction)]
+    pub overlap_guide: f64,
+}
+
+/// A number in (0, 1].
+fn parse_fraction(s: &str) -> Result<f64, String> {
+    s.trim().parse::<f64>().ok().filter(|x| *x > 0.0 && *x <= 1.0).ok_or(format!("'{s}' is not a fraction in (0, 1]"))
 }
 
 impl From<&PipelineArgs> for PipelineOptions {
@@ -74,6 +98,12 @@ impl From<&PipelineArgs> for PipelineOptions {
             ransac_iterations: a.ransac_iterations,
             max_rotation: a.max_rotation,
             match_samples: a.match_samples as usize,
+            features: match a.features {
+                FeaturesArg::Learned => Features::Learned,
+                FeaturesArg::Fpfh => Features::Fpfh,
+                FeaturesArg::Both => Features::Both,
+            },
+            overlap_guide: a.overlap_guide,
         }
     }
 }

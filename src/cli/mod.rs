@@ -6,6 +6,7 @@ mod eval;
 pub mod flags;
 pub mod inputs;
 mod make_triplets;
+mod picture;
 pub mod register;
 mod synth;
 

@@ -36,6 +36,9 @@ pub struct Args {
     /// Write per-point frustum and overlap probabilities of P and Q (PLY) into this folder.
     #[arg(long)]
     pub masks: Option<PathBuf>,
+    /// Write a picture of the result (PNG): P and Q before and after registration, side by side.
+    #[arg(long)]
+    pub render: Option<PathBuf>,
 }
 
 /// The `--json` report.
@@ -94,13 +97,16 @@ fn write_outputs(a: &Args, r: &PairResult) -> anyhow::Result<()> {
 }
 
 pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
-    let p = load_cloud(&a.p, log)?;
-    let q = load_cloud(&a.q, log)?;
+    let p = load_cloud(&a.p, a.pipeline.voxel, log)?;
+    let q = load_cloud(&a.q, a.pipeline.voxel, log)?;
     let img = read_rgb(&a.image)?;
     let mut graphs = a.model.load()?;
     log.info(format!("model {} ({}), P {} points, Q {} points", graphs.manifest.model, graphs.manifest.dir.display(), p.len(), q.len()));
     let r = register_pair(&mut graphs, &p, &q, Some(&img), &PipelineOptions::from(&a.pipeline))?;
     write_outputs(&a, &r)?;
+    if let Some(path) = &a.render {
+        super::picture::save_picture(path, &super::picture::picture_of(&r, &p, &q, None))?;
+    }
     let reg = &r.registration;
     log.info(format!(
         "direction {:?}, estimated overlap P {:.2} Q {:.2}, confidence {:.2}, {:.0} ms",

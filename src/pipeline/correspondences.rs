@@ -56,6 +56,16 @@ impl Correspondences {
         self.src.len()
     }
 
+    /// These correspondences followed by `other`'s.
+    pub fn joined(&self, other: &Correspondences) -> Correspondences {
+        let cat = |a: &[[f64; 3]], b: &[[f64; 3]]| a.iter().chain(b).copied().collect::<Vec<_>>();
+        Correspondences {
+            src: cat(&self.src, &other.src),
+            dst: cat(&self.dst, &other.dst),
+            weight: self.weight.iter().chain(&other.weight).copied().collect(),
+        }
+    }
+
     pub fn is_empty(&self) -> bool {
         self.src.is_empty()
     }

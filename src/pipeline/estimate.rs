@@ -14,7 +14,9 @@ use crate::geometry::{PointCloud, Rigid};
 use crate::model::{Graphs, ModelError};
 use crate::pipeline::aligned::{aligned_overlap, AlignedOverlap};
 use crate::pipeline::checkers::{EdgeLength, MaxRotation};
-use crate::pipeline::correspondences::RegistrationResult;
+use crate::pipeline::correspondences::{Correspondences, RegistrationResult};
+use crate::pipeline::dense::interpolate;
+use crate::pipeline::fpfh_registration::{fpfh_cloud, fpfh_matches, FpfhCloud, FpfhOptions};
 use crate::pipeline::matches::further_samples;
 use crate::pipeline::prepare::{image_tensor, resize_image, sample_cloud};
 use crate::pipeline::ransac::{ransac, Ransac, RansacCriteria, Sampling};
@@ -27,6 +29,18 @@ pub enum Estimator {
     Soft,
     /// Also RANSAC candidates; keeps the one that explains the most pooled matches.
     Robust,
+}
+
+/// Which correspondences the robust estimator's RANSAC candidates come from and are scored on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Features {
+    /// The network's descriptors: the pooled mutual matches of its points and match samples.
+    Learned,
+    /// FPFH on the 5 cm voxel clouds (Open3D's definition), mutual matches, guided by the
+    /// network's predicted overlap (see [`PipelineOptions::overlap_guide`]).
+    Fpfh,
+    /// Both match sets: each gives a RANSAC candidate, all are scored on their union.
+    Both,
 }
 
 /// Refinement of the kept estimate on the clouds.
@@ -52,6 +66,11 @@ pub struct PipelineOptions {
     /// Samples of each cloud the descriptors are matched on: the network's and this many minus
     /// one further ones.
     pub match_samples: usize,
+    pub features: Features,
+    /// FPFH matching keeps this fraction of each cloud's voxel points, those with the highest
+    /// predicted overlap (the network's stage-1 x stage-2 score carried to every point); 1 = all
+    /// points, the network plays no part in the matches.
+    pub overlap_guide: f64,
 }
 
 /// Everything `register` computes for one pair (shared with `eval`).
@@ -116,7 +135,11 @@ pub fn register_pair(
     let registration = register(graphs, &sp.points, &sq.points, tensor.as_deref(), None, &extra)?;
     // 3. The kept estimate among the candidates.
     let t1 = Instant::now();
-    let kept = if robust { choose_estimate(&registration, opts) } else { None };
+    let fpfh = match (robust, opts.features) {
+        (true, Features::Fpfh | Features::Both) => guided_fpfh_matches(p, q, &registration, &sp.points, &sq.points, opts.overlap_guide),
+        _ => None,
+    };
+    let kept = if robust { choose_estimate(&registration, fpfh.as_ref(), opts) } else { None };
     let (network_t, confidence, robust_kept) =
         kept.map_or((registration.transform, registration.confidence, false), |(r, k)| (r.transform, r.fitness, k));
     let seconds_robust = t1.elapsed().as_secs_f64();
@@ -157,8 +180,13 @@ pub fn register_pair(
 /// soft-SVD estimate replaces it (a network estimate outside the allowed rotations gives way to
 /// any candidate). Returns the kept result and whether it is a robust one; `None` when there are
 /// fewer than 3 matches.
-fn choose_estimate(reg: &Registration, opts: &PipelineOptions) -> Option<(RegistrationResult, bool)> {
-    let yardstick = &reg.matches;
+fn choose_estimate(reg: &Registration, fpfh: Option<&Correspondences>, opts: &PipelineOptions) -> Option<(RegistrationResult, bool)> {
+    let learned = opts.features != Features::Fpfh;
+    let yardstick = &match (learned, fpfh) {
+        (true, Some(f)) => reg.matches.joined(f),
+        (false, Some(f)) => f.clone(),
+        (_, None) => reg.matches.clone(),
+    };
     if yardstick.len() < 3 {
         return None;
     }
@@ -176,11 +204,58 @@ fn choose_estimate(reg: &Registration, opts: &PipelineOptions) -> Option<(Regist
         Direction::PToQ => r.transform,
         Direction::QToP => r.transform.inverse(),
     });
-    let hard = ransac(yardstick, &on_matches).map(|r| r.transform);
+    let hard = learned.then(|| ransac(&reg.matches, &on_matches).map(|r| r.transform)).flatten();
+    let on_fpfh = Ransac { criteria: RansacCriteria { max_iterations: FPFH_RANSAC_ITERATIONS, ..on_matches.criteria }, ..on_matches };
+    let classical = fpfh.and_then(|f| ransac(f, &on_fpfh)).map(|r| r.transform);
     let network = yardstick.evaluate(reg.transform, INLIER_DISTANCE);
     let allowed = max_rotation.allows(&network.transform);
-    let candidates: Vec<RegistrationResult> = [soft, hard].into_iter().flatten().map(|t| yardstick.evaluate(t, INLIER_DISTANCE)).collect();
+    let candidates: Vec<RegistrationResult> =
+        [soft, hard, classical].into_iter().flatten().map(|t| yardstick.evaluate(t, INLIER_DISTANCE)).collect();
     Some(choose(network, allowed, candidates))
+}
+
+/// RANSAC hypotheses over the FPFH matches (a few hundred to a few thousand matches).
+const FPFH_RANSAC_ITERATIONS: usize = 10_000;
+
+/// At least this many voxel points of each cloud are kept for FPFH matching however small the
+/// guide's fraction.
+const MIN_GUIDED_POINTS: usize = 300;
+
+/// FPFH mutual matches between the 5 cm voxel clouds, each cloud first reduced to the
+/// `keep` fraction of its points with the highest predicted overlap: the network's overlap
+/// score of its points ([`Registration::overlap_score_p`]) carried to every voxel point by
+/// [`interpolate`]. `None` when either cloud has no features.
+fn guided_fpfh_matches(
+    p: &PointCloud,
+    q: &PointCloud,
+    reg: &Registration,
+    p_points: &[[f32; 3]],
+    q_points: &[[f32; 3]],
+    keep: f64,
+) -> Option<Correspondences> {
+    let opts = FpfhOptions::default();
+    let (fp, fq) = rayon::join(|| fpfh_cloud(p, &opts), || fpfh_cloud(q, &opts));
+    let (mut fp, mut fq) = (fp.ok()?, fq.ok()?);
+    if keep < 1.0 {
+        fp = most_overlapping(fp, p_points, &reg.overlap_score_p, keep);
+        fq = most_overlapping(fq, q_points, &reg.overlap_score_q, keep);
+    }
+    let m = fpfh_matches(&fp, &fq);
+    let n = m.len();
+    let (src, dst) = m.into_pairs();
+    Some(Correspondences::new(src, dst, vec![1.0; n]))
+}
+
+/// The `keep` fraction (at least [`MIN_GUIDED_POINTS`]) of `cloud`'s points with the highest
+/// score interpolated from the network points' `scores`; ties keep the earlier point.
+fn most_overlapping(cloud: FpfhCloud, net_points: &[[f32; 3]], scores: &[f64], keep: f64) -> FpfhCloud {
+    let dense = interpolate(net_points, scores, &cloud.points);
+    let k = ((cloud.points.len() as f64 * keep).ceil() as usize).max(MIN_GUIDED_POINTS).min(cloud.points.len());
+    let mut order: Vec<usize> = (0..cloud.points.len()).collect();
+    order.sort_by(|&a, &b| dense[b].total_cmp(&dense[a]).then(a.cmp(&b)));
+    order.truncate(k);
+    order.sort_unstable();
+    FpfhCloud { points: order.iter().map(|&i| cloud.points[i]).collect(), features: order.iter().map(|&i| cloud.features[i]).collect() }
 }
 
 /// The comparison of results measured on the same correspondences: the network's estimate is

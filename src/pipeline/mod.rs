@@ -15,6 +15,7 @@
 //! - `robust_kernel`: the Geman-McClure-like kernel and reweighted Kabsch
 //! - `ransac`: RANSAC criteria, sampling and loop
 //! - `feature_matches`: mutual nearest neighbours in FPFH space
+//! - `dense`: network outputs carried to every point of a denser cloud (PointNet++'s interpolation)
 //! - `checked_ransac`: Open3D's RANSAC over feature matches (edge-length and distance checkers)
 //! - `fpfh_registration`: FPFH on the voxelised clouds, their matches, and RANSAC over them
 //! - `aligned`: the overlap after registration
@@ -26,6 +27,7 @@ pub mod aligned;
 pub mod checked_ransac;
 pub mod checkers;
 pub mod correspondences;
+pub mod dense;
 pub mod direction;
 pub mod encode;
 pub mod estimate;

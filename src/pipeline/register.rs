@@ -11,6 +11,7 @@ use crate::pipeline::direction::{choose_direction, Chosen};
 use crate::pipeline::encode::{encode_and_fuse, image_features, EncodedCloud};
 use crate::pipeline::frustum::in_frustum;
 use crate::pipeline::matches::{point_matches, sample_matches, SamplePair};
+use crate::pipeline::selection::probability;
 use crate::pipeline::soft_correspondences::register_direction;
 pub use crate::pipeline::soft_correspondences::{DirectionResult, Iteration, INLIER_DISTANCE};
 use crate::pipeline::timings::timed;
@@ -38,6 +39,11 @@ pub struct Registration {
     /// whole clouds: where stage 1 keeps few points, few true matches would remain), between the
     /// stage-1 points, and between the further match samples. A pair found twice counts twice.
     pub matches: Correspondences,
+    /// Per network point of P and of Q: the overlap score that guides the dense back-end, the
+    /// stage-1 (frustum) probability times the stage-2 head's overlap probability from the
+    /// overlap graph on the whole clouds.
+    pub overlap_score_p: Vec<f64>,
+    pub overlap_score_q: Vec<f64>,
     /// The fusion outputs of all network points of P and of Q (for the after-registration head).
     pub fused_p: Features,
     pub fused_q: Features,
@@ -98,6 +104,8 @@ pub fn register(
     // 7. The direction of lower residual gives T.
     let Chosen { direction, transform, overlap_prob_p, overlap_prob_q, estimated_overlap, confidence } =
         choose_direction(&directions, p.len(), q.len());
+    let score = |frustum: &[f64], logits: &[[f32; 2]]| frustum.iter().zip(logits).map(|(f, l)| f * probability(l)).collect::<Vec<f64>>();
+    let (overlap_score_p, overlap_score_q) = (score(&encoded[0].frustum, &whole.logits_p), score(&encoded[1].frustum, &whole.logits_q));
     let mut encoded = encoded.into_iter();
     let (cp, cq) = (encoded.next().expect("P"), encoded.next().expect("Q"));
     Ok(Registration {
@@ -111,6 +119,8 @@ pub fn register(
         confidence,
         directions,
         matches: Correspondences::from_pairs(&matches),
+        overlap_score_p,
+        overlap_score_q,
         fused_p: cp.fused,
         fused_q: cq.fused,
         timings: tm,
