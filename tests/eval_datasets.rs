@@ -35,7 +35,9 @@ fn bundlefusion_sequence(src: &Path, dst: &Path) {
 #[test]
 fn bundlefusion_split_and_identity_scores() {
     let dir = tempfile::tempdir().unwrap();
-    small_synth(&dir.path().join("synth"), 5);
+    // The orbit: identity's error is then the known turn between P and Q (the default
+    // hand-held walk pauses and turns, so its rotation over a gap is not known in advance).
+    small_synth_with(&dir.path().join("synth"), 5, &["--path", "orbit"]);
     let root = dir.path().join("bf");
     for s in ["apt0", "apt1", "apt2", "copyroom", "office0", "office1", "office2"] {
         bundlefusion_sequence(&dir.path().join("synth"), &root.join(s));

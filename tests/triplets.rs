@@ -100,20 +100,25 @@ fn real_data_redkitchen_gap_100_labels_agree_with_independent_checks() {
 
 #[test]
 fn synthetic_sequence_has_exact_ground_truth_and_consistent_labels() {
-    let dir = tempfile::tempdir().unwrap();
-    let seq_dir = dir.path().join("seq");
-    small_synth(&seq_dir, 11);
-    let seq = Sequence::open(&seq_dir, &OpenOptions::default()).unwrap();
-    assert_eq!(seq.layout, imlove::io::sequence::Layout::Synthetic);
-    let protocol = Protocol { gap: 20, image_offset: 10, stride: 10, voxel_size: 0.02, ..Protocol::default() };
-    let planned = plan(&seq, &protocol);
-    assert_eq!(planned.len(), 3);
-    for f in planned {
-        let t = build(&seq, &protocol, f).unwrap();
-        let (on_surface, ratio) = check_labels(&seq, &t, protocol.overlap_radius, protocol.frustum_depth_tolerance);
-        // Exact poses and noise-free depth: all overlap points lie on Q's surface.
-        assert!(on_surface > 0.98, "{}: {on_surface}", f.name());
-        assert!((0.2..0.95).contains(&ratio), "{}: overlap {ratio}", f.name());
+    // Ideal depth (the true depth to the millimetre) and with the sensor model (noise growing
+    // with distance, holes): the same label checks, the surface check allowing for the noise.
+    for (extra, min_on_surface) in [(&["--ideal-depth"][..], 0.98), (&[][..], 0.98)] {
+        let dir = tempfile::tempdir().unwrap();
+        let seq_dir = dir.path().join("seq");
+        small_synth_with(&seq_dir, 11, extra);
+        let seq = Sequence::open(&seq_dir, &OpenOptions::default()).unwrap();
+        assert_eq!(seq.layout, imlove::io::sequence::Layout::Synthetic);
+        let protocol = Protocol { gap: 20, image_offset: 10, stride: 10, voxel_size: 0.02, ..Protocol::default() };
+        let planned = plan(&seq, &protocol);
+        assert_eq!(planned.len(), 3);
+        for f in planned {
+            let t = build(&seq, &protocol, f).unwrap();
+            let (on_surface, ratio) = check_labels(&seq, &t, protocol.overlap_radius, protocol.frustum_depth_tolerance);
+            eprintln!("{extra:?} {} on_surface {on_surface:.4} ratio {ratio:.3}", f.name());
+            // Exact poses: (nearly) all overlap points lie on Q's surface.
+            assert!(on_surface > min_on_surface, "{extra:?} {}: {on_surface}", f.name());
+            assert!((0.2..0.95).contains(&ratio), "{extra:?} {}: overlap {ratio}", f.name());
+        }
     }
 }
 
@@ -203,4 +208,50 @@ fn bad_frames_stop_the_run_or_are_skipped_with_a_report() {
     let m = Manifest::read(&out).unwrap();
     assert_eq!(m.triplets, vec!["000005_000015_000025".to_string()]);
     assert_eq!(m.skipped.len(), 4);
+}
+
+#[test]
+fn synthetic_walk_gives_gap_100_triplets_at_the_papers_overlap() {
+    // The default hand-held walk, 300 frames at 160x120: most gap-100 triplets overlap by the
+    // paper's 15-40%.
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    let out = dir.path().join("t");
+    let s = |a: &str| a.to_string();
+    let run = |args: Vec<String>| {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = imlove(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+    };
+    let seq_s = seq.to_str().unwrap().to_string();
+    run(vec![
+        s("-q"),
+        s("synth"),
+        s("--out"),
+        seq_s.clone(),
+        s("--seed"),
+        s("1"),
+        s("--frames"),
+        s("301"),
+        s("--width"),
+        s("160"),
+        s("--height"),
+        s("120"),
+    ]);
+    run(vec![s("-q"), s("make-triplets"), s("--root"), seq_s, s("--out"), s(out.to_str().unwrap()), s("--stride"), s("10")]);
+    let m = Manifest::read(&out).unwrap();
+    assert_eq!(m.triplets.len(), 21);
+    let mut ratios: Vec<f64> = m
+        .triplets
+        .iter()
+        .map(|n| {
+            let t = TripletFolder::read(&out.join(n)).unwrap();
+            (t.meta.overlap.p + t.meta.overlap.q) / 2.0
+        })
+        .collect();
+    ratios.sort_by(f64::total_cmp);
+    let inside = ratios.iter().filter(|r| (0.15..=0.4).contains(*r)).count();
+    eprintln!("gap-100 overlaps {ratios:.2?}");
+    assert!(inside * 10 >= ratios.len() * 7, "only {inside} of {} in 15-40%: {ratios:.2?}", ratios.len());
+    assert!((0.2..0.35).contains(&ratios[ratios.len() / 2]), "median {ratios:.2?}");
 }

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 
 use super::Log;
-use crate::data::synthetic::{generate, SynthConfig};
+use crate::data::synthetic::{generate, PathKind, SynthConfig};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -23,10 +23,31 @@ pub struct Args {
     /// Camera yaw per frame in degrees (gap x this = the P-Q rotation).
     #[arg(long, default_value_t = 0.3)]
     pub deg_per_frame: f64,
+    /// Camera path: a hand-held walk-through, or a steady orbit turning exactly
+    /// --deg-per-frame per frame.
+    #[arg(long, value_enum, default_value_t = PathKind::Walk)]
+    pub path: PathKind,
+    /// Write the true depth (to the millimetre) instead of the simulated sensor's (noise
+    /// growing with distance, holes at grazing angles, on dark surfaces and at edges, 4.5 m range).
+    #[arg(long)]
+    pub ideal_depth: bool,
+    /// Walk only: scale the pace per room so that frames 100 apart overlap by about this
+    /// ratio (the paper's 15-40%); 0 walks at --deg-per-frame.
+    #[arg(long, default_value_t = 0.25)]
+    pub walk_overlap: f64,
 }
 
 pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
-    let cfg = SynthConfig { seed: a.seed, frames: a.frames, width: a.width, height: a.height, deg_per_frame: a.deg_per_frame };
+    let cfg = SynthConfig {
+        seed: a.seed,
+        frames: a.frames,
+        width: a.width,
+        height: a.height,
+        deg_per_frame: a.deg_per_frame,
+        path: a.path,
+        ideal_depth: a.ideal_depth,
+        walk_overlap: a.walk_overlap,
+    };
     let bar = log.progress(cfg.frames as u64, "rendering");
     generate(&cfg, &a.out, &|| bar.inc(1)).with_context(|| format!("synth into {}", a.out.display()))?;
     bar.finish_and_clear();

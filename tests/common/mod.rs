@@ -45,15 +45,21 @@ pub fn assert_one_line_error(o: &Output, needle: &str) {
     assert!(!err.contains("panicked"), "panic: {err}");
 }
 
-/// A small synthetic sequence rendered into `dir` (41 frames, 160x120, 1 degree per frame).
+/// A small synthetic sequence rendered into `dir` (41 frames, 160x120, the hand-held walk).
 pub fn small_synth(dir: &Path, seed: u64) {
-    let o = imlove(&[
+    small_synth_with(dir, seed, &[]);
+}
+
+/// `small_synth` with extra `synth` arguments (e.g. `--path orbit`: a steady 1 degree per frame).
+pub fn small_synth_with(dir: &Path, seed: u64, extra: &[&str]) {
+    let seed = seed.to_string();
+    let mut args = vec![
         "-q",
         "synth",
         "--out",
         dir.to_str().unwrap(),
         "--seed",
-        &seed.to_string(),
+        &seed,
         "--frames",
         "41",
         "--width",
@@ -62,6 +68,8 @@ pub fn small_synth(dir: &Path, seed: u64) {
         "120",
         "--deg-per-frame",
         "1.0",
-    ]);
+    ];
+    args.extend_from_slice(extra);
+    let o = imlove(&args);
     assert!(o.status.success(), "synth failed: {}", stderr(&o));
 }
