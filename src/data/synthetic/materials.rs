@@ -229,12 +229,13 @@ impl Material {
         let mix = |w: f64| [0, 1, 2].map(|k| self.a[k] * (1.0 - w) + self.b[k] * w);
         let tone = |c: [f64; 3], amount: f64| {
             // A slow tone gradient over metres (light falloff on paint, sun-faded patches).
-            let g = 1.0 + amount * (fbm(p.x * 0.6, p.y * 0.6, p.z * 0.6, seed ^ 7, 2) - 0.5);
+            let g = 1.0 + amount * (value_noise(p.x * 0.8, p.y * 0.8, p.z * 0.8, seed ^ 7) - 0.5);
             c.map(|x| x * g)
         };
         let c = match self.pattern {
             Pattern::Paint => {
-                let grain = 0.035 * (value_noise(p.x * 150.0, p.y * 150.0, p.z * 150.0, seed) - 0.5);
+                // Roller grain of about 7 mm cells (one hash: finer than most pixels anyway).
+                let grain = 0.035 * (hash3((p.x * 150.0) as i64, (p.y * 150.0) as i64, (p.z * 150.0) as i64, seed) - 0.5);
                 tone(self.a, 0.18).map(|x| x * (1.0 + grain))
             }
             Pattern::Wood => {
