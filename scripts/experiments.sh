@@ -1,9 +1,14 @@
 #!/usr/bin/env bash
-# The README's results: every method on the held-out test triplets (7-Scenes redkitchen frames
-# 850-999, gap 100, stride 2), compared in one table; the overlap sweep; the image-position
-# study; plots. Needs scripts/setup.sh, ../shared/data, models/imlove-kitchen{,-b}, and for the
-# Open3D rows `pip install open3d` (with Debian's libusb-1.0-0).
-# Usage: scripts/experiments.sh [OUT]        (about 30 minutes on 2 cores)
+# The README's results. First the low-overlap splits (redkitchen-low-val / -low-test, 15-40%
+# overlap, from scripts/make_splits.sh), where everything is judged: the image ablation (own
+# image, another pair's image, a random frame's, the image-less model B), the paper's Table 4
+# with a classical back-end (Open3D FPFH + RANSAC, the native FPFH + RANSAC with no network,
+# FPFH matches restricted by the network's predicted overlap, learned matches, both), each with
+# recall per overlap bin. Then the easy gap-100 splits, the match-sample study, the overlap sweep,
+# the image-position study and plots. Needs scripts/setup.sh, ../shared/data, data/ from
+# scripts/make_splits.sh, models/imlove-kitchen{,-b}, and for the Open3D rows `pip install
+# open3d` (with Debian's libusb-1.0-0).
+# Usage: scripts/experiments.sh [OUT]        (about 60 minutes on 2 cores)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-out/experiments}
@@ -11,6 +16,40 @@ B=./target/release/imlove
 PY=.venv/bin/python
 R=../shared/data/7scenes-redkitchen
 mkdir -p "$OUT"
+HAS_O3D=0; $PY -c "import open3d" 2>/dev/null && HAS_O3D=1
+low_split() {  # low_split NAME: every row of the low-overlap tables on data/redkitchen-NAME
+  local D=data/redkitchen-$1 O=$OUT/$1
+  local E="$B -q eval --dataset triplets --root $D --resume"
+  local M="$E --model models/imlove-kitchen"
+  $E --method identity --label identity --output "$O/identity" >/dev/null
+  # the image ablation, on the default pipeline
+  $M --label imlove --output "$O/imlove" >/dev/null
+  $M --image other-pair --label "imlove, other pair's image" --output "$O/imlove-other" >/dev/null
+  $M --image random-frame --label "imlove, random frame" --output "$O/imlove-random" >/dev/null
+  $E --model models/imlove-kitchen-b --label "imlove-b (no image)" --output "$O/imlove-b" >/dev/null
+  # Table 4: the back-ends (the default, --features both with every point, is the imlove row)
+  ./target/release/fpfh_peer --root "$D" --out "$O/native" >/dev/null
+  $E --method estimates --estimates "$O/native/fpfh_compatible.jsonl" --label "fpfh+ransac (no network)" --output "$O/fpfh-alone" >/dev/null
+  $M --features learned --label "learned matches" --output "$O/learned" >/dev/null
+  $M --features fpfh --label "fpfh, all points" --output "$O/fpfh-g1" >/dev/null
+  $M --features fpfh --overlap-guide 0.5 --label "fpfh, overlap-guided" --output "$O/fpfh-g0.5" >/dev/null
+  $M --features fpfh --overlap-guide 0.5 --image other-pair --label "fpfh, guided, other image" --output "$O/fpfh-g0.5-other" >/dev/null
+  $E --model models/imlove-kitchen-b --features fpfh --overlap-guide 0.5 --label "fpfh, guided by B" --output "$O/fpfh-g0.5-b" >/dev/null
+  $M --features both --overlap-guide 0.5 --label "both, overlap-guided" --output "$O/both-g0.5" >/dev/null
+  local PEERS=()
+  if [ $HAS_O3D = 1 ]; then
+    [ -f "$O/o3d/fpfh_ransac_icp.jsonl" ] || $PY scripts/peers_open3d.py --root "$D" --out "$O/o3d"
+    $E --method estimates --estimates "$O/o3d/fpfh_ransac.jsonl" --label "open3d fpfh+ransac" --output "$O/o3d-ransac" >/dev/null
+    PEERS=("$O/o3d-ransac")
+  fi
+  echo "== $1: $(ls "$D" | grep -c _) triplets (image ablation, then Table 4)"
+  $B eval --compare "$O/identity" "$O/imlove" "$O/imlove-other" "$O/imlove-random" "$O/imlove-b" "${PEERS[@]}" \
+    "$O/fpfh-alone" "$O/learned" "$O/fpfh-g1" "$O/fpfh-g0.5" "$O/fpfh-g0.5-other" "$O/fpfh-g0.5-b" "$O/both-g0.5"
+}
+low_split low-val > "$OUT/low-val.txt" &
+low_split low-test > "$OUT/low-test.txt"
+wait
+cat "$OUT/low-val.txt" "$OUT/low-test.txt"
 T=$OUT/redkitchen-test
 [ -f "$T/manifest.json" ] || $B -q make-triplets --root $R --out "$T" --frames 850..999 --gap 100 --stride 2
 E="$B -q eval --dataset triplets --root $T --resume"
@@ -19,7 +58,7 @@ $E --model models/imlove-kitchen --output "$OUT/imlove" >/dev/null
 $E --model models/imlove-kitchen --estimator soft --output "$OUT/imlove-soft" >/dev/null
 $E --model models/imlove-kitchen --refine icp --output "$OUT/imlove-icp" >/dev/null
 $E --model models/imlove-kitchen-b --output "$OUT/imlove-b" >/dev/null
-if $PY -c "import open3d" 2>/dev/null; then
+if [ $HAS_O3D = 1 ]; then
   [ -f "$OUT/o3d/fpfh_ransac_icp.jsonl" ] || $PY scripts/peers_open3d.py --root "$T" --out "$OUT/o3d"
   $E --method estimates --estimates "$OUT/o3d/fpfh_ransac.jsonl" --output "$OUT/o3d-ransac" >/dev/null
   $E --method estimates --estimates "$OUT/o3d/fpfh_ransac_icp.jsonl" --output "$OUT/o3d-ransac-icp" >/dev/null
@@ -39,7 +78,7 @@ $EV --model models/imlove-kitchen --output "$OUT/val/imlove" >/dev/null
 $EV --model models/imlove-kitchen --refine icp --output "$OUT/val/imlove-icp" >/dev/null
 $EV --model models/imlove-kitchen-b --output "$OUT/val/imlove-b" >/dev/null
 VPEERS=()
-if $PY -c "import open3d" 2>/dev/null; then
+if [ $HAS_O3D = 1 ]; then
   [ -f "$OUT/o3d-val/fpfh_ransac_icp.jsonl" ] || $PY scripts/peers_open3d.py --root "$V" --out "$OUT/o3d-val"
   $EV --method estimates --estimates "$OUT/o3d-val/fpfh_ransac.jsonl" --output "$OUT/val/o3d-ransac" >/dev/null
   $EV --method estimates --estimates "$OUT/o3d-val/fpfh_ransac_icp.jsonl" --output "$OUT/val/o3d-ransac-icp" >/dev/null

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Every check: formatting and clippy (no warnings, no function over 100 lines), then the Rust
+# Every check: formatting, clippy (no warnings, no function over 100 lines) and ruff, then the Rust
 # suite (unit, integration, parity against the exported graphs) and the Python suite (index
 # rules, export parity, a tiny training run). Needs scripts/setup.sh first; the real-data tests
 # read ../shared/data (see README, "Data").
@@ -8,5 +8,6 @@ cd "$(dirname "$0")/.."
 export IMLOVE_BIN="$PWD/target/release/imlove"
 cargo fmt --check
 cargo clippy --all-targets --release --locked -- -D warnings -W clippy::too_many_lines
+.venv/bin/python -m ruff check python
 cargo test --release --locked
 .venv/bin/python -m pytest -q python/tests

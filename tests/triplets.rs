@@ -239,7 +239,7 @@ fn synthetic_walk_gives_gap_100_triplets_at_the_papers_overlap() {
         s("120"),
     ]);
     run(vec![s("-q"), s("make-triplets"), s("--root"), seq_s, s("--out"), s(out.to_str().unwrap()), s("--stride"), s("10")]);
-    let m = Manifest::read(&out).unwrap();
+    let m = DatasetManifest::read(&out).unwrap();
     assert_eq!(m.triplets.len(), 21);
     let mut ratios: Vec<f64> = m
         .triplets

@@ -8,13 +8,14 @@ use std::time::Instant;
 use anyhow::{bail, Context};
 use serde_json::json;
 
-use super::flags::{parse_range, resolve_intrinsics, DatasetArg, ImageArg, EstimatorArg, ModelArgs, PipelineArgs, RefineArg, SplitArg};
+use super::flags::{parse_range, resolve_intrinsics, DatasetArg, EstimatorArg, ImageArg, ModelArgs, PipelineArgs, RefineArg, SplitArg};
 use super::Log;
 use crate::data::triplets::Protocol;
 use crate::eval::datasets::{reduce_overlap, sample_overlap_labels, Dataset, DatasetKind, ImagePosition, ImageSource};
 use crate::eval::metrics::{pair_errors, MaskCounts, Recall};
 use crate::eval::records::{
-    done_names, overlap_mask_totals, read_records, summarise_by_overlap, summarise_records, table, PairRecord, RecordFile,
+    done_names, overlap_mask_totals, read_records, recall_by_overlap_table, summarise_by_overlap, summarise_records, table, PairRecord,
+    RecordFile,
 };
 use crate::geometry::se3::RigidExt;
 use crate::geometry::Rigid;
@@ -366,6 +367,11 @@ fn compare(a: &Args, recall: &Recall) -> anyhow::Result<()> {
     if rows.iter().zip(&rows_common).any(|(x, y)| x.1.pairs != y.1.pairs) {
         eprintln!("(rows use the {} pairs all methods share)", common.len());
     }
+    let shared: Vec<(String, Vec<PairRecord>)> = all
+        .iter()
+        .map(|(l, r)| (l.clone(), r.iter().filter(|x| common.is_empty() || common.contains(&x.name)).cloned().collect()))
+        .collect();
+    print!("{}", recall_by_overlap_table(&shared, recall));
     if let Some(dir) = &a.output {
         std::fs::create_dir_all(dir)?;
         let j: Vec<_> = rows_common.iter().map(|(l, s)| json!({"method": l, "summary": s})).collect();

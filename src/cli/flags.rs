@@ -67,8 +67,9 @@ pub struct PipelineArgs {
     /// (a cloud with no more points than the model's N is used whole each time).
     #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=8))]
     pub match_samples: u32,
-    /// Matches the robust estimator's RANSAC runs on and scores candidates by.
-    #[arg(long, value_enum, default_value_t = FeaturesArg::Learned)]
+    /// Matches the robust estimator's RANSAC runs on and scores candidates by (both: chosen on
+    /// the low-overlap validation split, 87.2% against 71.8% for learned and 69.2% for FPFH).
+    #[arg(long, value_enum, default_value_t = FeaturesArg::Both)]
     pub features: FeaturesArg,
     /// With FPFH matches: the fraction of each cloud's 5 cm voxel points kept for matching, those
     /// the network predicts most likely in the overlap (1 = all points; the network then plays no

@@ -72,31 +72,7 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     let intrinsics = a.intrinsics.as_deref().map(resolve_intrinsics).transpose()?;
     let opts = OpenOptions { layout: a.layout.map(Into::into), intrinsics, depth_scale: a.depth_scale };
     let seq = Sequence::open(&a.root, &opts)?;
-    if a.gap.is_empty() || a.gap.contains(&0) {
-        bail!("--gap: every gap must be at least 1 frame");
-    }
-    if a.image_offset.is_some() && a.gap.len() > 1 {
-        bail!("--image-offset: give one --gap with it (the offset is counted from P)");
-    }
-    let protocols: Vec<Protocol> = a
-        .gap
-        .iter()
-        .map(|&gap| Protocol {
-            gap,
-            stride: a.stride,
-            image_offset: a.image_offset.unwrap_or(gap / 2),
-            first: a.frames.map(|r| r.0),
-            last: a.frames.map(|r| r.1),
-            min_depth: a.min_depth,
-            max_depth: a.max_depth,
-            voxel_size: a.voxel,
-            overlap_radius: a.overlap_radius,
-            frustum_depth_tolerance: a.depth_tolerance,
-        })
-        .collect();
-    for p in &protocols {
-        p.validate().map_err(|e| anyhow::anyhow!("invalid protocol: {e}"))?;
-    }
+    let protocols = protocols(&a)?;
     let protocol = protocols[0].clone();
     let planned: Vec<(usize, TripletFrames)> =
         protocols.iter().enumerate().flat_map(|(k, p)| plan(&seq, p).into_iter().map(move |f| (k, f))).collect();
@@ -182,4 +158,34 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// One protocol per `--gap`, with the other flags' values.
+fn protocols(a: &Args) -> anyhow::Result<Vec<Protocol>> {
+    if a.gap.is_empty() || a.gap.contains(&0) {
+        bail!("--gap: every gap must be at least 1 frame");
+    }
+    if a.image_offset.is_some() && a.gap.len() > 1 {
+        bail!("--image-offset: give one --gap with it (the offset is counted from P)");
+    }
+    let protocols: Vec<Protocol> = a
+        .gap
+        .iter()
+        .map(|&gap| Protocol {
+            gap,
+            stride: a.stride,
+            image_offset: a.image_offset.unwrap_or(gap / 2),
+            first: a.frames.map(|r| r.0),
+            last: a.frames.map(|r| r.1),
+            min_depth: a.min_depth,
+            max_depth: a.max_depth,
+            voxel_size: a.voxel,
+            overlap_radius: a.overlap_radius,
+            frustum_depth_tolerance: a.depth_tolerance,
+        })
+        .collect();
+    for p in &protocols {
+        p.validate().map_err(|e| anyhow::anyhow!("invalid protocol: {e}"))?;
+    }
+    Ok(protocols)
 }

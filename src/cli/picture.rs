@@ -6,11 +6,11 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use image::RgbImage;
 
-use crate::pipeline::PairResult;
 use crate::eval::metrics::pair_errors;
 use crate::geometry::sampling::voxel_downsample;
 use crate::geometry::{PointCloud, Rigid};
 use crate::io::image::write_rgb_png;
+use crate::pipeline::PairResult;
 use crate::render::{nearest_values, render_pair, PairScene, RenderOptions};
 
 /// Clouds are drawn voxel-averaged on this grid (metres), at most [`MAX_DRAWN`] points each.

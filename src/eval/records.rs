@@ -115,6 +115,29 @@ pub fn summarise_by_overlap(records: &[PairRecord], recall: &Recall) -> Vec<((f6
         .collect()
 }
 
+/// A plain-text table of registration recall per overlap bin: one row per named record set,
+/// each cell `RR% (pairs)`, `-` for a bin without pairs.
+pub fn recall_by_overlap_table(rows: &[(String, Vec<PairRecord>)], recall: &Recall) -> String {
+    let mut s = format!("{:<28}", "RR% by overlap (pairs)");
+    for (lo, hi) in OVERLAP_BINS {
+        s += &format!(" {:>12}", format!("{:.0}-{:.0}%", lo * 100.0, hi.min(1.0) * 100.0));
+    }
+    s += "\n";
+    for (name, recs) in rows {
+        s += &format!("{name:<28}");
+        let bins = summarise_by_overlap(recs, recall);
+        for bin in OVERLAP_BINS {
+            let cell = bins
+                .iter()
+                .find(|(b, _)| *b == bin)
+                .map_or("-".to_string(), |(_, m)| format!("{:.1} ({})", m.registration_recall * 100.0, m.pairs));
+            s += &format!(" {cell:>12}");
+        }
+        s += "\n";
+    }
+    s
+}
+
 /// A plain-text table of named summaries.
 pub fn table(rows: &[(String, Summary)]) -> String {
     let mut s = format!(

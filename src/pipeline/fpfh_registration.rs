@@ -12,9 +12,9 @@ use crate::geometry::normals::hybrid_sensor_facing_normals;
 use crate::geometry::sampling::voxel_downsample;
 use crate::geometry::Rigid;
 use crate::pipeline::checked_ransac::{checked_ransac, CheckedRansacOptions};
-use crate::pipeline::feature_matches::mutual_matches;
 use crate::pipeline::checkers::EdgeLength;
 use crate::pipeline::correspondences::Correspondences;
+use crate::pipeline::feature_matches::mutual_matches;
 use crate::pipeline::ransac::{Ransac, RansacCriteria, Sampling};
 
 /// Preprocessing and matching settings.

@@ -214,6 +214,37 @@ impl Material {
         Material::new(Pattern::Paint, a, a, 0.5, 0.0, rng)
     }
 
+    /// Bricks in a running bond, `scale` high and 3.2 scales long, with mortar joints.
+    fn bricks(&self, u: f64, v: f64) -> [f64; 3] {
+        let (s, seed) = (self.scale, self.seed);
+        let row = (v / s).floor();
+        let off = if (row as i64).rem_euclid(2) == 0 { 0.0 } else { 0.5 };
+        let bu = u / (s * 3.2) + off;
+        let (fu, fv) = (bu.rem_euclid(1.0), (v / s).rem_euclid(1.0));
+        if fu < 0.04 || fv < 0.12 {
+            self.b
+        } else {
+            let t = hash3(bu.floor() as i64, row as i64, 0, seed);
+            let speck = value_noise(u * 120.0, v * 120.0, 0.0, seed ^ 9);
+            self.a.map(|x| x * (0.75 + 0.35 * t + 0.12 * speck))
+        }
+    }
+
+    /// A printed "photo": wavy horizon bands between a sky and a landscape, with patches of colour.
+    fn photo_print(&self, u: f64, v: f64) -> [f64; 3] {
+        let (s, seed) = (self.scale, self.seed);
+        let land = fbm(u / s, v / s, 0.0, seed, 4);
+        let band = (v / s * 0.9 + 2.0 * (fbm(u / s * 0.5, 0.0, 0.0, seed ^ 1, 2) - 0.5)).sin();
+        let sky = [0.55, 0.70, 0.92].map(|x| x * (0.75 + 0.35 * land));
+        let base = if band > 0.3 { sky } else { [0, 1, 2].map(|k| self.a[k] * (1.0 - land) + self.b[k] * land) };
+        let blob = hash3((u / (s * 0.7)).floor() as i64, (v / (s * 0.7)).floor() as i64, 2, seed);
+        if blob > 0.85 {
+            base.map(|x| x * 0.5 + 0.4 * blob)
+        } else {
+            base
+        }
+    }
+
     /// The albedo (0..1 per channel) at point `p` (object axes) on a face with normal `n`.
     pub fn albedo(&self, p: &Vector3<f64>, n: &Vector3<f64>) -> [f64; 3] {
         let s = self.scale;
@@ -270,19 +301,7 @@ impl Material {
                     tone(self.a.map(|x| x * (0.92 + 0.1 * t + 0.06 * speck)), 0.1)
                 }
             }
-            Pattern::Bricks => {
-                let row = (v / s).floor();
-                let off = if (row as i64).rem_euclid(2) == 0 { 0.0 } else { 0.5 };
-                let bu = u / (s * 3.2) + off;
-                let (fu, fv) = (bu.rem_euclid(1.0), (v / s).rem_euclid(1.0));
-                if fu < 0.04 || fv < 0.12 {
-                    self.b
-                } else {
-                    let t = hash3(bu.floor() as i64, row as i64, 0, seed);
-                    let speck = value_noise(u * 120.0, v * 120.0, 0.0, seed ^ 9);
-                    self.a.map(|x| x * (0.75 + 0.35 * t + 0.12 * speck))
-                }
-            }
+            Pattern::Bricks => self.bricks(u, v),
             Pattern::Fabric => {
                 let weave = ((u / s).sin() * (v / s).sin()).abs();
                 let mottle = fbm(p.x * 5.0, p.y * 5.0, p.z * 5.0, seed, 3);
@@ -306,19 +325,7 @@ impl Material {
                 let w = 0.03 * (value_noise(p.x * 80.0, p.y * 80.0, p.z * 80.0, seed) - 0.5);
                 self.a.map(|x| x * (1.0 + w))
             }
-            Pattern::Photo => {
-                // Wavy horizon bands between a sky and a landscape, with patches of colour.
-                let land = fbm(u / s, v / s, 0.0, seed, 4);
-                let band = (v / s * 0.9 + 2.0 * (fbm(u / s * 0.5, 0.0, 0.0, seed ^ 1, 2) - 0.5)).sin();
-                let sky = [0.55, 0.70, 0.92].map(|x| x * (0.75 + 0.35 * land));
-                let base = if band > 0.3 { sky } else { mix(land) };
-                let blob = hash3((u / (s * 0.7)).floor() as i64, (v / (s * 0.7)).floor() as i64, 2, seed);
-                if blob > 0.85 {
-                    base.map(|x| x * 0.5 + 0.4 * blob)
-                } else {
-                    base
-                }
-            }
+            Pattern::Photo => self.photo_print(u, v),
             Pattern::Stripes => {
                 let w = ((u / s * std::f64::consts::PI).sin() * 3.0).clamp(-1.0, 1.0) * 0.5 + 0.5;
                 tone(mix(w), 0.12)

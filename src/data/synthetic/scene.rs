@@ -80,27 +80,7 @@ impl Scene {
             }
         }
         // Tables with chairs round them, anywhere off the walk.
-        for _ in 0..(1 + rng.index(2)) {
-            let (w, d) = (rng.range(0.8, 1.6), rng.range(0.6, 1.0));
-            if let Some((c, yaw)) = placer.anywhere(rng, w / 2.0, d / 2.0, 0.45, true) {
-                furniture::table(&mut b, rng, w, d);
-                primitives.extend(furniture::place(b.take(), c, 0.0, yaw));
-                let (co, si) = (yaw.cos(), yaw.sin());
-                for (lx, ly, face) in [(0.0, -1.0, 0.0), (0.0, 1.0, PI), (-1.0, 0.0, -FRAC_PI_2), (1.0, 0.0, FRAC_PI_2)] {
-                    if rng.index(3) == 0 {
-                        continue;
-                    }
-                    let out = rng.range(0.1, 0.3);
-                    let (x, y) = (lx * (w / 2.0 + out), ly * (d / 2.0 + out));
-                    let p = [c[0] + co * x - si * y, c[1] + si * x + co * y];
-                    let cyaw = yaw + face + rng.range(-0.25, 0.25);
-                    if placer.take(p, 0.24, 0.24, cyaw, 0.4) {
-                        furniture::chair(&mut b, rng);
-                        primitives.extend(furniture::place(b.take(), p, 0.0, cyaw));
-                    }
-                }
-            }
-        }
+        tables_with_chairs(rng, &mut placer, &mut b, &mut primitives);
         // A pillar now and then, and floor clutter.
         if rng.index(3) == 0 {
             let s = rng.range(0.25, 0.45);
@@ -151,5 +131,30 @@ impl Scene {
     /// (through a window).
     pub fn cast(&self, o: &Vector3<f64>, d: &Vector3<f64>) -> Option<Hit> {
         self.bvh.cast(&self.primitives, o, d)
+    }
+}
+
+/// One or two tables with chairs round them, anywhere off the camera's walk.
+fn tables_with_chairs(rng: &mut Rng, placer: &mut Placer, b: &mut Builder, primitives: &mut Vec<Primitive>) {
+    for _ in 0..(1 + rng.index(2)) {
+        let (w, d) = (rng.range(0.8, 1.6), rng.range(0.6, 1.0));
+        if let Some((c, yaw)) = placer.anywhere(rng, w / 2.0, d / 2.0, 0.45, true) {
+            furniture::table(b, rng, w, d);
+            primitives.extend(furniture::place(b.take(), c, 0.0, yaw));
+            let (co, si) = (yaw.cos(), yaw.sin());
+            for (lx, ly, face) in [(0.0, -1.0, 0.0), (0.0, 1.0, PI), (-1.0, 0.0, -FRAC_PI_2), (1.0, 0.0, FRAC_PI_2)] {
+                if rng.index(3) == 0 {
+                    continue;
+                }
+                let out = rng.range(0.1, 0.3);
+                let (x, y) = (lx * (w / 2.0 + out), ly * (d / 2.0 + out));
+                let p = [c[0] + co * x - si * y, c[1] + si * x + co * y];
+                let cyaw = yaw + face + rng.range(-0.25, 0.25);
+                if placer.take(p, 0.24, 0.24, cyaw, 0.4) {
+                    furniture::chair(b, rng);
+                    primitives.extend(furniture::place(b.take(), p, 0.0, cyaw));
+                }
+            }
+        }
     }
 }
