@@ -62,6 +62,7 @@ class Triplet:
             col = np.clip(self.PI_pixels[:, 0].astype(np.int64), 0, full_rgb.shape[1] - 1)
             row = np.clip(self.PI_pixels[:, 1].astype(np.int64), 0, full_rgb.shape[0] - 1)
             self.PI_rgb = full_rgb[row, col]
+        self.draws: List[Dict] = []   # training draws reused by _cached_draw
         meta_path = os.path.join(folder, "meta.json")
         self.meta = json.load(open(meta_path)) if os.path.exists(meta_path) else {}
 
@@ -146,7 +147,7 @@ def _cached_draw(t: Triplet, cfg: Config, rng: np.random.Generator) -> Dict:
     jitter and colour augmentations stay fresh in every sample)."""
     if cfg.augment.train_cached_draws <= 0:
         return _draw(t, cfg, rng, True)
-    cache = t.__dict__.setdefault("draws", [])
+    cache = t.draws
     if len(cache) < cfg.augment.train_cached_draws:
         cache.append(_draw(t, cfg, rng, True))
         return cache[-1]

@@ -260,8 +260,10 @@ impl MethodRun {
         rec.overlap = Some(pair.overlap);
         let (estimate, network) = match self.graphs.as_mut() {
             Some(g) => {
-                let image = dataset.image(i, &pair.image, self.image)?;
-                let r = register_pair(g, &pair.p, &pair.q, Some(&image), &self.options)?;
+                if let Some(other) = dataset.image(i, self.image)? {
+                    pair.image = other;
+                }
+                let r = register_pair(g, &pair.p, &pair.q, Some(&pair.image), &self.options)?;
                 let ov = r.estimated_overlap().0;
                 let (lp, lq) = sample_overlap_labels(&pair, &r.p_points, &r.q_points);
                 let (pp, pq) = r.overlap_probs();

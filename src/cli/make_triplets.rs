@@ -124,7 +124,6 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     skipped.sort_by(|x, y| x.name.cmp(&y.name));
     let mut triplets: Vec<String> = results.into_iter().flatten().collect();
     triplets.sort();
-    triplets.dedup();
     let outside = outside.into_inner();
     if triplets.is_empty() && outside > 0 {
         bail!("{}: none of the {outside} triplets has an overlap ratio in {:?}", a.root.display(), a.overlap.unwrap_or_default());

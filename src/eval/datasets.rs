@@ -3,6 +3,7 @@
 //! BundleFusion with its sequence split) by the paper's protocol.
 
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
 use image::RgbImage;
 
@@ -83,6 +84,8 @@ pub struct Dataset {
     protocol: Protocol,
     /// The sequence the pairs come from (triplets: the manifest's `source`), when known.
     source: Option<PathBuf>,
+    /// `source`, opened the first time a random frame's image is asked for.
+    source_sequence: OnceLock<Sequence>,
 }
 
 /// Overlap radius and voxel of the overlap ratio computed for plain pairs.
@@ -151,41 +154,43 @@ impl Dataset {
                 }
             }
         }
-        Ok(Dataset { jobs, sequences, protocol: protocol.clone(), source })
+        Ok(Dataset { jobs, sequences, protocol: protocol.clone(), source, source_sequence: OnceLock::new() })
     }
 
-    /// The image pair `i` is registered with under `source`.
-    pub fn image(&self, i: usize, own: &RgbImage, source: ImageSource) -> Result<RgbImage> {
+    /// The image pair `i` is registered with under `source` in place of its own; `None` for
+    /// [`ImageSource::Own`] (the pair's image as loaded).
+    pub fn image(&self, i: usize, source: ImageSource) -> Result<Option<RgbImage>> {
         match source {
-            ImageSource::Own => Ok(own.clone()),
+            ImageSource::Own => Ok(None),
             ImageSource::OtherPair => {
                 let j = (i + self.jobs.len() / 2) % self.jobs.len();
                 match &self.jobs[j].1 {
-                    Job::Folder(d) => read_rgb(&d.join("I.png")),
-                    Job::Sequence(s, f) => Ok(self.sequences[*s].load_frame(f.i)?.color),
+                    Job::Folder(d) => read_rgb(&d.join("I.png")).map(Some),
+                    Job::Sequence(s, f) => Ok(Some(self.sequences[*s].load_frame(f.i)?.color)),
                 }
             }
             ImageSource::RandomFrame => {
+                let seq = match &self.jobs[i].1 {
+                    Job::Sequence(s, _) => &self.sequences[*s],
+                    Job::Folder(_) => self.source_sequence()?,
+                };
                 let mut rng = Rng::new(i as u64 * 7919 + 13);
-                let seq_of_pair = match &self.jobs[i].1 {
-                    Job::Sequence(s, _) => Some(&self.sequences[*s]),
-                    Job::Folder(_) => None,
-                };
-                let opened;
-                let seq = match (seq_of_pair, &self.source) {
-                    (Some(s), _) => s,
-                    (None, Some(src)) => {
-                        opened = Sequence::open(src, &OpenOptions::default())?;
-                        &opened
-                    }
-                    (None, None) => {
-                        return Err(Error::Invalid("a random frame's image needs the source sequence (triplets with a manifest)".into()))
-                    }
-                };
-                let f = &seq.frames[rng.index(seq.frames.len())];
-                read_rgb(&f.color)
+                read_rgb(&seq.frames[rng.index(seq.frames.len())].color).map(Some)
             }
         }
+    }
+
+    /// The source sequence of a triplet dataset, opened once.
+    fn source_sequence(&self) -> Result<&Sequence> {
+        if let Some(seq) = self.source_sequence.get() {
+            return Ok(seq);
+        }
+        let src = self
+            .source
+            .as_ref()
+            .ok_or_else(|| Error::Invalid("a random frame's image needs the source sequence (triplets with a manifest)".into()))?;
+        let seq = Sequence::open(src, &OpenOptions::default())?;
+        Ok(self.source_sequence.get_or_init(|| seq))
     }
 
     pub fn len(&self) -> usize {

@@ -182,10 +182,14 @@ pub fn register_pair(
 /// fewer than 3 matches.
 fn choose_estimate(reg: &Registration, fpfh: Option<&Correspondences>, opts: &PipelineOptions) -> Option<(RegistrationResult, bool)> {
     let learned = opts.features != Features::Fpfh;
-    let yardstick = &match (learned, fpfh) {
-        (true, Some(f)) => reg.matches.joined(f),
-        (false, Some(f)) => f.clone(),
-        (_, None) => reg.matches.clone(),
+    let joined;
+    let yardstick = match (learned, fpfh) {
+        (true, Some(f)) => {
+            joined = reg.matches.joined(f);
+            &joined
+        }
+        (false, Some(f)) => f,
+        (_, None) => &reg.matches,
     };
     if yardstick.len() < 3 {
         return None;
@@ -240,10 +244,7 @@ fn guided_fpfh_matches(
         fp = most_overlapping(fp, p_points, &reg.overlap_score_p, keep);
         fq = most_overlapping(fq, q_points, &reg.overlap_score_q, keep);
     }
-    let m = fpfh_matches(&fp, &fq);
-    let n = m.len();
-    let (src, dst) = m.into_pairs();
-    Some(Correspondences::new(src, dst, vec![1.0; n]))
+    Some(fpfh_matches(&fp, &fq))
 }
 
 /// The `keep` fraction (at least [`MIN_GUIDED_POINTS`]) of `cloud`'s points with the highest

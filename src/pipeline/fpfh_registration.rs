@@ -67,28 +67,6 @@ pub struct FpfhCloud {
     pub features: Vec<Histogram>,
 }
 
-/// Point pairs `src[i] ↔ dst[i]` (P's frame, Q's frame).
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Matches {
-    pub src: Vec<[f64; 3]>,
-    pub dst: Vec<[f64; 3]>,
-}
-
-impl Matches {
-    pub fn len(&self) -> usize {
-        self.src.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.src.is_empty()
-    }
-
-    /// The two point lists, to pool with other matches.
-    pub fn into_pairs(self) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
-        (self.src, self.dst)
-    }
-}
-
 /// The estimate of [`register_fpfh`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct FpfhRegistration {
@@ -96,7 +74,8 @@ pub struct FpfhRegistration {
     pub transform: Rigid,
     /// Fraction of the matches within the inlier distance under `transform`.
     pub inlier_fraction: f64,
-    pub matches: Matches,
+    /// The feature matches (P's points, Q's points), each of weight 1.
+    pub matches: Correspondences,
 }
 
 /// Voxelises `cloud` and computes its sensor-facing normals and FPFH features. Non-finite
@@ -111,23 +90,27 @@ pub fn fpfh_cloud(cloud: &PointCloud, opts: &FpfhOptions) -> Result<FpfhCloud, F
     Ok(FpfhCloud { points, features })
 }
 
-/// Mutual nearest-neighbour matches between the features of `p` and `q`, as point pairs.
-pub fn fpfh_matches(p: &FpfhCloud, q: &FpfhCloud) -> Matches {
+/// Mutual nearest-neighbour matches between the features of `p` and `q`, as correspondences of
+/// weight 1 (P's points to Q's).
+pub fn fpfh_matches(p: &FpfhCloud, q: &FpfhCloud) -> Correspondences {
     let pairs = mutual_matches(&p.features, &q.features);
-    Matches { src: pairs.iter().map(|&(i, _)| p.points[i]).collect(), dst: pairs.iter().map(|&(_, j)| q.points[j]).collect() }
+    Correspondences::new(
+        pairs.iter().map(|&(i, _)| p.points[i]).collect(),
+        pairs.iter().map(|&(_, j)| q.points[j]).collect(),
+        vec![1.0; pairs.len()],
+    )
 }
 
 /// RANSAC over `matches` with the chosen sampler and the inlier distance of `opts`; `None` with
 /// fewer than three matches or no hypothesis.
-pub fn ransac_on_matches(matches: &Matches, opts: &FpfhOptions, ransac: FpfhRansac, seed: u64) -> Option<(Rigid, f64)> {
+pub fn ransac_on_matches(matches: &Correspondences, opts: &FpfhOptions, ransac: FpfhRansac, seed: u64) -> Option<(Rigid, f64)> {
     let distance = opts.inlier_distance();
     let t = match ransac {
         FpfhRansac::Compatible => {
-            let c = Correspondences::new(matches.src.clone(), matches.dst.clone(), vec![1.0; matches.len()]);
             // 10 000 hypotheses (the pipeline's default is 1000, for a few hundred matches).
             let criteria = RansacCriteria { max_iterations: 10_000, confidence: 1.0, seed };
             let r = Ransac { sampling: Sampling::EdgeLength(EdgeLength { tolerance: distance }), ..Ransac::new(criteria, distance) };
-            crate::pipeline::ransac::ransac(&c, &r)?.transform
+            crate::pipeline::ransac::ransac(matches, &r)?.transform
         }
         FpfhRansac::Open3dLike | FpfhRansac::Open3dLikeRefit => {
             let refit = ransac == FpfhRansac::Open3dLikeRefit;
@@ -135,8 +118,7 @@ pub fn ransac_on_matches(matches: &Matches, opts: &FpfhOptions, ransac: FpfhRans
             checked_ransac(&matches.src, &matches.dst, &checked)?.transform
         }
     };
-    let c = Correspondences::new(matches.src.clone(), matches.dst.clone(), vec![1.0; matches.len()]);
-    Some((t, c.inlier_fraction(&t, distance)))
+    Some((t, matches.inlier_fraction(&t, distance)))
 }
 
 /// FPFH + RANSAC on two clouds (each in its sensor's frame): T with T·P ≈ Q, the inlier
