@@ -1,11 +1,14 @@
-"""Times imlove register and Open3D FPFH+RANSAC on the same pairs; prints a table with ratios.
-Called by scripts/bench.sh."""
+"""Times imlove register and Open3D FPFH+RANSAC on the same pairs in the same run and prints a
+table with ratios to Open3D; then the throughput of `imlove eval` over the same pairs one at a
+time and with two workers. Called by scripts/bench.sh (argv: binary, triplet folder, pairs,
+optional baseline binary to time beside the current one)."""
 import json
 import os
 import platform
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(__file__))
@@ -13,26 +16,42 @@ import peers_open3d as peers  # noqa: E402
 import open3d as o3d  # noqa: E402
 
 binary, root, n = sys.argv[1], sys.argv[2], int(sys.argv[3])
+baseline = sys.argv[4] if len(sys.argv) > 4 else None
 names = json.load(open(os.path.join(root, "manifest.json")))["triplets"][:n]
-rows = {"imlove register (process)": [], "imlove network+prep (in process)": [],
-        "imlove --match-samples 1 (process)": [], "open3d fpfh+ransac": []}
+rows = {"imlove register (process)": [], "imlove in process (no load)": []}
+if baseline:
+    rows["baseline binary register (process)"] = []
+rows["open3d fpfh+ransac"] = []
 stages = {}
 sizes = []
+
+
+def timed(cmd):
+    t0 = time.perf_counter()
+    out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+    return time.perf_counter() - t0, out
+
+
+def flat(prefix, d):
+    for k, v in d.items():
+        if isinstance(v, dict):
+            yield from flat(prefix + k + ".", v)
+        else:
+            yield prefix + k, v
+
+
 for name in names:
     d = os.path.join(root, name)
     P, Q, I = (os.path.join(d, f) for f in ("P.ply", "Q.ply", "I.png"))
-    t0 = time.perf_counter()
-    out = subprocess.run([binary, "-q", "register", P, Q, I, "--json"], check=True, capture_output=True, text=True).stdout
-    rows["imlove register (process)"].append(time.perf_counter() - t0)
-    rep = json.loads(out)
-    rows["imlove network+prep (in process)"].append(rep["timings_s"]["total"])
-    for k, v in rep["timings_s"]["network"].items():
-        stages.setdefault(k, []).append(v)
-    for k in ("prepare", "robust", "overlap_after"):
-        stages.setdefault(k, []).append(rep["timings_s"][k])
-    t0 = time.perf_counter()
-    subprocess.run([binary, "-q", "register", P, Q, I, "--match-samples", "1"], check=True, capture_output=True)
-    rows["imlove --match-samples 1 (process)"].append(time.perf_counter() - t0)
+    s, out = timed([binary, "-q", "register", P, Q, I, "--json"])
+    rows["imlove register (process)"].append(s)
+    rep = json.loads(out)["timings_s"]
+    rows["imlove in process (no load)"].append(rep["total"])
+    for k, v in flat("", rep):
+        if k != "total":
+            stages.setdefault(k.replace("network.", ""), []).append(v)
+    if baseline:
+        rows["baseline binary register (process)"].append(timed([baseline, "-q", "register", P, Q, I])[0])
     p, q = o3d.io.read_point_cloud(P), o3d.io.read_point_cloud(Q)
     sizes.append((len(p.points), len(q.points)))
     t0 = time.perf_counter()
@@ -41,8 +60,19 @@ for name in names:
 base = statistics.median(rows["open3d fpfh+ransac"])
 print(f"{len(names)} pairs, median points P {statistics.median(s[0] for s in sizes):.0f} Q {statistics.median(s[1] for s in sizes):.0f}, "
       f"image 640x480; {platform.processor() or platform.machine()}, {os.cpu_count()} cores, {time.strftime('%Y-%m-%d')}")
-print(f"{'method':<36} {'median s/pair':>14} {'ratio to open3d':>16}")
+print(f"{'method':<38} {'median s/pair':>14} {'ratio to open3d':>16}")
 for k, v in rows.items():
     m = statistics.median(v)
-    print(f"{k:<36} {m:>14.3f} {m / base:>16.2f}")
-print("imlove stages (median s): " + ", ".join(f"{k} {statistics.median(v):.3f}" for k, v in stages.items()))
+    print(f"{k:<38} {m:>14.3f} {m / base:>16.2f}")
+print("imlove stages (median s; further_samples and fpfh_features run beside the network): "
+      + ", ".join(f"{k} {statistics.median(v):.3f}" for k, v in sorted(stages.items()) if statistics.median(v) > 0))
+# Throughput of eval over the same pairs: one at a time (2 ONNX Runtime threads) against two
+# workers (1 thread each).
+with tempfile.TemporaryDirectory() as tmp:
+    tput = {}
+    for jobs, threads in ((1, 2), (2, 1)):
+        cmd = [binary, "-q", "eval", "--dataset", "triplets", "--root", root, "--limit", str(len(names)),
+               "--jobs", str(jobs), "--threads", str(threads), "--output", os.path.join(tmp, f"j{jobs}")]
+        tput[jobs] = len(names) / timed(cmd)[0]
+    print(f"imlove eval throughput: {tput[1]:.2f} pairs/s one at a time (--threads 2), {tput[2]:.2f} pairs/s with "
+          f"--jobs 2 --threads 1: {tput[2] / tput[1]:.2f}x")

@@ -99,3 +99,41 @@ fn image_position_and_overlap_sweep_options() {
         assert!((0.15..0.32).contains(&o), "{}: overlap {o} for a target of 0.3", r.name);
     }
 }
+
+#[test]
+fn two_workers_record_what_one_records() {
+    // The shipped model on a small synthetic sequence: --jobs 2 must give each pair the same
+    // estimate as one pair at a time (each worker has its own model; records may come in
+    // another order).
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    small_synth(&seq, 7);
+    let run = |jobs: &str, out: &str| {
+        let out = dir.path().join(out);
+        let o = imlove(&[
+            "-q",
+            "eval",
+            "--dataset",
+            "7scenes",
+            "--root",
+            seq.to_str().unwrap(),
+            "--gap",
+            "20",
+            "--stride",
+            "10",
+            "--jobs",
+            jobs,
+            "--threads",
+            "1",
+            "--output",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let mut r = read_records(&out.join("pairs.jsonl")).unwrap();
+        r.sort_by(|a, b| a.name.cmp(&b.name));
+        r.into_iter().map(|r| (r.name, r.transform.expect("registered"))).collect::<Vec<_>>()
+    };
+    let (one, two) = (run("1", "j1"), run("2", "j2"));
+    assert!(one.len() >= 2, "{} pairs", one.len());
+    assert_eq!(one, two);
+}

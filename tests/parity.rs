@@ -158,7 +158,7 @@ fn full_registration_matches_pytorch_within_1e3() {
     let mut graphs = Graphs::load(&model_dir(), 1).unwrap();
     let image = graphs.manifest.uses_image.then(|| f32s("image.npy").0);
     let idx = Some((fixture_inputs("P", &graphs), fixture_inputs("Q", &graphs)));
-    let r = register(&mut graphs, &points("P.npy"), &points("Q.npy"), image.as_deref(), idx, &[]).unwrap();
+    let r = register(&mut graphs, &points("P.npy"), &points("Q.npy"), image.as_deref(), idx, Vec::new).unwrap();
     for d in &r.directions {
         let dname = match d.direction {
             Direction::PToQ => "p_to_q",
@@ -187,7 +187,7 @@ fn rotated_source_gives_the_same_alignment() {
     let image = graphs.manifest.uses_image.then(|| f32s("image.npy").0);
     let (p, q) = (points("P.npy"), points("Q.npy"));
     let spec = graphs.manifest.points.clone();
-    let base = register(&mut graphs, &p, &q, image.as_deref(), None, &[]).unwrap();
+    let base = register(&mut graphs, &p, &q, image.as_deref(), None, Vec::new).unwrap();
     let r = imlove::geometry::se3::axis_angle([0.3, -1.0, 0.5], 50f64.to_radians());
     let rot = imlove::geometry::se3::rigid(r, nalgebra::Vector3::zeros());
     let p_rot: Vec<[f32; 3]> = p
@@ -198,7 +198,7 @@ fn rotated_source_gives_the_same_alignment() {
         })
         .collect();
     let inputs = (EncoderInputs::new(&p, &spec).rotated(&r), EncoderInputs::new(&q, &spec));
-    let moved = register(&mut graphs, &p_rot, &q, image.as_deref(), Some(inputs), &[]).unwrap();
+    let moved = register(&mut graphs, &p_rot, &q, image.as_deref(), Some(inputs), Vec::new).unwrap();
     let (dr, dt) = isotropic_errors(&(moved.transform * rot), &base.transform);
     assert!(dr < 1e-2 && dt < 1e-3, "T' R vs T: {dr:.2e} deg, {dt:.2e} m");
     // and the rotation is not absorbed trivially: the two estimates differ by about 50 degrees

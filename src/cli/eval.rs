@@ -84,6 +84,10 @@ pub struct Args {
     /// Skip pairs already recorded in --output.
     #[arg(long)]
     pub resume: bool,
+    /// Pairs registered at once, each worker with its own copy of the model (with 2 cores,
+    /// `--jobs 2 --threads 1` keeps both busy).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=64))]
+    pub jobs: u32,
     /// Evaluate at most this many pairs.
     #[arg(long)]
     pub limit: Option<usize>,
@@ -107,21 +111,7 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     }
     let (kind, root): (DatasetKind, PathBuf) = (a.dataset.unwrap().into(), a.root.clone().unwrap());
     let dataset = open_dataset(&a, kind, &root)?;
-    let mut method = MethodRun {
-        graphs: match a.method {
-            Method::Imlove => Some(a.model.load()?),
-            _ => None,
-        },
-        estimates: match (a.method, &a.estimates) {
-            (Method::Estimates, Some(f)) => Some(read_estimates(f)?),
-            (Method::Estimates, None) => bail!("--method estimates needs --estimates FILE.jsonl"),
-            _ => None,
-        },
-        options: PipelineOptions::from(&a.pipeline),
-        overlap_target: a.overlap_target,
-        image: a.image.into(),
-        render_dir: a.render_dir.clone(),
-    };
+    let method = MethodRun::new(&a)?;
     if let Some(dir) = &a.render_dir {
         std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create the folder", dir.display()))?;
     }
@@ -141,8 +131,11 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     let todo: Vec<usize> = (0..dataset.len()).filter(|&i| !done.contains(dataset.name(i))).take(a.limit.unwrap_or(usize::MAX)).collect();
     log.info(format!("{label}: {} pairs ({} already done) from {}", todo.len(), done.len(), root.display()));
     let bar = log.progress(todo.len() as u64, "pairs");
-    for i in todo {
-        let rec = method.pair(&dataset, i, &label);
+    let overlap_from = match &method.graphs {
+        Some(g) if g.has_aligned_overlap() => "after registration",
+        _ => "stage 2",
+    };
+    let mut record = |rec: PairRecord| -> anyhow::Result<()> {
         if let Some(e) = &rec.error {
             bar.suspend(|| log.info(format!("{}: failed: {e}", rec.name)));
         }
@@ -152,13 +145,54 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
         }
         records.push(rec);
         bar.inc(1);
-    }
-    bar.finish_and_clear();
-    let overlap_from = match &method.graphs {
-        Some(g) if g.has_aligned_overlap() => "after registration",
-        _ => "stage 2",
+        Ok(())
     };
+    run_pairs(&a, method, &dataset, &todo, &label, &mut record)?;
+    bar.finish_and_clear();
     summarise(&a, &label, kind, &root, &records, &recall, overlap_from)
+}
+
+/// Registers the pairs `todo` and hands each record to `record` as it is made: one pair at a
+/// time with `--jobs 1`, else `--jobs` workers, each with its own copy of the model (ONNX
+/// sessions are not shared), taking the next pair as they finish one; records then arrive in
+/// the order the pairs finish.
+fn run_pairs(
+    a: &Args,
+    first: MethodRun,
+    dataset: &Dataset,
+    todo: &[usize],
+    label: &str,
+    record: &mut dyn FnMut(PairRecord) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
+    let jobs = (a.jobs as usize).clamp(1, todo.len().max(1));
+    if jobs == 1 {
+        let mut method = first;
+        for &i in todo {
+            record(method.pair(dataset, i, label))?;
+        }
+        return Ok(());
+    }
+    let mut methods = vec![first];
+    for _ in 1..jobs {
+        methods.push(MethodRun::new(a)?);
+    }
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let (tx, rx) = std::sync::mpsc::channel::<PairRecord>();
+    std::thread::scope(|s| {
+        for mut method in methods {
+            let (tx, next) = (tx.clone(), &next);
+            s.spawn(move || loop {
+                let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(&i) = todo.get(k) else { break };
+                if tx.send(method.pair(dataset, i, label)).is_err() {
+                    break;
+                }
+            });
+        }
+        drop(tx);
+        // On a failed write the receiver is dropped and the workers stop after their pair.
+        rx.iter().try_for_each(&mut *record)
+    })
 }
 
 /// The pairs of `--dataset` under the protocol of the flags.
@@ -219,6 +253,25 @@ struct PairOutcome {
 }
 
 impl MethodRun {
+    /// The method of the flags, its model loaded (with `--threads` ONNX Runtime threads).
+    fn new(a: &Args) -> anyhow::Result<MethodRun> {
+        Ok(MethodRun {
+            graphs: match a.method {
+                Method::Imlove => Some(a.model.load()?),
+                _ => None,
+            },
+            estimates: match (a.method, &a.estimates) {
+                (Method::Estimates, Some(f)) => Some(read_estimates(f)?),
+                (Method::Estimates, None) => bail!("--method estimates needs --estimates FILE.jsonl"),
+                _ => None,
+            },
+            options: PipelineOptions::from(&a.pipeline),
+            overlap_target: a.overlap_target,
+            image: a.image.into(),
+            render_dir: a.render_dir.clone(),
+        })
+    }
+
     /// The record of pair `i`: its estimate and errors, or why it failed.
     fn pair(&mut self, dataset: &Dataset, i: usize, label: &str) -> PairRecord {
         let name = dataset.name(i).to_string();

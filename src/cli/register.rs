@@ -57,7 +57,7 @@ pub fn report_json(r: &PairResult) -> serde_json::Value {
         "confidence": r.confidence,
         "directions": reg.directions,
         "refine": r.refined.as_ref().map(|x| json!({"method": "icp", "fitness": x.fitness, "rmse": x.rmse})),
-        "timings_s": {"total": r.seconds_total, "prepare": r.seconds_prepare, "network": &reg.timings, "robust": r.seconds_robust, "icp": r.seconds_icp, "overlap_after": r.seconds_overlap},
+        "timings_s": {"total": r.seconds_total, "prepare": r.seconds_prepare, "further_samples": r.seconds_samples, "network": &reg.timings, "fpfh_features": r.seconds_fpfh, "robust": r.seconds_robust, "icp": r.seconds_icp, "overlap_after": r.seconds_overlap},
     })
 }
 

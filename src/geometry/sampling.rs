@@ -79,19 +79,68 @@ pub fn farthest_point_sampling_from(points: &[[f32; 3]], m: usize, start: usize)
     if m == 0 {
         return chosen;
     }
+    // Coordinates in three arrays and the scan in lanes of LANES points, each lane keeping its
+    // own farthest point (the first of equals), so the loop vectorises; the lanes' winners are
+    // then compared (ties: the lower index), which picks what one sequential scan would.
+    let axis = |k: usize| points.iter().map(|p| p[k]).collect::<Vec<f32>>();
+    let (xs, ys, zs) = (axis(0), axis(1), axis(2));
     let mut best = vec![f32::INFINITY; n];
     let mut current = start % n;
+    let whole = n - n % LANES;
     for _ in 0..m {
         chosen.push(current);
         let c = points[current];
-        let mut next = 0usize;
-        let mut next_d = -1.0f32;
+        let mut lane_d = [-1.0f32; LANES];
+        let mut lane_i = [0u32; LANES];
+        let lanes = xs.chunks_exact(LANES).zip(ys.chunks_exact(LANES)).zip(zs.chunks_exact(LANES)).zip(best.chunks_exact_mut(LANES));
+        for (chunk, (((x, y), z), bs)) in lanes.enumerate() {
+            let base = (chunk * LANES) as u32;
+            for l in 0..LANES {
+                let (dx, dy, dz) = (x[l] - c[0], y[l] - c[1], z[l] - c[2]);
+                let d = dx * dx + dy * dy + dz * dz;
+                let b = if d < bs[l] { d } else { bs[l] };
+                bs[l] = b;
+                let further = b > lane_d[l];
+                lane_d[l] = if further { b } else { lane_d[l] };
+                lane_i[l] = if further { base + l as u32 } else { lane_i[l] };
+            }
+        }
+        let (mut next, mut next_d) = (0usize, -1.0f32);
+        for l in 0..LANES {
+            let (d, i) = (lane_d[l], lane_i[l] as usize);
+            if d > next_d || (d == next_d && i < next) {
+                (next, next_d) = (i, d);
+            }
+        }
+        for (i, b) in best.iter_mut().enumerate().skip(whole) {
+            *b = b.min(dist_sq(&points[i], &c));
+            if *b > next_d {
+                (next, next_d) = (i, *b);
+            }
+        }
+        current = next;
+    }
+    chosen
+}
+
+/// Points per lane group of [`farthest_point_sampling_from`]'s scan.
+const LANES: usize = 16;
+
+/// The plain sequential scan that [`farthest_point_sampling_from`] must agree with (tests).
+#[cfg(test)]
+fn farthest_point_sampling_sequential(points: &[[f32; 3]], m: usize, start: usize) -> Vec<usize> {
+    let n = points.len();
+    let mut chosen = Vec::with_capacity(m);
+    let mut best = vec![f32::INFINITY; n];
+    let mut current = start % n;
+    for _ in 0..m.min(n) {
+        chosen.push(current);
+        let c = points[current];
+        let (mut next, mut next_d) = (0usize, -1.0f32);
         for (i, (p, b)) in points.iter().zip(best.iter_mut()).enumerate() {
-            // Branch-free minimum: the update is taken for about half the points.
             *b = b.min(dist_sq(p, &c));
             if *b > next_d {
-                next_d = *b;
-                next = i;
+                (next, next_d) = (i, *b);
             }
         }
         current = next;
@@ -102,6 +151,17 @@ pub fn farthest_point_sampling_from(points: &[[f32; 3]], m: usize, start: usize)
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn lane_scan_picks_what_the_sequential_scan_picks() {
+        let mut rng = crate::rng::Rng::new(7);
+        // Random points, and a grid full of equal distances (ties decide every pick).
+        let random: Vec<[f32; 3]> = (0..1003).map(|_| [0, 1, 2].map(|_| rng.range(-1.0, 1.0) as f32)).collect();
+        let grid: Vec<[f32; 3]> = (0..21 * 21).map(|i| [(i % 21) as f32 * 0.1, (i / 21) as f32 * 0.1, 0.0]).collect();
+        for (pts, m, start) in [(&random, 200, 0), (&random, 1002, 5), (&grid, 100, 3), (&grid, 440, 0)] {
+            assert_eq!(farthest_point_sampling_from(pts, m, start), farthest_point_sampling_sequential(pts, m, start));
+        }
+    }
 
     #[test]
     fn voxel_grid_averages_points_and_colours() {

@@ -84,6 +84,10 @@ fn open(path: &Path, threads: usize, want: &contract::GraphTensors) -> Result<Se
         .map_err(|e| gerr(e.to_string()))?
         .with_intra_threads(threads.max(1))
         .map_err(|e| gerr(e.to_string()))?
+        // Idle intra-op threads sleep instead of spinning: spinning took the cores from the
+        // pipeline's own threads (FPFH, sampling, RANSAC) that run beside the graphs.
+        .with_intra_op_spinning(false)
+        .map_err(|e| gerr(e.to_string()))?
         .commit_from_file(path)
         .map_err(|e| gerr(format!("not a loadable ONNX graph ({e})")))?;
     let inputs: Vec<&str> = session.inputs().iter().map(|o| o.name()).collect();

@@ -89,7 +89,12 @@ pub struct PairResult {
     pub q_points: Vec<[f32; 3]>,
     pub seconds_total: f64,
     pub seconds_prepare: f64,
-    /// The robust estimator's RANSAC runs and scoring.
+    /// The further samples' farthest-point sampling (while the network runs).
+    pub seconds_samples: f64,
+    /// The FPFH features of both clouds (computed while the network runs, so not part of the
+    /// total's critical path unless the network finishes first).
+    pub seconds_fpfh: f64,
+    /// The robust estimator's matching, RANSAC runs and scoring.
     pub seconds_robust: f64,
     pub seconds_icp: f64,
     pub seconds_overlap: f64,
@@ -129,16 +134,37 @@ pub fn register_pair(
         _ => None,
     };
     let robust = opts.estimator == Estimator::Robust;
-    let extra = if robust { further_samples(&sp, &sq, n, opts.match_samples) } else { Vec::new() };
     let seconds_prepare = t0.elapsed().as_secs_f64();
-    // 2. The network's registration.
-    let registration = register(graphs, &sp.points, &sq.points, tensor.as_deref(), None, &extra)?;
+    // 2. The network's registration. Meanwhile, on other threads (they need nothing of the
+    // network's): the further samples for the matches, and the FPFH features of both 5 cm voxel
+    // clouds with, unless the network's overlap guides them, their matches.
+    let fpfh_wanted = robust && matches!(opts.features, Features::Fpfh | Features::Both);
+    let guided = opts.overlap_guide < 1.0;
+    let (registration, side, seconds_samples) = std::thread::scope(|s| {
+        let samples = s.spawn(|| {
+            let t = Instant::now();
+            let extra = if robust { further_samples(&sp, &sq, n, opts.match_samples) } else { Vec::new() };
+            (extra, t.elapsed().as_secs_f64())
+        });
+        let fpfh = fpfh_wanted.then(|| s.spawn(|| fpfh_side(p, q, guided)));
+        let mut seconds_samples = 0.0;
+        let extra = || {
+            let (extra, seconds) = samples.join().expect("the sampling thread does not panic");
+            seconds_samples = seconds;
+            extra
+        };
+        let registration = register(graphs, &sp.points, &sq.points, tensor.as_deref(), None, extra);
+        (registration, fpfh.map(|h| h.join().expect("the FPFH thread does not panic")), seconds_samples)
+    });
+    let registration = registration?;
     // 3. The kept estimate among the candidates.
     let t1 = Instant::now();
-    let fpfh = match (robust, opts.features) {
-        (true, Features::Fpfh | Features::Both) => guided_fpfh_matches(p, q, &registration, &sp.points, &sq.points, opts.overlap_guide),
-        _ => None,
-    };
+    let seconds_fpfh = side.as_ref().map_or(0.0, |s| s.seconds);
+    let fpfh = side.and_then(|s| match s.work {
+        FpfhWork::Matches(m) => Some(m),
+        FpfhWork::Features(fp, fq) => Some(guided_fpfh_matches(fp, fq, &registration, &sp.points, &sq.points, opts.overlap_guide)),
+        FpfhWork::Missing => None,
+    });
     let kept = if robust { choose_estimate(&registration, fpfh.as_ref(), opts) } else { None };
     let (network_t, confidence, robust_kept) =
         kept.map_or((registration.transform, registration.confidence, false), |(r, k)| (r.transform, r.fitness, k));
@@ -169,6 +195,8 @@ pub fn register_pair(
         q_points: sq.points,
         seconds_total: t0.elapsed().as_secs_f64(),
         seconds_prepare,
+        seconds_samples,
+        seconds_fpfh,
         seconds_robust,
         seconds_icp,
         registration,
@@ -225,26 +253,48 @@ const FPFH_RANSAC_ITERATIONS: usize = 10_000;
 /// guide's fraction.
 const MIN_GUIDED_POINTS: usize = 300;
 
+/// What the FPFH thread hands back: the matches, or (when the network's overlap is to guide
+/// them) the features to match later; `Missing` when either cloud has no features.
+enum FpfhWork {
+    Matches(Correspondences),
+    Features(FpfhCloud, FpfhCloud),
+    Missing,
+}
+
+struct FpfhSide {
+    work: FpfhWork,
+    seconds: f64,
+}
+
+/// The FPFH features of both clouds with [`FpfhOptions::default`] and, unless `guided`, their
+/// mutual matches.
+fn fpfh_side(p: &PointCloud, q: &PointCloud, guided: bool) -> FpfhSide {
+    let t0 = Instant::now();
+    let opts = FpfhOptions::default();
+    let (fp, fq) = rayon::join(|| fpfh_cloud(p, &opts), || fpfh_cloud(q, &opts));
+    let work = match (fp, fq) {
+        (Ok(fp), Ok(fq)) if guided => FpfhWork::Features(fp, fq),
+        (Ok(fp), Ok(fq)) => FpfhWork::Matches(fpfh_matches(&fp, &fq)),
+        _ => FpfhWork::Missing,
+    };
+    FpfhSide { work, seconds: t0.elapsed().as_secs_f64() }
+}
+
 /// FPFH mutual matches between the 5 cm voxel clouds, each cloud first reduced to the
 /// `keep` fraction of its points with the highest predicted overlap: the network's overlap
 /// score of its points ([`Registration::overlap_score_p`]) carried to every voxel point by
-/// [`interpolate`]. `None` when either cloud has no features.
+/// [`interpolate`].
 fn guided_fpfh_matches(
-    p: &PointCloud,
-    q: &PointCloud,
+    fp: FpfhCloud,
+    fq: FpfhCloud,
     reg: &Registration,
     p_points: &[[f32; 3]],
     q_points: &[[f32; 3]],
     keep: f64,
-) -> Option<Correspondences> {
-    let opts = FpfhOptions::default();
-    let (fp, fq) = rayon::join(|| fpfh_cloud(p, &opts), || fpfh_cloud(q, &opts));
-    let (mut fp, mut fq) = (fp.ok()?, fq.ok()?);
-    if keep < 1.0 {
-        fp = most_overlapping(fp, p_points, &reg.overlap_score_p, keep);
-        fq = most_overlapping(fq, q_points, &reg.overlap_score_q, keep);
-    }
-    Some(fpfh_matches(&fp, &fq))
+) -> Correspondences {
+    let fp = most_overlapping(fp, p_points, &reg.overlap_score_p, keep);
+    let fq = most_overlapping(fq, q_points, &reg.overlap_score_q, keep);
+    fpfh_matches(&fp, &fq)
 }
 
 /// The `keep` fraction (at least [`MIN_GUIDED_POINTS`]) of `cloud`'s points with the highest

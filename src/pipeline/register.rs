@@ -59,8 +59,8 @@ impl Registration {
 /// Registers `p` to `q` (both already sampled to at most the model's N points) with the
 /// normalised image tensor (`None` for an image-less model). `inputs` may pass precomputed
 /// encoder inputs (e.g. from a parity fixture); otherwise they are computed here.
-/// `match_samples` are further samples `(P', Q')` of the same two clouds, sampled like `p` and
-/// `q`: each pair is encoded, fused and matched as the whole clouds are, and its mutual matches
+/// `match_samples` gives further samples `(P', Q')` of the same two clouds, sampled like `p` and
+/// `q` (asked for only when they are needed, so they may be drawn on another thread meanwhile): each pair is encoded, fused and matched as the whole clouds are, and its mutual matches
 /// join [`Registration::matches`] (more candidate matches at the density the network was trained
 /// on). They do not change the network's own estimate.
 pub fn register(
@@ -69,7 +69,7 @@ pub fn register(
     q: &[[f32; 3]],
     image: Option<&[f32]>,
     inputs: Option<(EncoderInputs, EncoderInputs)>,
-    match_samples: &[SamplePair],
+    match_samples: impl FnOnce() -> Vec<SamplePair>,
 ) -> Result<Registration, ModelError> {
     let mut tm = Timings::default();
     let inf = graphs.manifest.inference.clone();
@@ -96,7 +96,7 @@ pub fn register(
         m.extend(point_matches(&first, |i| p[cp.stage1[i]], |j| q[cq.stage1[j]]));
         m
     });
-    matches.extend(sample_matches(graphs, match_samples, img.as_ref(), &mut tm)?);
+    matches.extend(sample_matches(graphs, &match_samples(), img.as_ref(), &mut tm)?);
     // 6. Soft correspondences and weighted Kabsch, iterated, in each direction.
     let p_to_q = register_direction(graphs, Direction::PToQ, (cp, cq), img.as_ref(), &inf, first.clone(), &mut tm)?;
     let q_to_p = register_direction(graphs, Direction::QToP, (cq, cp), img.as_ref(), &inf, first.swapped(), &mut tm)?;
