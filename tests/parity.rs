@@ -45,11 +45,16 @@ fn rigid(name: &str) -> imlove::geometry::Rigid {
     imlove::geometry::se3::rigid_from_matrix(&Matrix4::from_row_slice(&d), 1e-6).unwrap()
 }
 
-/// The encoder inputs Python used: its index tensors and, for a model with normals, its normals.
+/// The encoder inputs Python used: its index tensors and, for a model with normals or point
+/// colours, its normals or colour features.
 fn fixture_inputs(cloud: &str, graphs: &Graphs) -> EncoderInputs {
     let indices = fixture_indices(cloud, &graphs.manifest.index_names());
     let normals = (graphs.manifest.points.normal_k > 0).then(|| points(&format!("{cloud}_normals.npy")));
-    EncoderInputs { indices, normals }
+    let colors = graphs.manifest.points.point_colors.then(|| {
+        let (d, _) = f32s(&format!("{cloud}_colors.npy"));
+        d.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]).collect()
+    });
+    EncoderInputs { indices, normals, colors }
 }
 
 fn fixture_indices(cloud: &str, names: &[String]) -> Vec<IndexTensor> {
@@ -78,7 +83,7 @@ fn index_tensors_and_sampling_match_python() {
         // Normals (point-pair-feature models): the same PCA and orientation rule as Python's.
         if graphs.manifest.points.normal_k > 0 {
             let pts = points(&format!("{c}.npy"));
-            let ours = EncoderInputs::new(&pts, &graphs.manifest.points).normals.unwrap();
+            let ours = EncoderInputs::new(&pts, None, &graphs.manifest.points).normals.unwrap();
             let theirs = points(&format!("{c}_normals.npy"));
             assert_eq!(ours.len(), theirs.len());
             let worst =
@@ -158,7 +163,7 @@ fn full_registration_matches_pytorch_within_1e3() {
     let mut graphs = Graphs::load(&model_dir(), 1).unwrap();
     let image = graphs.manifest.uses_image.then(|| f32s("image.npy").0);
     let idx = Some((fixture_inputs("P", &graphs), fixture_inputs("Q", &graphs)));
-    let r = register(&mut graphs, &points("P.npy"), &points("Q.npy"), image.as_deref(), idx, &[]).unwrap();
+    let r = register(&mut graphs, &points("P.npy"), &points("Q.npy"), (None, None), image.as_deref(), idx, &[]).unwrap();
     for d in &r.directions {
         let dname = match d.direction {
             Direction::PToQ => "p_to_q",
@@ -187,7 +192,7 @@ fn rotated_source_gives_the_same_alignment() {
     let image = graphs.manifest.uses_image.then(|| f32s("image.npy").0);
     let (p, q) = (points("P.npy"), points("Q.npy"));
     let spec = graphs.manifest.points.clone();
-    let base = register(&mut graphs, &p, &q, image.as_deref(), None, &[]).unwrap();
+    let base = register(&mut graphs, &p, &q, (None, None), image.as_deref(), None, &[]).unwrap();
     let r = imlove::geometry::se3::axis_angle([0.3, -1.0, 0.5], 50f64.to_radians());
     let rot = imlove::geometry::se3::rigid(r, nalgebra::Vector3::zeros());
     let p_rot: Vec<[f32; 3]> = p
@@ -197,8 +202,8 @@ fn rotated_source_gives_the_same_alignment() {
             [m.x as f32, m.y as f32, m.z as f32]
         })
         .collect();
-    let inputs = (EncoderInputs::new(&p, &spec).rotated(&r), EncoderInputs::new(&q, &spec));
-    let moved = register(&mut graphs, &p_rot, &q, image.as_deref(), Some(inputs), &[]).unwrap();
+    let inputs = (EncoderInputs::new(&p, None, &spec).rotated(&r), EncoderInputs::new(&q, None, &spec));
+    let moved = register(&mut graphs, &p_rot, &q, (None, None), image.as_deref(), Some(inputs), &[]).unwrap();
     let (dr, dt) = isotropic_errors(&(moved.transform * rot), &base.transform);
     assert!(dr < 1e-2 && dt < 1e-3, "T' R vs T: {dr:.2e} deg, {dt:.2e} m");
     // and the rotation is not absorbed trivially: the two estimates differ by about 50 degrees

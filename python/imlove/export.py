@@ -222,12 +222,16 @@ def build_manifest(cfg: Config, specs, out_dir, model_name, training=None):
             "knn": cfg.model.knn, "knn_rule": "k_l = min(knn[l-1], M_{l-1})", "interp_k": cfg.model.interp_k,
             "point_input": cfg.model.point_input,
             "normal_k": cfg.model.normal_k,
+            "point_colors": cfg.model.point_colors,
             "index_rules": {
                 "normals": "(normal_k > 0) for each input point: kNN(cloud, cloud, min(normal_k, n)) itself "
                            "included; float64 covariance about their mean (sum of outer products); unit "
                            "eigenvector of the smallest eigenvalue; negated when n . (-p) < 0 (towards the "
                            "sensor at the origin); float32. After a rigid move of the cloud the normals are "
                            "rotated with it, not re-estimated",
+                "colors": "(point_colors) for each input point: float32 [r/255 - 0.5, g/255 - 0.5, b/255 - 0.5, 1] "
+                          "of its 8-bit colour (the voxel average at the sampled index), or [0, 0, 0, 0] for every "
+                          "point of a cloud without colours; kept through rigid moves",
                 "squared_distance": "float32, dx*dx + dy*dy + dz*dz evaluated left to right, no FMA",
                 "fps": "start at index 0; keep for each point the min squared distance to the selected set "
                        "(init +inf); next = argmax over all points, ties -> lowest index; m = min(m, n)",

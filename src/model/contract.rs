@@ -11,12 +11,14 @@ pub mod image_encoder {
     pub const F3D_MIMIC: &str = "f3d_mimic";
 }
 
-/// The point encoder: points (normals for point-pair-feature models) and the PointNet++ index
-/// tensors to per-point features.
+/// The point encoder: points (normals for point-pair-feature models, colours for models that
+/// take them) and the PointNet++ index tensors to per-point features.
 pub mod point_encoder {
     pub const GRAPH: &str = "point_encoder";
     pub const POINTS: &str = "points";
     pub const NORMALS: &str = "normals";
+    /// `[1, N, 4]`: (r, g, b) / 255 − 0.5 and a has-colour flag per point (models with point colours).
+    pub const COLORS: &str = "colors";
     pub const FEATURES: &str = "features";
 
     /// Farthest point sampling of level `l` (1-based).
@@ -85,6 +87,8 @@ pub mod aligned_overlap {
 pub struct ModelShape {
     pub uses_image: bool,
     pub normals: bool,
+    /// The point encoder takes per-point colours.
+    pub colors: bool,
     pub levels: usize,
     pub aligned_overlap: bool,
 }
@@ -111,6 +115,9 @@ pub fn graphs(shape: &ModelShape) -> Vec<GraphTensors> {
     let mut points = owned(&[point_encoder::POINTS]);
     if shape.normals {
         points.push(point_encoder::NORMALS.into());
+    }
+    if shape.colors {
+        points.push(point_encoder::COLORS.into());
     }
     points.extend(point_encoder::index_names(shape.levels));
     out.push(GraphTensors { graph: point_encoder::GRAPH, inputs: points, outputs: vec![point_encoder::FEATURES] });
@@ -174,7 +181,7 @@ mod tests {
 
     #[test]
     fn a_renamed_tensor_is_named_in_the_error() {
-        let shape = ModelShape { uses_image: true, normals: true, levels: 3, aligned_overlap: false };
+        let shape = ModelShape { uses_image: true, normals: true, colors: false, levels: 3, aligned_overlap: false };
         let all = graphs(&shape);
         assert_eq!(all.iter().map(|g| g.graph).collect::<Vec<_>>(), ["image_encoder", "point_encoder", "fusion", "overlap"]);
         let ov = all.iter().find(|g| g.graph == overlap::GRAPH).unwrap();
@@ -188,5 +195,16 @@ mod tests {
         let pe = all.iter().find(|g| g.graph == point_encoder::GRAPH).unwrap();
         assert_eq!(pe.inputs[..4], ["points", "normals", "fps1", "group1"]);
         assert_eq!(pe.inputs.last().unwrap(), "interp3");
+    }
+
+    #[test]
+    fn a_colour_model_takes_colors_after_the_normals() {
+        // The order of `imlove.indices.encoder_input_names`: points, normals, colors, indices.
+        let shape = ModelShape { uses_image: false, normals: true, colors: true, levels: 2, aligned_overlap: true };
+        let all = graphs(&shape);
+        let pe = all.iter().find(|g| g.graph == point_encoder::GRAPH).unwrap();
+        assert_eq!(pe.inputs, ["points", "normals", "colors", "fps1", "group1", "fps2", "group2", "interp1", "interp2"]);
+        let without: Vec<&str> = pe.inputs.iter().map(String::as_str).filter(|n| *n != "colors").collect();
+        assert!(pe.check(&without, &["features"]).unwrap_err().contains("no input 'colors'"));
     }
 }

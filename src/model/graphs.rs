@@ -162,7 +162,7 @@ impl Graphs {
     }
 
     /// Per-point features of `points` with their index tensors (name, shape, data) and, for a
-    /// model that takes them, normals.
+    /// model that takes them, normals and colour features.
     pub fn encode(&mut self, points: &[[f32; 3]], inputs: &EncoderInputs) -> Result<Features, ModelError> {
         let n = points.len();
         let mut feed = vec![f32_tensor(pe::POINTS, vec![1, n, 3], points.iter().flatten().copied().collect())?];
@@ -172,6 +172,19 @@ impl Graphs {
                 detail: format!("this model needs one normal per point ({n} points)"),
             })?;
             feed.push(f32_tensor(pe::NORMALS, vec![1, n, 3], normals.iter().flatten().copied().collect())?);
+        }
+        if self.manifest.points.point_colors {
+            // A cloud without colours has all-zero features, so only inputs built without this
+            // model's rules get here without them.
+            let colors = inputs.colors.as_ref().filter(|v| v.len() == n).ok_or_else(|| ModelError::Run {
+                graph: pe::GRAPH.into(),
+                detail: format!(
+                    "this model takes point colours: it needs one colour feature per point ({n} points, {}); build the inputs with \
+                     EncoderInputs::new",
+                    inputs.colors.as_ref().map_or("none given".into(), |c| format!("{} given", c.len()))
+                ),
+            })?;
+            feed.push(f32_tensor(pe::COLORS, vec![1, n, 4], colors.iter().flatten().copied().collect())?);
         }
         for (name, shape, data) in &inputs.indices {
             let mut s = vec![1];

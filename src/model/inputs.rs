@@ -1,21 +1,26 @@
 //! What the point encoder takes besides the points: the PointNet++ index tensors and, for
-//! point-pair-feature models, the normals. Computed by `pipeline::indices` (`EncoderInputs::new`);
-//! defined here so that the graphs need nothing from the pipeline.
+//! point-pair-feature models, the normals; for models with point colours, the colour features.
+//! Computed by `pipeline::indices` (`EncoderInputs::new`); defined here so that the graphs need
+//! nothing from the pipeline.
 
 use nalgebra::Rotation3;
 
 /// One index tensor: name, shape without the batch axis, row-major data.
 pub type IndexTensor = (String, Vec<usize>, Vec<i64>);
 
-/// The point encoder's inputs after `points`: index tensors, and normals when the model takes them.
+/// The point encoder's inputs after `points`: index tensors, and normals and colour features
+/// when the model takes them.
 #[derive(Debug, Clone)]
 pub struct EncoderInputs {
     pub indices: Vec<IndexTensor>,
     pub normals: Option<Vec<[f32; 3]>>,
+    /// Per point (r, g, b) / 255 − 0.5 and a has-colour flag; all zeros for a cloud without
+    /// colours (see `pipeline::point_colors`).
+    pub colors: Option<Vec<[f32; 4]>>,
 }
 
 impl EncoderInputs {
-    /// The inputs of the same cloud after the rotation `r`: indices kept, normals rotated.
+    /// The inputs of the same cloud after the rotation `r`: indices and colours kept, normals rotated.
     pub fn rotated(&self, r: &Rotation3<f64>) -> EncoderInputs {
         let normals = self.normals.as_ref().map(|ns| {
             ns.iter()
@@ -25,6 +30,6 @@ impl EncoderInputs {
                 })
                 .collect()
         });
-        EncoderInputs { indices: self.indices.clone(), normals }
+        EncoderInputs { indices: self.indices.clone(), normals, colors: self.colors.clone() }
     }
 }

@@ -67,6 +67,10 @@ pub struct PointSpec {
     /// Neighbours per normal; 0 = the encoder takes no normals.
     #[serde(default)]
     pub normal_k: usize,
+    /// Whether the encoder takes the points' colours (`colors`, see `pipeline::point_colors`);
+    /// manifests written before the key existed are of models without them.
+    #[serde(default)]
+    pub point_colors: bool,
 }
 
 fn xyz() -> String {
@@ -154,6 +158,18 @@ impl Manifest {
                 if has_normals { "taking" } else { "without" }
             )));
         }
+        let has_colors = m
+            .graphs
+            .get(contract::point_encoder::GRAPH)
+            .is_some_and(|g| g.inputs.iter().any(|i| i.name == contract::point_encoder::COLORS));
+        if has_colors != p.point_colors {
+            return Err(err(format!(
+                "points: point_colors is {} but the point encoder {} colours (re-export the model with this version's python \
+                 package)",
+                p.point_colors,
+                if has_colors { "takes" } else { "does not take" }
+            )));
+        }
         if m.inference.iterations == 0 || m.inference.temperature.is_nan() || m.inference.temperature <= 0.0 {
             return Err(err("inference: iterations must be >= 1 and temperature > 0".into()));
         }
@@ -181,6 +197,7 @@ impl Manifest {
         ModelShape {
             uses_image: self.uses_image,
             normals: self.points.normal_k > 0,
+            colors: self.points.point_colors,
             levels: self.points.level_ratios.len(),
             aligned_overlap: self.graphs.contains_key(ALIGNED_OVERLAP),
         }

@@ -132,7 +132,8 @@ pub fn register_pair(
     let extra = if robust { further_samples(&sp, &sq, n, opts.match_samples) } else { Vec::new() };
     let seconds_prepare = t0.elapsed().as_secs_f64();
     // 2. The network's registration.
-    let registration = register(graphs, &sp.points, &sq.points, tensor.as_deref(), None, &extra)?;
+    let colors = (sp.colors.as_deref(), sq.colors.as_deref());
+    let registration = register(graphs, &sp.points, &sq.points, colors, tensor.as_deref(), None, &extra)?;
     // 3. The kept estimate among the candidates.
     let t1 = Instant::now();
     let fpfh = match (robust, opts.features) {

@@ -2,7 +2,8 @@
 //! Python package shares (`imlove.indices`): per level l, `fps{l}` (FPS of level l-1),
 //! `group{l}` (k nearest of level l-1 around each level-l point) and `interp{l}` (3 nearest
 //! level-l points of each level l-1 point); for point-pair-feature models, the sensor-facing
-//! normals too. Together: what the point encoder takes besides the points.
+//! normals too; for models with point colours, the colour features. Together: what the point
+//! encoder takes besides the points.
 
 use crate::geometry::neighbours::NeighbourIndex;
 use crate::geometry::normals::sensor_facing_normals;
@@ -10,12 +11,15 @@ use crate::geometry::sampling::farthest_point_sampling;
 use crate::model::contract::point_encoder;
 pub use crate::model::inputs::{EncoderInputs, IndexTensor};
 use crate::model::manifest::PointSpec;
+use crate::pipeline::point_colors::{color_features, PointColors};
 
 impl EncoderInputs {
-    /// Computes them for `points` by the manifest's rules.
-    pub fn new(points: &[[f32; 3]], spec: &PointSpec) -> EncoderInputs {
+    /// Computes them for `points` (with their 8-bit `colors`, one per point, or `None` for a
+    /// cloud without colours) by the manifest's rules.
+    pub fn new(points: &[[f32; 3]], colors: PointColors, spec: &PointSpec) -> EncoderInputs {
         let normals = (spec.normal_k > 0).then(|| sensor_facing_normals(points, spec.normal_k));
-        EncoderInputs { indices: pointnet_indices(points, spec), normals }
+        let colors = spec.point_colors.then(|| color_features(colors, points.len()));
+        EncoderInputs { indices: pointnet_indices(points, spec), normals, colors }
     }
 }
 

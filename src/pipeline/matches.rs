@@ -4,6 +4,7 @@
 //! on them.
 
 use crate::geometry::sampling::farthest_point_sampling_from;
+use crate::geometry::PointCloud;
 use crate::model::graphs::{Features, Graphs, ImageFeatures, OverlapOutput};
 use crate::model::inputs::EncoderInputs;
 use crate::model::ModelError;
@@ -11,8 +12,8 @@ use crate::pipeline::encode::encode_and_fuse;
 use crate::pipeline::prepare::Sampled;
 use crate::pipeline::timings::{timed, Timings};
 
-/// A further sample of each cloud `(P', Q')`.
-pub type SamplePair = (Vec<[f32; 3]>, Vec<[f32; 3]>);
+/// A further sample of each cloud `(P', Q')`, with the colours of its points when the cloud has them.
+pub type SamplePair = (PointCloud, PointCloud);
 
 /// A descriptor match as points `(P point, Q point)`, each in its own cloud's frame.
 pub type PointMatch = ([f64; 3], [f64; 3]);
@@ -114,26 +115,28 @@ pub fn sample_matches(
     let spec = graphs.manifest.points.clone();
     let mut out = Vec::new();
     for (ps, qs) in samples {
-        let (ips, iqs) = timed(&mut tm.indices, || (EncoderInputs::new(ps, &spec), EncoderInputs::new(qs, &spec)));
-        let (fps, _) = encode_and_fuse(graphs, ps, &ips, image, tm)?;
-        let (fqs, _) = encode_and_fuse(graphs, qs, &iqs, image, tm)?;
+        let inputs = |s: &PointCloud| EncoderInputs::new(&s.points, s.colors.as_deref(), &spec);
+        let (ips, iqs) = timed(&mut tm.indices, || (inputs(ps), inputs(qs)));
+        let (fps, _) = encode_and_fuse(graphs, &ps.points, &ips, image, tm)?;
+        let (fqs, _) = encode_and_fuse(graphs, &qs.points, &iqs, image, tm)?;
         let ov = timed(&mut tm.overlap, || graphs.overlap(&fps, &fqs))?;
-        out.extend(timed(&mut tm.correspondence_kabsch, || point_matches(&ov, |i| ps[i], |j| qs[j])));
+        out.extend(timed(&mut tm.correspondence_kabsch, || point_matches(&ov, |i| ps.points[i], |j| qs.points[j])));
     }
     Ok(out)
 }
 
-/// `count - 1` further samples of both voxelised clouds: farthest point sampling from start
-/// points spread evenly through each cloud; a cloud of at most `n` points gives all its points
-/// each time (none when both are that small: every pair would repeat the network's own).
+/// `count - 1` further samples of both voxelised clouds (their colours follow): farthest point
+/// sampling from start points spread evenly through each cloud; a cloud of at most `n` points
+/// gives all its points each time (none when both are that small: every pair would repeat the
+/// network's own).
 pub fn further_samples(p: &Sampled, q: &Sampled, n: usize, count: usize) -> Vec<SamplePair> {
     use rayon::prelude::*;
-    let resample = |s: &Sampled, k: usize| -> Vec<[f32; 3]> {
+    let resample = |s: &Sampled, k: usize| -> PointCloud {
         let pts = &s.voxelised.points;
         if pts.len() <= n {
-            return s.points.clone();
+            return PointCloud { points: s.points.clone(), colors: s.colors.clone() };
         }
-        farthest_point_sampling_from(pts, n, k * pts.len() / count).into_iter().map(|i| pts[i]).collect()
+        s.voxelised.select(&farthest_point_sampling_from(pts, n, k * pts.len() / count))
     };
     if p.voxelised.len() <= n && q.voxelised.len() <= n {
         return Vec::new();

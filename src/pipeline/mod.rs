@@ -2,7 +2,8 @@
 //! Open3D's registration pipeline for the robust estimate).
 //!
 //! - `prepare`: voxel averaging, farthest point sampling to N, the image tensor
-//! - `indices`: the point encoder's inputs (PointNet++ index tensors, normals)
+//! - `indices`: the point encoder's inputs (PointNet++ index tensors, normals, colours)
+//! - `point_colors`: the colour input of models with point colours
 //! - `encode`: encoding and fusion with the image
 //! - `selection`: the probability and selection rule both stages share
 //! - `frustum`: stage 1, the points in the image's frustum
@@ -37,6 +38,7 @@ pub mod frustum;
 pub mod indices;
 pub mod matches;
 pub mod overlap;
+pub mod point_colors;
 pub mod prepare;
 pub mod ransac;
 pub mod register;

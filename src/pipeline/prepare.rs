@@ -16,6 +16,8 @@ pub struct Sampled {
     pub indices: Vec<usize>,
     /// The network's points.
     pub points: Vec<[f32; 3]>,
+    /// Their colours (the voxel averages at `indices`), when the cloud has colours.
+    pub colors: Option<Vec<[u8; 3]>>,
 }
 
 /// Voxel averaging (`voxel` metres; 0 skips it), then FPS to `n` points when there are more
@@ -23,8 +25,8 @@ pub struct Sampled {
 pub fn sample_cloud(cloud: &PointCloud, voxel: f32, n: usize) -> Sampled {
     let voxelised = voxel_downsample(cloud, voxel);
     let indices = if voxelised.len() > n { farthest_point_sampling(&voxelised.points, n) } else { (0..voxelised.len()).collect() };
-    let points = indices.iter().map(|&i| voxelised.points[i]).collect();
-    Sampled { voxelised, indices, points }
+    let PointCloud { points, colors } = voxelised.select(&indices);
+    Sampled { voxelised, indices, points, colors }
 }
 
 /// The image resized to the model's size (the 8-bit RGB image, bilinear/triangle filter).

@@ -11,6 +11,7 @@ use crate::pipeline::direction::{choose_direction, Chosen};
 use crate::pipeline::encode::{encode_and_fuse, image_features, EncodedCloud};
 use crate::pipeline::frustum::in_frustum;
 use crate::pipeline::matches::{point_matches, sample_matches, SamplePair};
+use crate::pipeline::point_colors::PointColors;
 use crate::pipeline::selection::probability;
 use crate::pipeline::soft_correspondences::register_direction;
 pub use crate::pipeline::soft_correspondences::{DirectionResult, Iteration, INLIER_DISTANCE};
@@ -57,8 +58,10 @@ impl Registration {
 }
 
 /// Registers `p` to `q` (both already sampled to at most the model's N points) with the
-/// normalised image tensor (`None` for an image-less model). `inputs` may pass precomputed
-/// encoder inputs (e.g. from a parity fixture); otherwise they are computed here.
+/// normalised image tensor (`None` for an image-less model). `colors` are the 8-bit colours of
+/// `p`'s and `q`'s points (`None` for a cloud without; only models with point colours use them).
+/// `inputs` may pass precomputed encoder inputs (e.g. from a parity fixture); otherwise they are
+/// computed here.
 /// `match_samples` are further samples `(P', Q')` of the same two clouds, sampled like `p` and
 /// `q`: each pair is encoded, fused and matched as the whole clouds are, and its mutual matches
 /// join [`Registration::matches`] (more candidate matches at the density the network was trained
@@ -67,6 +70,7 @@ pub fn register(
     graphs: &mut Graphs,
     p: &[[f32; 3]],
     q: &[[f32; 3]],
+    colors: (PointColors, PointColors),
     image: Option<&[f32]>,
     inputs: Option<(EncoderInputs, EncoderInputs)>,
     match_samples: &[SamplePair],
@@ -75,7 +79,9 @@ pub fn register(
     let inf = graphs.manifest.inference.clone();
     // 1. The point encoder's inputs (PointNet++ index tensors, normals) and the image features.
     let spec = graphs.manifest.points.clone();
-    let (ip, iq) = timed(&mut tm.indices, || inputs.unwrap_or_else(|| (EncoderInputs::new(p, &spec), EncoderInputs::new(q, &spec))));
+    let (ip, iq) = timed(&mut tm.indices, || {
+        inputs.unwrap_or_else(|| (EncoderInputs::new(p, colors.0, &spec), EncoderInputs::new(q, colors.1, &spec)))
+    });
     let img = image_features(graphs, image, &mut tm)?;
     // 2. Encoding and fusion with the image, per cloud; 3. stage 1: the points in the frustum.
     let mut encoded = Vec::with_capacity(2);
