@@ -153,7 +153,8 @@ pub fn register_pair(
             seconds_samples = seconds;
             extra
         };
-        let registration = register(graphs, &sp.points, &sq.points, tensor.as_deref(), None, extra);
+        let colors = (sp.colors.as_deref(), sq.colors.as_deref());
+        let registration = register(graphs, &sp.points, &sq.points, colors, tensor.as_deref(), None, extra);
         (registration, fpfh.map(|h| h.join().expect("the FPFH thread does not panic")), seconds_samples)
     });
     let registration = registration?;
