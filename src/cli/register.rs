@@ -97,10 +97,15 @@ fn write_outputs(a: &Args, r: &PairResult) -> anyhow::Result<()> {
 }
 
 pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
-    let p = load_cloud(&a.p, a.pipeline.voxel, log)?;
-    let q = load_cloud(&a.q, a.pipeline.voxel, log)?;
-    let img = read_rgb(&a.image)?;
-    let mut graphs = a.model.load()?;
+    // The model loads while the inputs are read; a bad input is reported before a model error.
+    let (inputs, graphs) = std::thread::scope(|s| {
+        let graphs = s.spawn(|| a.model.load());
+        let inputs =
+            (|| anyhow::Ok((load_cloud(&a.p, a.pipeline.voxel, log)?, load_cloud(&a.q, a.pipeline.voxel, log)?, read_rgb(&a.image)?)))();
+        (inputs, graphs.join().expect("loading the model does not panic"))
+    });
+    let (p, q, img) = inputs?;
+    let mut graphs = graphs?;
     log.info(format!("model {} ({}), P {} points, Q {} points", graphs.manifest.model, graphs.manifest.dir.display(), p.len(), q.len()));
     let r = register_pair(&mut graphs, &p, &q, Some(&img), &PipelineOptions::from(&a.pipeline))?;
     write_outputs(&a, &r)?;

@@ -136,10 +136,22 @@ impl Graphs {
     /// Reads the manifest in `dir` and opens its graphs with `threads` intra-op threads each.
     pub fn load(dir: &Path, threads: usize) -> Result<Graphs, ModelError> {
         let manifest = Manifest::read(dir)?;
+        // The sessions are built at once, one thread each (building is most of a model's load
+        // time); the first error in the contract's order is reported.
+        let wanted = contract::graphs(&manifest.shape());
+        let opened: Vec<Result<Session, ModelError>> = std::thread::scope(|s| {
+            let handles: Vec<_> = wanted
+                .iter()
+                .map(|want| {
+                    let path = manifest.graph_path(want.graph).expect("checked by Manifest::read");
+                    s.spawn(move || open(&path, threads, want))
+                })
+                .collect();
+            handles.into_iter().map(|h| h.join().expect("opening a graph does not panic")).collect()
+        });
         let mut sessions: BTreeMap<&str, Session> = BTreeMap::new();
-        for want in contract::graphs(&manifest.shape()) {
-            let path = manifest.graph_path(want.graph).expect("checked by Manifest::read");
-            sessions.insert(want.graph, open(&path, threads, &want)?);
+        for (want, session) in wanted.iter().zip(opened) {
+            sessions.insert(want.graph, session?);
         }
         let mut take = |g: &str| sessions.remove(g);
         Ok(Graphs {
