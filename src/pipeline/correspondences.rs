@@ -147,11 +147,99 @@ impl Correspondences {
     }
 }
 
+/// [`Correspondences::inlier_fraction`] for many transforms of the same correspondences, as
+/// RANSAC scores its hypotheses: the points are copied once into f32 coordinate arrays and each
+/// score is taken in lanes of [`SCORE_LANES`] correspondences, which vectorises. f32 is ample
+/// for ranking hypotheses (a residual near the inlier distance is off by about 1e-7 m); the kept
+/// hypothesis is measured again in f64 by [`Correspondences::evaluate`].
+pub struct InlierScorer {
+    src: [Vec<f32>; 3],
+    dst: [Vec<f32>; 3],
+    weight: Vec<f32>,
+    total: f64,
+}
+
+/// Correspondences per lane group of [`InlierScorer::fraction`].
+const SCORE_LANES: usize = 16;
+
+fn lanes(v: &[f32]) -> std::slice::ChunksExact<'_, f32> {
+    v.chunks_exact(SCORE_LANES)
+}
+
+impl InlierScorer {
+    pub fn new(c: &Correspondences) -> InlierScorer {
+        // Padded to whole lane groups with weight-0 correspondences.
+        let n = c.len().div_ceil(SCORE_LANES) * SCORE_LANES;
+        let axis = |pts: &[[f64; 3]], k: usize| {
+            let mut v: Vec<f32> = pts.iter().map(|p| p[k] as f32).collect();
+            v.resize(n, 0.0);
+            v
+        };
+        let mut weight: Vec<f32> = c.weight.iter().map(|&w| w as f32).collect();
+        weight.resize(n, 0.0);
+        InlierScorer {
+            src: [axis(&c.src, 0), axis(&c.src, 1), axis(&c.src, 2)],
+            dst: [axis(&c.dst, 0), axis(&c.dst, 1), axis(&c.dst, 2)],
+            weight,
+            total: c.weight.iter().sum(),
+        }
+    }
+
+    /// The weighted fraction of correspondences with |t·src − dst| < `threshold`.
+    pub fn fraction(&self, t: &Rigid, threshold: f64) -> f64 {
+        if self.total <= 0.0 {
+            return 0.0;
+        }
+        let m = t.rotation.to_rotation_matrix();
+        let r = m.matrix();
+        let [r00, r01, r02, r10, r11, r12, r20, r21, r22] =
+            [(0, 0), (0, 1), (0, 2), (1, 0), (1, 1), (1, 2), (2, 0), (2, 1), (2, 2)].map(|ij| r[ij] as f32);
+        let [t0, t1, t2] = [0, 1, 2].map(|k| t.translation.vector[k] as f32);
+        let th2 = (threshold * threshold) as f32;
+        let mut acc = [0f32; SCORE_LANES];
+        let [sx, sy, sz] = &self.src;
+        let [dx, dy, dz] = &self.dst;
+        let groups = lanes(sx).zip(lanes(sy)).zip(lanes(sz)).zip(lanes(dx)).zip(lanes(dy)).zip(lanes(dz)).zip(lanes(&self.weight));
+        for ((((((sx, sy), sz), dx), dy), dz), w) in groups {
+            for l in 0..SCORE_LANES {
+                let ex = r00 * sx[l] + r01 * sy[l] + r02 * sz[l] + t0 - dx[l];
+                let ey = r10 * sx[l] + r11 * sy[l] + r12 * sz[l] + t1 - dy[l];
+                let ez = r20 * sx[l] + r21 * sy[l] + r22 * sz[l] + t2 - dz[l];
+                // Branch-free, so that the lanes vectorise.
+                acc[l] += f32::from(u8::from(ex * ex + ey * ey + ez * ez < th2)) * w[l];
+            }
+        }
+        acc.iter().map(|&a| a as f64).sum::<f64>() / self.total
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::geometry::se3::{axis_angle, rigid};
     use nalgebra::Vector3;
+
+    #[test]
+    fn the_scorer_agrees_with_the_f64_inlier_fraction() {
+        // 203 soft-weighted correspondences (not a whole number of lanes), half of them moved
+        // by t plus noise around the inlier distance: the f32 lanes give the f64 fraction.
+        let mut rng = crate::rng::Rng::new(3);
+        let t = rigid(axis_angle([0.3, 1.0, -0.2], 0.6), Vector3::new(0.4, -0.1, 0.2));
+        let (mut src, mut dst, mut weight) = (Vec::new(), Vec::new(), Vec::new());
+        for i in 0..203 {
+            let s = [rng.range(-2.0, 2.0), rng.range(-1.0, 1.0), rng.range(0.5, 4.0)];
+            let m = crate::geometry::se3::transform_point(&t, &s);
+            let d = if i % 2 == 0 { m.map(|c| c + rng.range(-0.09, 0.09)) } else { [rng.range(-3.0, 3.0), 0.0, rng.range(0.0, 5.0)] };
+            (src.push(s), dst.push(d), weight.push(rng.range(0.0, 1.0)));
+        }
+        let c = Correspondences::new(src, dst, weight);
+        let scorer = InlierScorer::new(&c);
+        for (tt, th) in [(t, 0.1), (t, 0.05), (Rigid::identity(), 0.5), (t.inverse(), 0.1)] {
+            let (a, b) = (scorer.fraction(&tt, th), c.inlier_fraction(&tt, th));
+            assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+        }
+        assert!(scorer.fraction(&t, 0.1) > 0.2, "about half the weight is within 0.1 m under t");
+    }
 
     #[test]
     fn fitness_rmse_and_residual_under_a_known_motion() {

@@ -6,7 +6,7 @@
 
 use crate::geometry::Rigid;
 use crate::pipeline::checkers::{EdgeLength, MaxRotation};
-use crate::pipeline::correspondences::{Correspondences, RegistrationResult};
+use crate::pipeline::correspondences::{Correspondences, InlierScorer, RegistrationResult};
 use crate::pipeline::robust_kernel::{reweighted_kabsch, GemanMcClure};
 use crate::rng::Rng;
 
@@ -117,6 +117,7 @@ fn run(
 ) -> Option<RegistrationResult> {
     use rayon::prelude::*;
     let per_chunk = r.criteria.max_iterations.div_ceil(RANSAC_CHUNKS as usize);
+    let scorer = InlierScorer::new(c);
     let best_of_chunk = |chunk: u64| -> Option<(Rigid, f64)> {
         let mut rng = Rng::new(r.criteria.seed.wrapping_mul(RANSAC_CHUNKS).wrapping_add(chunk));
         let mut scratch = Vec::new();
@@ -131,7 +132,7 @@ fn run(
             if !r.max_rotation.allows(&t) {
                 continue;
             }
-            let score = c.inlier_fraction(&t, r.inlier_distance);
+            let score = scorer.fraction(&t, r.inlier_distance);
             if best.as_ref().is_none_or(|b| score > b.1) {
                 best = Some((t, score));
                 needed = needed_iterations(score, r.criteria.confidence);
