@@ -230,7 +230,9 @@ mod tests {
             let s = [rng.range(-2.0, 2.0), rng.range(-1.0, 1.0), rng.range(0.5, 4.0)];
             let m = crate::geometry::se3::transform_point(&t, &s);
             let d = if i % 2 == 0 { m.map(|c| c + rng.range(-0.09, 0.09)) } else { [rng.range(-3.0, 3.0), 0.0, rng.range(0.0, 5.0)] };
-            (src.push(s), dst.push(d), weight.push(rng.range(0.0, 1.0)));
+            src.push(s);
+            dst.push(d);
+            weight.push(rng.range(0.0, 1.0));
         }
         let c = Correspondences::new(src, dst, weight);
         let scorer = InlierScorer::new(&c);
