@@ -3,7 +3,7 @@
 # `imlove.train --keep-every`) of a run, score each with `imlove eval` (the Rust CLI, default
 # robust estimator) on the validation triplets, and copy the one with the highest registration
 # recall (ties: lower MIE(R)) to RUN/selected.pt; RUN/selection.json lists every candidate.
-# Usage: scripts/select_checkpoint.sh RUN [VAL_DIR]        (about 15 s per checkpoint on 2 cores)
+# Usage: scripts/select_checkpoint.sh RUN [VAL_DIR]        (about 30 s per checkpoint on 2 cores for 39 triplets)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 RUN=$1; VAL=${2:-data/redkitchen-val}
@@ -15,7 +15,7 @@ cks=("$RUN"/ep*.pt)
 for ck in "${cks[@]}"; do
   e=$(basename "$ck" .pt)
   PYTHONPATH=python $PY -m imlove.export --checkpoint "$ck" --out "$TMP/$e" --threads 2 >/dev/null
-  ./target/release/imlove -q eval --dataset triplets --root "$VAL" --model "$TMP/$e" --output "$TMP/eval-$e" >/dev/null
+  ./target/release/imlove -q eval --dataset triplets --root "$VAL" --model "$TMP/$e" --output "$TMP/eval-$e" --jobs 2 --threads 1 >/dev/null
 done
 $PY - "$RUN" "$TMP" <<'PY'
 import glob, json, os, shutil, sys
