@@ -78,7 +78,7 @@ pub fn register(
 ) -> Result<Registration, ModelError> {
     let mut tm = Timings::default();
     let inf = graphs.manifest.inference.clone();
-    // 1. The point encoder's inputs (PointNet++ index tensors, normals) and the image features.
+    // 1. The point encoder's inputs (PointNet++ index tensors, normals, colours) and the image features.
     let spec = graphs.manifest.points.clone();
     let (ip, iq) = timed(&mut tm.indices, || {
         inputs.unwrap_or_else(|| (EncoderInputs::new(p, colors.0, &spec), EncoderInputs::new(q, colors.1, &spec)))
