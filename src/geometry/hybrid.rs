@@ -45,12 +45,14 @@ impl<'a> HybridIndex<'a> {
         }
         // A few more than k so that ties at the k-th distance resolve by index.
         let Some(ask) = NonZero::new((k + 4).min(self.points.len())) else { return Vec::new() };
-        let found = tree.query(q).nearest_n::<SquaredEuclidean<f64>>(ask).execute();
+        // Bounded by the radius, so that sparse regions stop the descent early; points on the
+        // radius are found (inclusive bound) and dropped below, as before the bound.
+        let r2 = rule.radius * rule.radius;
+        let found = tree.query(q).nearest_n::<SquaredEuclidean<f64>>(ask).within(r2).execute();
         let mut out: Vec<Neighbour> =
             found.iter().map(|r| Neighbour { index: r.item as usize, distance2: dist2(q, &self.points[r.item as usize]) }).collect();
         out.sort_by(|a, b| a.distance2.total_cmp(&b.distance2).then(a.index.cmp(&b.index)));
         out.truncate(k);
-        let r2 = rule.radius * rule.radius;
         out.retain(|n| n.distance2 < r2);
         out
     }
