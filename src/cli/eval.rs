@@ -85,7 +85,7 @@ pub struct Args {
     #[arg(long)]
     pub resume: bool,
     /// Pairs registered at once, each worker with its own copy of the model (with 2 cores,
-    /// `--jobs 2 --threads 1` keeps both busy).
+    /// `--jobs 2 --threads 1` keeps both busy); the methods without a model take one at a time.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=64))]
     pub jobs: u32,
     /// Evaluate at most this many pairs.
@@ -152,10 +152,10 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     summarise(&a, &label, kind, &root, &records, &recall, overlap_from)
 }
 
-/// Registers the pairs `todo` and hands each record to `record` as it is made: one pair at a
-/// time with `--jobs 1`, else `--jobs` workers, each with its own copy of the model (ONNX
-/// sessions are not shared), taking the next pair as they finish one; records then arrive in
-/// the order the pairs finish.
+/// Registers the pairs `todo` and hands each record to `record` as it is made, by `--jobs`
+/// workers (one for the methods without a model), each with its own copy of the model (ONNX
+/// sessions are not shared), taking the next pair as they finish one; with more than one
+/// worker, records arrive in the order the pairs finish.
 fn run_pairs(
     a: &Args,
     first: MethodRun,
@@ -164,14 +164,7 @@ fn run_pairs(
     label: &str,
     record: &mut dyn FnMut(PairRecord) -> anyhow::Result<()>,
 ) -> anyhow::Result<()> {
-    let jobs = (a.jobs as usize).clamp(1, todo.len().max(1));
-    if jobs == 1 {
-        let mut method = first;
-        for &i in todo {
-            record(method.pair(dataset, i, label))?;
-        }
-        return Ok(());
-    }
+    let jobs = if a.method == Method::Imlove { (a.jobs as usize).clamp(1, todo.len().max(1)) } else { 1 };
     let mut methods = vec![first];
     for _ in 1..jobs {
         methods.push(MethodRun::new(a)?);

@@ -108,6 +108,19 @@ fn i64_tensor(name: &str, shape: Vec<usize>, data: Vec<i64>) -> Result<(String, 
     Ok((name.to_string(), t.into_dyn()))
 }
 
+/// The `[1, n, K]` point-encoder input `name` from one row per point (`what` names a row in
+/// the error when the rows are missing or their count is not `n`).
+fn per_point_input<const K: usize>(name: &str, what: &str, rows: Option<&[[f32; K]]>, n: usize) -> Result<(String, DynValue), ModelError> {
+    let rows = rows.filter(|v| v.len() == n).ok_or_else(|| ModelError::Run {
+        graph: pe::GRAPH.into(),
+        detail: format!(
+            "this model needs one {what} per point ({n} points, {}); build the inputs with EncoderInputs::new",
+            rows.map_or("none given".into(), |r| format!("{} given", r.len()))
+        ),
+    })?;
+    f32_tensor(name, vec![1, n, K], rows.iter().flatten().copied().collect())
+}
+
 /// Runs `session` and returns the named f32 outputs as (shape, data).
 /// One output tensor: shape and row-major data.
 type Output = (Vec<usize>, Vec<f32>);
@@ -183,24 +196,12 @@ impl Graphs {
         let n = points.len();
         let mut feed = vec![f32_tensor(pe::POINTS, vec![1, n, 3], points.iter().flatten().copied().collect())?];
         if self.manifest.points.normal_k > 0 {
-            let normals = inputs.normals.as_ref().filter(|v| v.len() == n).ok_or_else(|| ModelError::Run {
-                graph: pe::GRAPH.into(),
-                detail: format!("this model needs one normal per point ({n} points)"),
-            })?;
-            feed.push(f32_tensor(pe::NORMALS, vec![1, n, 3], normals.iter().flatten().copied().collect())?);
+            feed.push(per_point_input(pe::NORMALS, "normal", inputs.normals.as_deref(), n)?);
         }
         if self.manifest.points.point_colors {
             // A cloud without colours has all-zero features, so only inputs built without this
             // model's rules get here without them.
-            let colors = inputs.colors.as_ref().filter(|v| v.len() == n).ok_or_else(|| ModelError::Run {
-                graph: pe::GRAPH.into(),
-                detail: format!(
-                    "this model takes point colours: it needs one colour feature per point ({n} points, {}); build the inputs with \
-                     EncoderInputs::new",
-                    inputs.colors.as_ref().map_or("none given".into(), |c| format!("{} given", c.len()))
-                ),
-            })?;
-            feed.push(f32_tensor(pe::COLORS, vec![1, n, 4], colors.iter().flatten().copied().collect())?);
+            feed.push(per_point_input(pe::COLORS, "colour feature", inputs.colors.as_deref(), n)?);
         }
         for (name, shape, data) in &inputs.indices {
             let mut s = vec![1];

@@ -141,14 +141,16 @@ pub fn register_pair(
     let fpfh_wanted = robust && matches!(opts.features, Features::Fpfh | Features::Both);
     let guided = opts.overlap_guide < 1.0;
     let (registration, side, seconds_samples) = std::thread::scope(|s| {
-        let samples = s.spawn(|| {
-            let t = Instant::now();
-            let extra = if robust { further_samples(&sp, &sq, n, opts.match_samples) } else { Vec::new() };
-            (extra, t.elapsed().as_secs_f64())
+        let samples = robust.then(|| {
+            s.spawn(|| {
+                let t = Instant::now();
+                (further_samples(&sp, &sq, n, opts.match_samples), t.elapsed().as_secs_f64())
+            })
         });
         let fpfh = fpfh_wanted.then(|| s.spawn(|| fpfh_side(p, q, guided)));
         let mut seconds_samples = 0.0;
         let extra = || {
+            let Some(samples) = samples else { return Vec::new() };
             let (extra, seconds) = samples.join().expect("the sampling thread does not panic");
             seconds_samples = seconds;
             extra

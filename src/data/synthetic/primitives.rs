@@ -92,15 +92,9 @@ impl Primitive {
                         continue;
                     }
                     let inv = 1.0 / ld[a];
-                    let (mut ta, mut tb) = ((-half[a] - lo[a]) * inv, (half[a] - lo[a]) * inv);
-                    if ta > tb {
-                        std::mem::swap(&mut ta, &mut tb);
-                    }
-                    if ta > t0 {
-                        t0 = ta;
+                    if clip_to_slab(&mut t0, &mut t1, (-half[a] - lo[a]) * inv, (half[a] - lo[a]) * inv) {
                         axis = a;
                     }
-                    t1 = t1.min(tb);
                 }
                 if !(t0 <= t1 && t0 > 1e-9) {
                     return None;
@@ -138,15 +132,9 @@ impl Primitive {
                         return None;
                     }
                 } else {
-                    let (mut ta, mut tb) = ((base[2] - o.z) / d.z, (base[2] + height - o.z) / d.z);
-                    if ta > tb {
-                        std::mem::swap(&mut ta, &mut tb);
-                    }
-                    if ta > t0 {
-                        t0 = ta;
+                    if clip_to_slab(&mut t0, &mut t1, (base[2] - o.z) / d.z, (base[2] + height - o.z) / d.z) {
                         side = false;
                     }
-                    t1 = t1.min(tb);
                 }
                 if !(t0 <= t1 && t0 > 1e-9) {
                     return None;
@@ -243,13 +231,8 @@ impl Bvh {
         let enter = |n: &Node| -> f64 {
             let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
             for a in 0..3 {
-                let (mut ta, mut tb) = ((n.min[a] - o[a]) * inv[a], (n.max[a] - o[a]) * inv[a]);
-                if ta > tb {
-                    std::mem::swap(&mut ta, &mut tb);
-                }
                 // NaN (a zero direction on the slab's boundary) keeps the slab open.
-                t0 = if ta > t0 { ta } else { t0 };
-                t1 = if tb < t1 { tb } else { t1 };
+                clip_to_slab(&mut t0, &mut t1, (n.min[a] - o[a]) * inv[a], (n.max[a] - o[a]) * inv[a]);
             }
             if t0 <= t1 {
                 t0
@@ -293,6 +276,20 @@ impl Bvh {
         }
         best
     }
+}
+
+/// Narrows a ray's parameter interval `[t0, t1]` to the slab it crosses between `ta` and `tb`
+/// (either order; a NaN bound leaves that side open). True when the slab moved the entry `t0`.
+fn clip_to_slab(t0: &mut f64, t1: &mut f64, ta: f64, tb: f64) -> bool {
+    let (ta, tb) = if ta > tb { (tb, ta) } else { (ta, tb) };
+    if tb < *t1 {
+        *t1 = tb;
+    }
+    let entered = ta > *t0;
+    if entered {
+        *t0 = ta;
+    }
+    entered
 }
 
 #[cfg(test)]
