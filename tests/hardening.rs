@@ -9,10 +9,6 @@ use std::process::Command;
 
 use common::*;
 
-fn example() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/synthetic-room")
-}
-
 fn ex(name: &str) -> String {
     example().join(name).to_str().unwrap().to_string()
 }
@@ -273,14 +269,7 @@ fn two_million_points_register_within_a_gigabyte() {
 fn eval_records_bad_pairs_and_resumes_without_repeats() {
     let dir = tempfile::tempdir().unwrap();
     let root = dir.path().join("pairs");
-    for name in ["a", "b", "c"] {
-        let d = root.join(name);
-        std::fs::create_dir_all(&d).unwrap();
-        for f in ["P.ply", "Q.ply", "I.png", "gt.txt"] {
-            std::fs::copy(example().join(f), d.join(f)).unwrap();
-        }
-    }
-    std::fs::write(root.join("b/P.ply"), b"broken").unwrap();
+    example_pairs(&root, &["a", "b", "c"], "b");
     let out = dir.path().join("out");
     let args = |extra: &[&str]| {
         let mut v = vec!["-q", "eval", "--dataset", "pairs", "--root", root.to_str().unwrap(), "--output", out.to_str().unwrap()];

@@ -3,15 +3,11 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use common::*;
 use imlove::geometry::Rigid;
 use imlove::render::{coverage, image_size, render_pair, PairScene, RenderOptions};
-
-fn example() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/synthetic-room")
-}
 
 fn example_scene_points() -> (Vec<[f32; 3]>, Vec<[f32; 3]>, Rigid) {
     let read = |n: &str| imlove::io::ply::read_ply(&example().join(n)).unwrap();
@@ -65,14 +61,7 @@ fn register_render_writes_the_two_panel_png() {
 fn eval_render_dir_writes_one_png_per_registered_pair() {
     let dir = tempfile::tempdir().unwrap();
     let root = dir.path().join("pairs");
-    for name in ["kitchen-1", "kitchen-2", "broken"] {
-        let d = root.join(name);
-        std::fs::create_dir_all(&d).unwrap();
-        for f in ["P.ply", "Q.ply", "I.png", "gt.txt"] {
-            std::fs::copy(example().join(f), d.join(f)).unwrap();
-        }
-    }
-    std::fs::write(root.join("broken/P.ply"), b"broken").unwrap();
+    example_pairs(&root, &["kitchen-1", "kitchen-2", "broken"], "broken");
     let pictures = dir.path().join("pictures");
     let o = imlove(&[
         "-q",

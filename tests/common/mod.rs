@@ -26,6 +26,24 @@ pub fn tum_desk() -> PathBuf {
     shared_data().join("tum-fr1-desk-9")
 }
 
+/// The shipped example pair (`examples/synthetic-room`).
+pub fn example() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/synthetic-room")
+}
+
+/// A `pairs` dataset under `root`: one folder per name, each a copy of the example pair, with
+/// the P.ply of `broken` made unreadable.
+pub fn example_pairs(root: &Path, names: &[&str], broken: &str) {
+    for name in names {
+        let d = root.join(name);
+        std::fs::create_dir_all(&d).unwrap();
+        for f in ["P.ply", "Q.ply", "I.png", "gt.txt"] {
+            std::fs::copy(example().join(f), d.join(f)).unwrap();
+        }
+    }
+    std::fs::write(root.join(broken).join("P.ply"), b"broken").unwrap();
+}
+
 /// Runs the `imlove` binary built for these tests.
 pub fn imlove(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_imlove")).args(args).output().expect("run imlove")
