@@ -12,6 +12,9 @@
 # are the "easy" splits.
 #   train-gaps  frames 400-849, gaps 60/80/120/140/160, stride 3 (more training pairs at and
 #               beyond the paper's overlap)
+#   train-i6, train-i6b  frames 400-849, gaps 80-140 stride 4 and gap 100 stride 2, each image from a
+#               random training frame (the paper's I6; 342 + 176 triplets): frustum labels that only
+#               the image can give, for training stage 1 to read it (cpu-rgb-i6)
 #   low-val     frames 250-399, gaps 80-160, stride 2, overlap 15-40% (39 triplets, mean 29%)
 #   low-test    frames 850-999, gaps 80-160, stride 1, overlap 15-40% (49 triplets, mean 36%)
 # Usage: scripts/make_splits.sh [SHARED_7SCENES_DIR]      (about 8 minutes on 2 cores)
@@ -27,6 +30,8 @@ LOW=(--gap 80,100,120,140,160 --overlap 0.15..0.40)
 mk redkitchen-low-val --frames 250..399 "${LOW[@]}" --stride 2
 mk redkitchen-low-test --frames 850..999 "${LOW[@]}" --stride 1
 mk redkitchen-train-gaps --frames 400..849 --gap 60,80,120,140,160 --stride 3
+mk redkitchen-train-i6 --frames 400..849 --gap 80,100,120,140 --stride 4 --image-frame random --seed 6
+mk redkitchen-train-i6b --frames 400..849 --gap 100 --stride 2 --image-frame random --seed 7
 for s in 1 2 3 4; do
   [ -f "data/synth-$s/manifest.json" ] && continue
   $B -q synth --out "data/synth-seq-$s" --seed "$s" --frames 300

@@ -255,3 +255,53 @@ fn synthetic_walk_gives_gap_100_triplets_at_the_papers_overlap() {
     assert!(inside * 10 >= ratios.len() * 7, "only {inside} of {} in 15-40%: {ratios:.2?}", ratios.len());
     assert!((0.2..0.35).contains(&ratios[ratios.len() / 2]), "median {ratios:.2?}");
 }
+
+#[test]
+fn random_image_frames_carry_their_own_frustum_labels() {
+    // `--image-frame random` (the paper's I6): every image comes from a seeded random frame of the
+    // range other than P and Q, and the frustum labels are those of that frame, not of P + offset.
+    let dir = tempfile::tempdir().unwrap();
+    let seq_dir = dir.path().join("seq");
+    small_synth(&seq_dir, 5);
+    let make = |out: &std::path::Path, seed: &str| {
+        let o = imlove(&[
+            "-q",
+            "make-triplets",
+            "--root",
+            seq_dir.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--gap",
+            "20",
+            "--stride",
+            "5",
+            "--frames",
+            "0..40",
+            "--image-frame",
+            "random",
+            "--seed",
+            seed,
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        DatasetManifest::read(out).unwrap()
+    };
+    let m = make(&dir.path().join("a"), "3");
+    assert_eq!(m.image_frame, "random");
+    assert_eq!(m.triplets.len(), 5);
+    assert_eq!(make(&dir.path().join("b"), "3").triplets, m.triplets, "the same seed, the same images");
+    assert_ne!(make(&dir.path().join("c"), "4").triplets, m.triplets, "another seed, other images");
+    let seq = Sequence::open(&seq_dir, &OpenOptions::default()).unwrap();
+    let protocol = m.protocol.clone();
+    let mut not_between = 0;
+    for name in &m.triplets {
+        let t = TripletFolder::read(&dir.path().join("a").join(name)).unwrap();
+        let f = t.meta.frames;
+        assert!(f.i <= 40 && f.i != f.p && f.i != f.q, "{name}");
+        not_between += (f.i != f.p + 10) as usize;
+        let built = build(&seq, &protocol, f).unwrap();
+        assert_eq!(built.p_frustum, t.p_frustum, "{name}: P's frustum labels follow frame {}", f.i);
+        assert_eq!(built.q_frustum, t.q_frustum, "{name}");
+        check_labels(&seq, &built, protocol.overlap_radius, protocol.frustum_depth_tolerance);
+    }
+    assert!(not_between >= 3, "only {not_between} images away from P + gap/2");
+}

@@ -193,6 +193,12 @@ PRESETS = {
                        train_sampling="fps", overlap_evidence=True, detach_pose_weights=True, beta=0.0,
                        aligned_overlap=True, point_colors=True, gamma=0.25, stage2_gt_frustum=0.5, lr=3e-4,
                        train_cached_draws=3),
+    # cpu-rgb fine-tuned with random-frame images (the paper's I6) mixed into the training triplets: their
+    # frustum labels follow that frame, so stage 1 must read the image; a third of cpu-rgb's learning rate.
+    "cpu-rgb-i6": _preset(name="cpu-rgb-i6", point_input="ppf", normal_k=10, iterations=1, train_iterations=1,
+                          train_sampling="fps", overlap_evidence=True, detach_pose_weights=True, beta=0.0,
+                          aligned_overlap=True, point_colors=True, gamma=0.25, stage2_gt_frustum=0.5, lr=1e-4,
+                          backbone_lr=3e-5, train_cached_draws=3),
     # sizes of the paper (GPU)
     "paper": _preset(name="paper", num_points=6000, channels=256, image_width=640, image_height=480,
                      sa_mlps=[[64, 128], [128, 256], [256, 512]], attn_heads=8,
@@ -206,7 +212,7 @@ PRESETS = {
 
 
 def load_config(spec: Optional[str]) -> Config:
-    """`spec` is a preset name (cpu, cpu-rgb, paper, tiny) or a JSON file (a full or partial
+    """`spec` is a preset name (cpu, cpu-rgb, cpu-rgb-i6, paper, tiny) or a JSON file (a full or partial
     Config, flat or nested; key "base" names the preset it starts from)."""
     if spec is None:
         return copy.deepcopy(PRESETS["cpu"])

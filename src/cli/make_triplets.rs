@@ -10,7 +10,7 @@ use rayon::prelude::*;
 
 use super::flags::{parse_overlap_range, parse_range, resolve_intrinsics, LayoutArg};
 use super::Log;
-use crate::data::triplets::{build, plan, DatasetManifest, Protocol, Skipped, TripletFrames, FORMAT, FORMAT_VERSION};
+use crate::data::triplets::{build, plan, with_random_images, DatasetManifest, Protocol, Skipped, TripletFrames, FORMAT, FORMAT_VERSION};
 use crate::io::sequence::{OpenOptions, Sequence};
 
 #[derive(clap::Args, Debug)]
@@ -33,6 +33,14 @@ pub struct Args {
     /// Frames from P to the image I (default: gap / 2).
     #[arg(long)]
     pub image_offset: Option<usize>,
+    /// Where the image I comes from: `between` P and Q (at --image-offset), or a `random` frame of
+    /// the --frames range (the paper's I6; frustum labels and P_I follow that frame), for training a
+    /// frustum head that must read the image.
+    #[arg(long, value_enum, default_value = "between")]
+    pub image_frame: ImageFrame,
+    /// Seed of `--image-frame random`.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
     /// Keep only triplets whose overlap ratio (the smaller of P's and Q's) lies in MIN..MAX,
     /// e.g. 0.15..0.40; the others are counted, not written.
     #[arg(long, value_parser = parse_overlap_range)]
@@ -67,6 +75,12 @@ pub struct Args {
     pub jobs: Option<usize>,
 }
 
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ImageFrame {
+    Between,
+    Random,
+}
+
 pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     let started = Instant::now();
     let intrinsics = a.intrinsics.as_deref().map(resolve_intrinsics).transpose()?;
@@ -76,6 +90,18 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     let protocol = protocols[0].clone();
     let planned: Vec<(usize, TripletFrames)> =
         protocols.iter().enumerate().flat_map(|(k, p)| plan(&seq, p).into_iter().map(move |f| (k, f))).collect();
+    let planned = match a.image_frame {
+        ImageFrame::Between => planned,
+        ImageFrame::Random => {
+            let (first, last) = a.frames.unwrap_or((0, usize::MAX));
+            let candidates: Vec<usize> = seq.frames.iter().map(|f| f.id).filter(|id| (first..=last).contains(id)).collect();
+            if candidates.len() < 3 {
+                bail!("--image-frame random: {} has only {} frames in range", a.root.display(), candidates.len());
+            }
+            let (ks, frames): (Vec<usize>, Vec<TripletFrames>) = planned.into_iter().unzip();
+            ks.into_iter().zip(with_random_images(frames, &candidates, a.seed)).collect()
+        }
+    };
     if planned.is_empty() {
         bail!(
             "{}: no triplet fits: frames {}..{} with gap {:?}",
@@ -140,6 +166,7 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
         protocol,
         gaps: a.gap.clone(),
         overlap_range: a.overlap,
+        image_frame: format!("{:?}", a.image_frame).to_lowercase(),
         color_intrinsics: seq.color_intrinsics,
         depth_intrinsics: seq.depth_intrinsics,
         triplets,

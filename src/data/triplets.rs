@@ -109,6 +109,22 @@ pub fn plan(seq: &Sequence, protocol: &Protocol) -> Vec<TripletFrames> {
     out
 }
 
+/// The paper's random-image protocol (its I6): each triplet's image taken instead from a frame drawn
+/// at random (seeded) from `candidates`, other than its own P and Q. The frustum labels and P_I then
+/// follow that frame, which need not see P or Q at all, so a frustum head trained on such triplets
+/// must read the image. `candidates` must hold at least three frames.
+pub fn with_random_images(plan: Vec<TripletFrames>, candidates: &[usize], seed: u64) -> Vec<TripletFrames> {
+    let mut rng = crate::rng::Rng::new(seed);
+    plan.into_iter()
+        .map(|f| loop {
+            let i = candidates[rng.index(candidates.len())];
+            if i != f.p && i != f.q {
+                break TripletFrames { i, ..f };
+            }
+        })
+        .collect()
+}
+
 /// A built triplet with its labels.
 pub struct Triplet {
     pub frames: TripletFrames,
@@ -284,12 +300,19 @@ pub struct DatasetManifest {
     /// The overlap ratio range triplets were kept in (`make-triplets --overlap`), if any.
     #[serde(default)]
     pub overlap_range: Option<(f64, f64)>,
+    /// Where each image came from: "between" (P + offset) or "random" (`make-triplets --image-frame random`).
+    #[serde(default = "between")]
+    pub image_frame: String,
     pub color_intrinsics: Intrinsics,
     pub depth_intrinsics: Intrinsics,
     /// Folder names of the triplets written.
     pub triplets: Vec<String>,
     /// Triplets that failed under `--skip-bad`, with the reason.
     pub skipped: Vec<Skipped>,
+}
+
+fn between() -> String {
+    "between".into()
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
