@@ -6,9 +6,12 @@
 # FPFH matches restricted by the network's predicted overlap, learned matches, both), each with
 # recall per overlap bin. Then the easy gap-100 splits, the match-sample study, the overlap sweep,
 # the image-position study and plots. Needs scripts/setup.sh, ../shared/data, data/ from
-# scripts/make_splits.sh, models/imlove-kitchen{,-b}, and for the Open3D rows `pip install
-# open3d` (with Debian's libusb-1.0-0).
-# Usage: scripts/experiments.sh [OUT]        (about 60 minutes on 2 cores)
+# scripts/make_splits.sh, the shipped models, and for the Open3D rows `pip install open3d` (with
+# Debian's libusb-1.0-0). The "imlove" rows are the CLI's default model (MODEL=DIR for another);
+# imlove-kitchen (geometry only: no point colours) and imlove-kitchen-b (no image) are rows of
+# their own.
+# Usage: scripts/experiments.sh [OUT] [low]   (about 60 minutes on 2 cores; `low`: only the
+#        low-overlap tables, about 25 minutes)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-out/experiments}
@@ -16,17 +19,19 @@ B=./target/release/imlove
 PY=.venv/bin/python
 R=../shared/data/7scenes-redkitchen
 mkdir -p "$OUT"
+M_ARG=${MODEL:+--model $MODEL}
 HAS_O3D=0; $PY -c "import open3d" 2>/dev/null && HAS_O3D=1
 low_split() {  # low_split NAME: every row of the low-overlap tables on data/redkitchen-NAME
   local D=data/redkitchen-$1 O=$OUT/$1
   local E="$B -q eval --dataset triplets --root $D --resume"
-  local M="$E --model models/imlove-kitchen"
+  local M="$E $M_ARG"
   $E --method identity --label identity --output "$O/identity" >/dev/null
   # the image ablation, on the default pipeline
   $M --label imlove --output "$O/imlove" >/dev/null
   $M --image other-pair --label "imlove, other pair's image" --output "$O/imlove-other" >/dev/null
   $M --image random-frame --label "imlove, random frame" --output "$O/imlove-random" >/dev/null
   $E --model models/imlove-kitchen-b --label "imlove-b (no image)" --output "$O/imlove-b" >/dev/null
+  $E --model models/imlove-kitchen --label "imlove-kitchen (geometry)" --output "$O/imlove-geom" >/dev/null
   # Table 4: the back-ends (the default, --features both with every point, is the imlove row)
   ./target/release/fpfh_peer --root "$D" --out "$O/native" >/dev/null
   $E --method estimates --estimates "$O/native/fpfh_compatible.jsonl" --label "fpfh+ransac (no network)" --output "$O/fpfh-alone" >/dev/null
@@ -43,20 +48,25 @@ low_split() {  # low_split NAME: every row of the low-overlap tables on data/red
     PEERS=("$O/o3d-ransac")
   fi
   echo "== $1: $(ls "$D" | grep -c _) triplets (image ablation, then Table 4)"
-  $B eval --compare "$O/identity" "$O/imlove" "$O/imlove-other" "$O/imlove-random" "$O/imlove-b" "${PEERS[@]}" \
+  $B eval --compare "$O/identity" "$O/imlove" "$O/imlove-other" "$O/imlove-random" "$O/imlove-b" "$O/imlove-geom" "${PEERS[@]}" \
     "$O/fpfh-alone" "$O/learned" "$O/fpfh-g1" "$O/fpfh-g0.5" "$O/fpfh-g0.5-other" "$O/fpfh-g0.5-b" "$O/both-g0.5"
 }
 low_split low-val > "$OUT/low-val.txt" &
 low_split low-test > "$OUT/low-test.txt"
 wait
 cat "$OUT/low-val.txt" "$OUT/low-test.txt"
+# the README's first table: the default pipeline, its image ablation, the geometry-only model, Open3D
+O=$OUT/low-test
+$B eval --compare "$O/imlove" "$O/imlove-other" "$O/imlove-random" "$O/imlove-b" "$O/imlove-geom" \
+  $([ $HAS_O3D = 1 ] && echo "$O/o3d-ransac") "$O/fpfh-alone" | $PY scripts/brief_table.py | tee "$OUT/brief-low-test.txt"
+[ "${2:-}" = low ] && exit 0
 T=$OUT/redkitchen-test
 [ -f "$T/manifest.json" ] || $B -q make-triplets --root $R --out "$T" --frames 850..999 --gap 100 --stride 2
 E="$B -q eval --dataset triplets --root $T --resume"
 $E --method identity --output "$OUT/identity" >/dev/null
-$E --model models/imlove-kitchen --output "$OUT/imlove" >/dev/null
-$E --model models/imlove-kitchen --estimator soft --output "$OUT/imlove-soft" >/dev/null
-$E --model models/imlove-kitchen --refine icp --output "$OUT/imlove-icp" >/dev/null
+$E $M_ARG --output "$OUT/imlove" >/dev/null
+$E $M_ARG --estimator soft --output "$OUT/imlove-soft" >/dev/null
+$E $M_ARG --refine icp --output "$OUT/imlove-icp" >/dev/null
 $E --model models/imlove-kitchen-b --output "$OUT/imlove-b" >/dev/null
 if [ $HAS_O3D = 1 ]; then
   [ -f "$OUT/o3d/fpfh_ransac_icp.jsonl" ] || $PY scripts/peers_open3d.py --root "$T" --out "$OUT/o3d"
@@ -74,8 +84,8 @@ V=$OUT/redkitchen-val
 [ -f "$V/manifest.json" ] || $B -q make-triplets --root $R --out "$V" --frames 250..399 --gap 100 --stride 3
 EV="$B -q eval --dataset triplets --root $V --resume"
 $EV --method identity --label identity --output "$OUT/val/identity" >/dev/null
-$EV --model models/imlove-kitchen --output "$OUT/val/imlove" >/dev/null
-$EV --model models/imlove-kitchen --refine icp --output "$OUT/val/imlove-icp" >/dev/null
+$EV $M_ARG --output "$OUT/val/imlove" >/dev/null
+$EV $M_ARG --refine icp --output "$OUT/val/imlove-icp" >/dev/null
 $EV --model models/imlove-kitchen-b --output "$OUT/val/imlove-b" >/dev/null
 VPEERS=()
 if [ $HAS_O3D = 1 ]; then
@@ -89,8 +99,8 @@ $B eval --compare "$OUT/val/identity" "$OUT/val/imlove" "$OUT/val/imlove-icp" "$
 # Descriptor matches over 1, 2, 4 (the default) and 8 farthest-point samples of each cloud
 # (--match-samples), on both splits.
 for k in 1 2 4 8; do
-  $E --model models/imlove-kitchen --match-samples $k --label "samples=$k" --output "$OUT/samples/test-$k" >/dev/null
-  $EV --model models/imlove-kitchen --match-samples $k --label "samples=$k" --output "$OUT/samples/val-$k" >/dev/null
+  $E $M_ARG --match-samples $k --label "samples=$k" --output "$OUT/samples/test-$k" >/dev/null
+  $EV $M_ARG --match-samples $k --label "samples=$k" --output "$OUT/samples/val-$k" >/dev/null
 done
 echo "== match samples: test split"
 $B eval --compare "$OUT"/samples/test-{1,2,4,8}
@@ -99,13 +109,13 @@ $B eval --compare "$OUT"/samples/val-{1,2,4,8}
 # Overlap sweep: high-overlap pairs (gap 20) with overlap points removed down to 20%..80%.
 S="$B -q eval --dataset 7scenes --root $R --frames 850..999 --gap 20 --stride 10 --resume"
 for target in 0.2 0.3 0.4 0.5 0.6 0.7 0.8; do
-  $S --overlap-target $target --model models/imlove-kitchen --label "imlove@$target" --output "$OUT/sweep/imlove-$target" >/dev/null
+  $S --overlap-target $target $M_ARG --label "imlove@$target" --output "$OUT/sweep/imlove-$target" >/dev/null
   $S --overlap-target $target --model models/imlove-kitchen-b --label "imlove-b@$target" --output "$OUT/sweep/b-$target" >/dev/null
 done
 echo "== overlap sweep (frames 850-999, gap 20, stride 10)"
 $B eval --compare "$OUT"/sweep/imlove-* "$OUT"/sweep/b-*
 # Image position: I near P, three near the middle, near Q, and a random frame.
-I="$B -q eval --dataset 7scenes --root $R --frames 850..999 --gap 100 --stride 5 --model models/imlove-kitchen --resume"
+I="$B -q eval --dataset 7scenes --root $R --frames 850..999 --gap 100 --stride 5 $M_ARG --resume"
 for off in 5 40 50 60 95 random; do
   $I --image-offset $off --label "image@$off" --output "$OUT/image/$off" >/dev/null
 done

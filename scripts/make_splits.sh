@@ -10,6 +10,8 @@
 # gaps 80-160 (image at gap / 2) whose overlap ratio (the smaller of P's and Q's, 5 cm) is 15-40%;
 # these are the splits every result is judged on ("low-val", "low-test"); the gap-100 ones above
 # are the "easy" splits.
+#   low-val-i6, low-test-i6  the same pairs, each image from a random frame of the split's range
+#               (seeds 11, 12), frustum labels following it: the test of whether stage 1 reads the image
 #   train-gaps  frames 400-849, gaps 60/80/120/140/160, stride 3 (more training pairs at and
 #               beyond the paper's overlap)
 #   train-i6, train-i6b  frames 400-849, gaps 80-140 stride 4 and gap 100 stride 2, each image from a
@@ -29,6 +31,8 @@ mk redkitchen-test --frames 850..999 --gap 100 --stride 2
 LOW=(--gap 80,100,120,140,160 --overlap 0.15..0.40)
 mk redkitchen-low-val --frames 250..399 "${LOW[@]}" --stride 2
 mk redkitchen-low-test --frames 850..999 "${LOW[@]}" --stride 1
+mk redkitchen-low-val-i6 --frames 250..399 "${LOW[@]}" --stride 2 --image-frame random --seed 11
+mk redkitchen-low-test-i6 --frames 850..999 "${LOW[@]}" --stride 1 --image-frame random --seed 12
 mk redkitchen-train-gaps --frames 400..849 --gap 60,80,120,140,160 --stride 3
 mk redkitchen-train-i6 --frames 400..849 --gap 80,100,120,140 --stride 4 --image-frame random --seed 6
 mk redkitchen-train-i6b --frames 400..849 --gap 100 --stride 2 --image-frame random --seed 7

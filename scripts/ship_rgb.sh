@@ -1,20 +1,26 @@
 #!/usr/bin/env bash
-# Ships the cpu-rgb full model of a run as models/imlove-kitchen-rgb: exports the checkpoint
+# Ships the full model of a cpu-rgb (or cpu-rgb-i6) run as models/NAME (default imlove-kitchen-rgb),
+# its card notes from python/cards/NAME.md: exports the checkpoint
 # chosen by scripts/select_checkpoint.sh on the low-overlap validation split (RUN/selected.pt),
 # scores it with the Rust CLI on the low-overlap validation and test splits with its own image,
 # another pair's and a random frame's (the image ablation), scores its heads with PyTorch on
 # both splits with its own and another pair's image, and writes the model card (every number
 # read from the files these steps write, under RUN/ship).
-# Usage: scripts/ship_rgb.sh RUN      (e.g. RUN=/work/runs/kitchen-full; about 8 minutes on 2 cores)
+# Usage: scripts/ship_rgb.sh RUN [NAME]     (e.g. RUN=/work/runs/kitchen-full; about 8 minutes on 2 cores)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-RUN=$1
+RUN=$1; NAME=${2:-imlove-kitchen-rgb}
 PY=${PY:-.venv/bin/python}
 export PYTHONPATH=python
-M=models/imlove-kitchen-rgb
+M=models/$NAME
 O=$RUN/ship
 mkdir -p "$O"
-$PY -m imlove.export --checkpoint "$RUN/selected.pt" --out $M --metrics "$RUN/metrics.json" --threads 2
+# With the after-registration overlap head trained on top (RUN-aligned, `imlove.train --init
+# RUN/selected.pt --train-only aligned_overlap`), its weights are exported (all else is frozen there).
+CK=$RUN/selected.pt; HEAD=()
+if [ -f "$RUN-aligned/last.pt" ]; then CK=$RUN-aligned/last.pt; HEAD=(--head-metrics "$RUN-aligned/metrics.json"); fi
+$PY -m imlove.export --checkpoint "$CK" --out $M --metrics "$RUN/metrics.json" "${HEAD[@]}" --threads 2
+bash scripts/parity_fixture.sh "$CK" $M
 E="./target/release/imlove -q eval --dataset triplets --jobs 2 --threads 1"
 CARD=()
 for split in low-val low-test; do
@@ -22,15 +28,21 @@ for split in low-val low-test; do
   rm -rf "$O/$split"-*
   $E --root $D --method identity --output "$O/$split-identity" > /dev/null
   for image in own other-pair random-frame; do
-    $E --root $D --model $M --image $image --label "imlove-kitchen-rgb, $image image" --output "$O/$split-$image" > /dev/null
+    $E --root $D --model $M --image $image --label "$NAME, $image image" --output "$O/$split-$image" > /dev/null
   done
   for image in own other-pair; do
-    $PY -m imlove.evaluate --checkpoint "$RUN/selected.pt" --data $D --image $image --out "$O/heads-$split-$image.json" --threads 2 > /dev/null
+    $PY -m imlove.evaluate --checkpoint "$CK" --data $D --image $image --out "$O/heads-$split-$image.json" --threads 2 > /dev/null
+  done
+  # the frustum head's image test: the same pairs with random-frame images and their own labels
+  for image in own other-pair; do
+    $PY -m imlove.evaluate --checkpoint "$CK" --data $D-i6 --image $image --out "$O/heads-$split-i6-$image.json" --threads 2 > /dev/null
   done
   CARD+=(--cli-eval "$split=$O/$split-own/summary.json" --cli-identity "$split=$O/$split-identity/summary.json")
   echo "== $split"
   ./target/release/imlove eval --compare "$O/$split-identity" "$O/$split-own" "$O/$split-other-pair" "$O/$split-random-frame"
 done
 $PY -m imlove.card --model $M --metrics "$RUN/metrics.json" --test "$O/heads-low-test-own.json" \
-  --test-compare "other pair's image=$O/heads-low-test-other-pair.json" "${CARD[@]}" \
-  --checkpoint-kind selected --export-command "bash scripts/ship_rgb.sh RUN" --notes python/cards/imlove-kitchen-rgb.md
+  --test-compare "other pair's image=$O/heads-low-test-other-pair.json" \
+  --test-compare "random-frame images (low-test-i6), own=$O/heads-low-test-i6-own.json" \
+  --test-compare "low-test-i6, other pair's=$O/heads-low-test-i6-other-pair.json" "${CARD[@]}" \
+  "${HEAD[@]}" --checkpoint-kind selected --export-command "bash scripts/ship_rgb.sh RUN $NAME" --notes "python/cards/$NAME.md"

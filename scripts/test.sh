@@ -10,4 +10,8 @@ cargo fmt --check
 cargo clippy --all-targets --release --locked -- -D warnings -W clippy::too_many_lines
 .venv/bin/python -m ruff check python
 cargo test --release --locked
+# parity of every other shipped model with a fixture (the default model's ran above)
+for m in models/*/parity; do
+  IMLOVE_PARITY_MODEL=$(dirname "$m") cargo test --release --locked --test parity
+done
 .venv/bin/python -m pytest -q python/tests

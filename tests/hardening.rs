@@ -198,12 +198,18 @@ fn model_and_runtime_problems_say_what_to_do() {
     manifest["graphs"]["overlap"]["sha256"] = fusion["sha256"].clone();
     std::fs::write(m.join("manifest.json"), serde_json::to_string(&manifest).unwrap()).unwrap();
     assert_one_line_error(&run(&m, None), "no input 'fused_p'");
-    // A manifest saying the model takes point colours when its point encoder does not.
+    // A manifest whose point_colors contradicts its point encoder's inputs (either way round).
     let m = copy_model(&dir.path().join("m7"));
     let mut manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(m.join("manifest.json")).unwrap()).unwrap();
-    manifest["points"]["point_colors"] = true.into();
+    let takes = manifest["points"]["point_colors"].as_bool().unwrap_or(false);
+    manifest["points"]["point_colors"] = (!takes).into();
     std::fs::write(m.join("manifest.json"), serde_json::to_string(&manifest).unwrap()).unwrap();
-    assert_one_line_error(&run(&m, None), "point_colors is true but the point encoder does not take colours");
+    let why = if takes {
+        "point_colors is false but the point encoder takes colours"
+    } else {
+        "point_colors is true but the point encoder does not take colours"
+    };
+    assert_one_line_error(&run(&m, None), why);
     let good = copy_model(&dir.path().join("m4"));
     assert_one_line_error(&run(&good, Some(("ORT_DYLIB_PATH", "/nonexistent/libonnxruntime.so"))), "ORT_DYLIB_PATH");
     let fake = dir.path().join("libonnxruntime.so");

@@ -19,7 +19,7 @@ use nalgebra::Matrix4;
 fn model_dir() -> PathBuf {
     std::env::var_os("IMLOVE_PARITY_MODEL")
         .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("models/imlove-kitchen"))
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("models").join(imlove::cli::flags::DEFAULT_MODEL))
 }
 
 fn fixture() -> PathBuf {

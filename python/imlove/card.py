@@ -27,6 +27,9 @@ ROWS = [
     ("frustum_recall", "Frustum recall", "pct"),
     ("overlap_precision", "Overlap precision", "pct"),
     ("overlap_recall", "Overlap recall", "pct"),
+    ("frustum_ap", "Frustum average precision", "f3"),
+    ("frustum_label_rate", "Frustum label rate (the AP of a head blind to everything)", "pct"),
+    ("overlap_ap", "Overlap average precision (stage 2, on the stage-1 points)", "f3"),
 ]
 
 

@@ -12,7 +12,7 @@ use crate::model::Graphs;
 use crate::pipeline::estimate::{Estimator, Features, PipelineOptions, Refine};
 
 /// The model used when `--model` is not given.
-pub const DEFAULT_MODEL: &str = "imlove-kitchen";
+pub const DEFAULT_MODEL: &str = "imlove-kitchen-rgb";
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RefineArg {
@@ -111,7 +111,7 @@ impl From<&PipelineArgs> for PipelineOptions {
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct ModelArgs {
-    /// Model folder (default: $IMLOVE_MODEL, else models/imlove-kitchen of the repo).
+    /// Model folder (default: $IMLOVE_MODEL, else the repo's models/ folder of DEFAULT_MODEL).
     #[arg(long)]
     pub model: Option<PathBuf>,
     /// ONNX Runtime intra-op threads.
@@ -129,7 +129,7 @@ impl ModelArgs {
     }
 }
 
-/// `$IMLOVE_MODEL`, else `models/imlove-kitchen` beside the binary's repo, else in the working
+/// `$IMLOVE_MODEL`, else `models/<DEFAULT_MODEL>` beside the binary's repo, else in the working
 /// directory.
 pub fn default_model_dir() -> PathBuf {
     if let Some(p) = std::env::var_os("IMLOVE_MODEL") {

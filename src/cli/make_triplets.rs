@@ -90,18 +90,7 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     let protocol = protocols[0].clone();
     let planned: Vec<(usize, TripletFrames)> =
         protocols.iter().enumerate().flat_map(|(k, p)| plan(&seq, p).into_iter().map(move |f| (k, f))).collect();
-    let planned = match a.image_frame {
-        ImageFrame::Between => planned,
-        ImageFrame::Random => {
-            let (first, last) = a.frames.unwrap_or((0, usize::MAX));
-            let candidates: Vec<usize> = seq.frames.iter().map(|f| f.id).filter(|id| (first..=last).contains(id)).collect();
-            if candidates.len() < 3 {
-                bail!("--image-frame random: {} has only {} frames in range", a.root.display(), candidates.len());
-            }
-            let (ks, frames): (Vec<usize>, Vec<TripletFrames>) = planned.into_iter().unzip();
-            ks.into_iter().zip(with_random_images(frames, &candidates, a.seed)).collect()
-        }
-    };
+    let planned = image_frames(&a, &seq, planned)?;
     if planned.is_empty() {
         bail!(
             "{}: no triplet fits: frames {}..{} with gap {:?}",
@@ -184,6 +173,21 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// The planned triplets with their images where `--image-frame` says: as planned (between P and
+/// Q), or each from a random frame of the `--frames` range.
+fn image_frames(a: &Args, seq: &Sequence, planned: Vec<(usize, TripletFrames)>) -> anyhow::Result<Vec<(usize, TripletFrames)>> {
+    if a.image_frame == ImageFrame::Between {
+        return Ok(planned);
+    }
+    let (first, last) = a.frames.unwrap_or((0, usize::MAX));
+    let candidates: Vec<usize> = seq.frames.iter().map(|f| f.id).filter(|id| (first..=last).contains(id)).collect();
+    if candidates.len() < 3 {
+        bail!("--image-frame random: {} has only {} frames in range", a.root.display(), candidates.len());
+    }
+    let (ks, frames): (Vec<usize>, Vec<TripletFrames>) = planned.into_iter().unzip();
+    Ok(ks.into_iter().zip(with_random_images(frames, &candidates, a.seed)).collect())
 }
 
 /// One protocol per `--gap`, with the other flags' values.
