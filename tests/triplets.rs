@@ -122,26 +122,22 @@ fn synthetic_sequence_has_exact_ground_truth_and_consistent_labels() {
     }
 }
 
+/// `imlove make-triplets` at gap 20 from `seq` into `out` with `extra` flags; its manifest.
+fn make_triplets(seq: &std::path::Path, out: &std::path::Path, extra: &[&str]) -> DatasetManifest {
+    let mut args = vec!["-q", "make-triplets", "--root", seq.to_str().unwrap(), "--out", out.to_str().unwrap(), "--gap", "20"];
+    args.extend_from_slice(extra);
+    let o = imlove(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    DatasetManifest::read(out).unwrap()
+}
+
 #[test]
 fn make_triplets_writes_complete_folders_and_a_manifest() {
     let dir = tempfile::tempdir().unwrap();
     let seq_dir = dir.path().join("seq");
     small_synth(&seq_dir, 2);
     let out = dir.path().join("triplets");
-    let o = imlove(&[
-        "-q",
-        "make-triplets",
-        "--root",
-        seq_dir.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--gap",
-        "20",
-        "--stride",
-        "10",
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let m = DatasetManifest::read(&out).unwrap();
+    let m = make_triplets(&seq_dir, &out, &["--stride", "10"]);
     assert_eq!(m.triplets, vec!["000000_000010_000020", "000010_000020_000030", "000020_000030_000040"]);
     for name in &m.triplets {
         let t = TripletFolder::read(&out.join(name)).unwrap();
@@ -264,26 +260,7 @@ fn random_image_frames_carry_their_own_frustum_labels() {
     let seq_dir = dir.path().join("seq");
     small_synth(&seq_dir, 5);
     let make = |out: &std::path::Path, seed: &str| {
-        let o = imlove(&[
-            "-q",
-            "make-triplets",
-            "--root",
-            seq_dir.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--gap",
-            "20",
-            "--stride",
-            "5",
-            "--frames",
-            "0..40",
-            "--image-frame",
-            "random",
-            "--seed",
-            seed,
-        ]);
-        assert!(o.status.success(), "{}", stderr(&o));
-        DatasetManifest::read(out).unwrap()
+        make_triplets(&seq_dir, out, &["--stride", "5", "--frames", "0..40", "--image-frame", "random", "--seed", seed])
     };
     let m = make(&dir.path().join("a"), "3");
     assert_eq!(m.image_frame, "random");
