@@ -41,7 +41,8 @@ for split in low-val low-test; do
   echo "== $split"
   ./target/release/imlove eval --compare "$O/$split-identity" "$O/$split-own" "$O/$split-other-pair" "$O/$split-random-frame"
 done
-$PY -m imlove.card --model $M --metrics "$RUN/metrics.json" --test "$O/heads-low-test-own.json" \
+$PY scripts/plot_history.py "$RUN" --out $M/plots/validation_curve.png > /dev/null
+$PY -m imlove.card --model $M --curve plots/validation_curve.png --metrics "$RUN/metrics.json" --test "$O/heads-low-test-own.json" \
   --test-compare "other pair's image=$O/heads-low-test-other-pair.json" \
   --test-compare "random-frame images (low-test-i6), own=$O/heads-low-test-i6-own.json" \
   --test-compare "low-test-i6, other pair's=$O/heads-low-test-i6-other-pair.json" "${CARD[@]}" \

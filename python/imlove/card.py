@@ -167,6 +167,8 @@ def main(argv=None):
     ap.add_argument("--head-metrics", default=None,
                     help="metrics.json of the after-registration overlap head's run "
                          "(train --train-only aligned_overlap)")
+    ap.add_argument("--curve", default=None,
+                    help="the validation curve's picture (scripts/plot_history.py), relative to the model folder")
     ap.add_argument("--checkpoint-kind", choices=["best", "last", "selected"], default="best",
                     help="which checkpoint was exported: best.pt (validation-selected), last.pt (end of schedule) "
                          "or selected.pt (scripts/select_checkpoint.sh: best CLI validation recall)")
@@ -250,6 +252,9 @@ def main(argv=None):
     L += _table(hdr, [[label, _f(best.get(key), kind)] + [_f(o.get(key), kind) for _, o in others]
                       + [_f(ident.get(key), kind), _f(PAPER.get(key), kind) if key in PAPER else "–"]
                       for key, label, kind in ROWS])
+    if args.curve:
+        L += ["", "The validation curve by epoch (`scripts/plot_history.py`, from `metrics.json` and the selection):",
+              "", f"![validation curve]({args.curve})"]
     L += ["", "Identity baseline: T = I for the registration metrics; for frustum / overlap, "
               "\"every point predicted positive\" (precision = label ratio, recall = 100%).", ""]
     worse = _not_better(best, ident)
