@@ -179,26 +179,25 @@ def _preset(**flat) -> Config:
     return Config.from_dict(flat)
 
 
+# sized for a 2-core CPU. With the rotation-invariant "ppf" input a rigidly moved source gives
+# the same features, so further iterations would repeat the first: one iteration.
+# L_T2 is off (beta 0): in a 60-minute run its switching on at 18 minutes was followed by the
+# CLI's validation recall falling from 64.7% (15 min) to 47.1% (60 min).
+_CPU = dict(point_input="ppf", normal_k=10, iterations=1, train_iterations=1, train_sampling="fps",
+            overlap_evidence=True, detach_pose_weights=True, beta=0.0, aligned_overlap=True)
+# cpu plus what issue 12 asked for at low overlap: per-point colours (dropped for 30% of the
+# training clouds), the matching loss weighted down (it took over the shared encoder at 1),
+# stage 2 trained on the labelled frustum sets in half the steps, a lower learning rate.
+_CPU_RGB = dict(_CPU, name="cpu-rgb", point_colors=True, gamma=0.25, stage2_gt_frustum=0.5, lr=3e-4,
+                train_cached_draws=3)
+# cpu-rgb fine-tuned with random-frame images (the paper's I6) mixed into the training triplets: their
+# frustum labels follow that frame, so stage 1 must read the image; a third of cpu-rgb's learning rate.
+_CPU_RGB_I6 = dict(_CPU_RGB, name="cpu-rgb-i6", lr=1e-4, backbone_lr=3e-5)
+
 PRESETS = {
-    # sized for a 2-core CPU. With the rotation-invariant "ppf" input a rigidly moved source gives
-    # the same features, so further iterations would repeat the first: one iteration.
-    # L_T2 is off (beta 0): in a 60-minute run its switching on at 18 minutes was followed by the
-    # CLI's validation recall falling from 64.7% (15 min) to 47.1% (60 min).
-    "cpu": _preset(point_input="ppf", normal_k=10, iterations=1, train_iterations=1, train_sampling="fps",
-                   overlap_evidence=True, detach_pose_weights=True, beta=0.0, aligned_overlap=True),
-    # cpu plus what issue 12 asked for at low overlap: per-point colours (dropped for 30% of the
-    # training clouds), the matching loss weighted down (it took over the shared encoder at 1),
-    # stage 2 trained on the labelled frustum sets in half the steps, a lower learning rate.
-    "cpu-rgb": _preset(name="cpu-rgb", point_input="ppf", normal_k=10, iterations=1, train_iterations=1,
-                       train_sampling="fps", overlap_evidence=True, detach_pose_weights=True, beta=0.0,
-                       aligned_overlap=True, point_colors=True, gamma=0.25, stage2_gt_frustum=0.5, lr=3e-4,
-                       train_cached_draws=3),
-    # cpu-rgb fine-tuned with random-frame images (the paper's I6) mixed into the training triplets: their
-    # frustum labels follow that frame, so stage 1 must read the image; a third of cpu-rgb's learning rate.
-    "cpu-rgb-i6": _preset(name="cpu-rgb-i6", point_input="ppf", normal_k=10, iterations=1, train_iterations=1,
-                          train_sampling="fps", overlap_evidence=True, detach_pose_weights=True, beta=0.0,
-                          aligned_overlap=True, point_colors=True, gamma=0.25, stage2_gt_frustum=0.5, lr=1e-4,
-                          backbone_lr=3e-5, train_cached_draws=3),
+    "cpu": _preset(**_CPU),
+    "cpu-rgb": _preset(**_CPU_RGB),
+    "cpu-rgb-i6": _preset(**_CPU_RGB_I6),
     # sizes of the paper (GPU)
     "paper": _preset(name="paper", num_points=6000, channels=256, image_width=640, image_height=480,
                      sa_mlps=[[64, 128], [128, 256], [256, 512]], attn_heads=8,
