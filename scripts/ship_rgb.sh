@@ -30,12 +30,12 @@ for split in low-val low-test; do
   for image in own other-pair random-frame; do
     $E --root $D --model $M --image $image --label "$NAME, $image image" --output "$O/$split-$image" > /dev/null
   done
-  for image in own other-pair; do
-    $PY -m imlove.evaluate --checkpoint "$CK" --data $D --image $image --out "$O/heads-$split-$image.json" --threads 2 > /dev/null
-  done
-  # the frustum head's image test: the same pairs with random-frame images and their own labels
-  for image in own other-pair; do
-    $PY -m imlove.evaluate --checkpoint "$CK" --data $D-i6 --image $image --out "$O/heads-$split-i6-$image.json" --threads 2 > /dev/null
+  # the heads, on the split and on its -i6 twin (the same pairs with random-frame images and
+  # frustum labels following them: the test of whether stage 1 reads the image)
+  for set in $split $split-i6; do
+    for image in own other-pair; do
+      $PY -m imlove.evaluate --checkpoint "$CK" --data data/redkitchen-$set --image $image --out "$O/heads-$set-$image.json" --threads 2 > /dev/null
+    done
   done
   CARD+=(--cli-eval "$split=$O/$split-own/summary.json" --cli-identity "$split=$O/$split-identity/summary.json")
   echo "== $split"
