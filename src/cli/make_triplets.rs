@@ -6,6 +6,7 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use anyhow::{bail, Context};
+use clap::ValueEnum;
 use rayon::prelude::*;
 
 use super::flags::{parse_overlap_range, parse_range, resolve_intrinsics, LayoutArg};
@@ -155,7 +156,7 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
         protocol,
         gaps: a.gap.clone(),
         overlap_range: a.overlap,
-        image_frame: format!("{:?}", a.image_frame).to_lowercase(),
+        image_frame: a.image_frame.to_possible_value().expect("no skipped variants").get_name().to_string(),
         color_intrinsics: seq.color_intrinsics,
         depth_intrinsics: seq.depth_intrinsics,
         triplets,
