@@ -4,8 +4,8 @@
 # (2-core CPU), validating on the low-overlap validation split and keeping every epoch's weights;
 # choose each run's checkpoint by the CLI's registration recall on that split
 # (scripts/select_checkpoint.sh); train the after-registration overlap head on top of each
-# (everything else frozen); then export both to models/ and write the model cards
-# (scripts/ship_kitchen.sh).
+# (everything else frozen); then export both to models/imlove-kitchen-rgb and models/imlove-kitchen-b
+# and write the model cards (scripts/ship_rgb.sh).
 # Resumable: run it again with the same RUNS and the runs go on from their last epoch until their
 # budget (minutes of training in all, over every session) is spent.
 # Usage: [RUNS=DIR] [CONFIG=cpu-rgb] scripts/train_kitchen.sh [FULL_MINUTES] [B_MINUTES] [HEAD_MINUTES]
@@ -39,4 +39,5 @@ bash scripts/select_checkpoint.sh "$RUNS/kitchen-b" $VAL
 train kitchen-full-aligned --init "$RUNS/kitchen-full/selected.pt" --train-only aligned_overlap --minutes "$HEAD_MIN"; P1=$!
 train kitchen-b-aligned --no-image --init "$RUNS/kitchen-b/selected.pt" --train-only aligned_overlap --minutes "$HEAD_MIN"; P2=$!
 wait $P1 $P2
-RUNS=$RUNS bash scripts/ship_kitchen.sh
+bash scripts/ship_rgb.sh "$RUNS/kitchen-full" imlove-kitchen-rgb
+bash scripts/ship_rgb.sh "$RUNS/kitchen-b" imlove-kitchen-b

@@ -45,8 +45,9 @@ fn real_data_shipped_model_registers_held_out_triplets() {
     // are 35-42 degrees apart).
     assert!(rr >= 0.6, "registration recall {rr}");
     // The after-registration overlap head, well above a head blind to everything (whose precision
-    // is the label rate): the default model imlove-kitchen-rgb 63.2% there against a label rate of
-    // 40.8% (2026-12-15; imlove-kitchen 74.5%). Jointly trained, the head had sat at 41.8%.
+    // is the label rate): the default model imlove-kitchen-i6 66.4% there against a label rate of
+    // 40.8% (2026-12-15, when it registered 13 of 13; imlove-kitchen-rgb 63.2%, imlove-kitchen
+    // 74.5%). Jointly trained, the head had sat at 41.8%.
     let masks = &summary["overlap_masks"];
     let (precision, label_rate) = (masks["precision"].as_f64().unwrap(), masks["label_rate"].as_f64().unwrap());
     assert!(precision > label_rate + 0.2, "overlap precision {precision}, label rate {label_rate}");

@@ -52,6 +52,9 @@ def parse_args(argv=None):
     ap.add_argument("--out", required=True)
     ap.add_argument("--minutes", type=float, default=None, help="wall-clock training budget")
     ap.add_argument("--max-steps", type=int, default=None)
+    ap.add_argument("--epochs", type=int, default=None,
+                    help="stop after this many epochs in all (default: the config's; the learning rate still "
+                         "follows --minutes)")
     ap.add_argument("--resume", action="store_true")
     ap.add_argument("--init", default=None,
                     help="start from this checkpoint's weights (tensors whose name and shape match; the rest "
@@ -107,6 +110,8 @@ def load(ap, args, argv=None) -> Run:
     last.pt (--resume) or initialised from a checkpoint (--init)."""
     torch.set_num_threads(args.threads)
     cfg = load_config(args.config)
+    if args.epochs is not None:
+        cfg.optim.epochs = args.epochs
     if args.no_image:
         cfg.model.use_image = False
         if not cfg.name.endswith("-b"):

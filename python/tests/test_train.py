@@ -84,6 +84,22 @@ def test_train_cli_resume_and_export(triplets, tmp_path):
     shutil.rmtree(run)
 
 
+def test_train_cli_epochs_bound_the_run_across_resumes(triplets, tmp_path):
+    """--epochs stops a run after that many epochs in all; a resumed run goes on to its new bound."""
+    from imlove import train
+
+    run = str(tmp_path / "run")
+    common = ["--config", "tiny", "--data", triplets, "--val", triplets, "--out", run, "--steps-per-epoch", "1",
+              "--limit", "4", "--quiet"]
+    train.main(common + ["--epochs", "2"])
+    m = json.load(open(os.path.join(run, "metrics.json")))
+    assert (m["epochs"], m["steps"]) == (2, 2)
+    train.main(common + ["--epochs", "3", "--resume"])
+    m = json.load(open(os.path.join(run, "metrics.json")))
+    assert (m["epochs"], m["steps"]) == (3, 3)
+    assert [h["epoch"] for h in m["history"]] == [1, 2, 3]
+
+
 def test_after_registration_head_learns_alone(triplets, tmp_path):
     """train --train-only aligned_overlap changes the head's weights and nothing else, and its loss
     L_A falls on a fixed batch with fixed simulated estimates."""

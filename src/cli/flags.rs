@@ -12,7 +12,7 @@ use crate::model::Graphs;
 use crate::pipeline::estimate::{Estimator, Features, PipelineOptions, Refine};
 
 /// The model used when `--model` is not given.
-pub const DEFAULT_MODEL: &str = "imlove-kitchen-rgb";
+pub const DEFAULT_MODEL: &str = "imlove-kitchen-i6";
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RefineArg {
