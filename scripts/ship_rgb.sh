@@ -45,7 +45,9 @@ for split in low-val low-test; do
   ./target/release/imlove eval --compare "$O/$split-identity" "${IMAGES[@]/#/$O/$split-}"
 done
 $PY scripts/plot_history.py "$RUN" --out $M/plots/validation_curve.png > /dev/null
-COMPARE=(--test-compare "random-frame images (low-test-i6), own=$O/heads-low-test-i6-own.json")
+# the heads on low-val too: the split the head targets (precision at 50% recall) are set on
+COMPARE=(--test-compare "low-val (the selection split), own image=$O/heads-low-val-own.json"
+  --test-compare "random-frame images (low-test-i6), own=$O/heads-low-test-i6-own.json")
 if [ ${#IMAGES[@]} -gt 1 ]; then
   COMPARE=(--test-compare "other pair's image=$O/heads-low-test-other-pair.json" "${COMPARE[@]}"
     --test-compare "low-test-i6, other pair's=$O/heads-low-test-i6-other-pair.json")

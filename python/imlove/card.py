@@ -30,6 +30,8 @@ ROWS = [
     ("frustum_ap", "Frustum average precision", "f3"),
     ("frustum_label_rate", "Frustum label rate (the AP of a head blind to everything)", "pct"),
     ("overlap_ap", "Overlap average precision (stage 2, on the stage-1 points)", "f3"),
+    ("frustum_precision_at_recall_50", "Frustum precision at 50% recall (best threshold)", "pct"),
+    ("overlap_precision_at_recall_50", "Overlap precision at 50% recall (best threshold)", "pct"),
 ]
 
 
@@ -251,7 +253,7 @@ def main(argv=None):
                                                                   "paper (BundleFusion)"]
     L += _table(hdr, [[label, _f(best.get(key), kind)] + [_f(o.get(key), kind) for _, o in others]
                       + [_f(ident.get(key), kind), _f(PAPER.get(key), kind) if key in PAPER else "–"]
-                      for key, label, kind in ROWS])
+                      for key, label, kind in ROWS if key in best])  # rows a run's validation measured
     if args.curve:
         L += ["", "The validation curve by epoch (`scripts/plot_history.py`, from `metrics.json` and the selection):",
               "", f"![validation curve]({args.curve})"]

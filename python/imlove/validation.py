@@ -1,6 +1,7 @@
 """Validation metrics of the inference path: `evaluate` (registration, frustum and overlap precision,
-recall and average precision, the after-registration head), `identity_metrics` (the identity estimate
-and "everything in the frustum / overlap"), `fmt` (one log line)."""
+recall, average precision and precision at 50% recall, the after-registration head),
+`identity_metrics` (the identity estimate and "everything in the frustum / overlap"), `fmt` (one
+log line)."""
 from __future__ import annotations
 
 import numpy as np
@@ -25,6 +26,18 @@ def average_precision(scores, labels) -> float:
     hits = labels[order]
     precision = np.cumsum(hits) / np.arange(1, len(hits) + 1)
     return float(precision[hits].mean())
+
+
+def precision_at_recall(scores, labels, recall=0.5) -> float:
+    """The highest precision of any score threshold whose recall is at least `recall` (the ranking of
+    `average_precision`); nan without positives."""
+    scores, labels = np.asarray(scores, np.float64), np.asarray(labels, bool)
+    if labels.sum() == 0:
+        return float("nan")
+    hits = labels[np.argsort(-scores, kind="stable")]
+    tp = np.cumsum(hits)
+    precision = tp / np.arange(1, len(hits) + 1)
+    return float(precision[tp >= recall * labels.sum()].max())
 
 
 def evaluate(net, val_samples, runner=None):
@@ -75,8 +88,10 @@ def evaluate(net, val_samples, runner=None):
     m["frustum_recall"] = fr[0] / max(fr[2], 1)
     m["overlap_precision"] = ov[0] / max(ov[1], 1)
     m["overlap_recall"] = ov[0] / max(ov[2], 1)
-    m["frustum_ap"] = average_precision(np.concatenate(fr_scores[0]), np.concatenate(fr_scores[1]))
-    m["overlap_ap"] = average_precision(np.concatenate(ov_scores[0]), np.concatenate(ov_scores[1]))
+    for head, (scores, labels) in (("frustum", fr_scores), ("overlap", ov_scores)):
+        scores, labels = np.concatenate(scores), np.concatenate(labels)
+        m[f"{head}_ap"] = average_precision(scores, labels)
+        m[f"{head}_precision_at_recall_50"] = precision_at_recall(scores, labels, 0.5)
     m["frustum_label_rate"] = float(np.concatenate(fr_scores[1]).mean())
     m["overlap_label_rate"] = float(np.concatenate(ov_scores[1]).mean())
     if cfg.model.aligned_overlap:
