@@ -15,6 +15,7 @@
 //! - `checkers`: edge length and maximum rotation
 //! - `robust_kernel`: the Geman-McClure-like kernel and reweighted Kabsch
 //! - `ransac`: RANSAC criteria, sampling and loop
+//! - `nearest`: nearest feature rows both ways (exhaustive, vector lanes), for both match kinds
 //! - `feature_matches`: mutual nearest neighbours in FPFH space
 //! - `dense`: network outputs carried to every point of a denser cloud (PointNet++'s interpolation)
 //! - `checked_ransac`: Open3D's RANSAC over feature matches (edge-length and distance checkers)
@@ -37,6 +38,7 @@ pub mod fpfh_registration;
 pub mod frustum;
 pub mod indices;
 pub mod matches;
+pub mod nearest;
 pub mod overlap;
 pub mod point_colors;
 pub mod prepare;
