@@ -145,15 +145,14 @@ mod registration {
     }
 }
 
-/// Timing of the 33-D mutual matching on one real pair voxelised at 5 cm, and whether it agrees
-/// with a plain one-way scan: `IMLOVE_FPFH_PAIR=<triplet folder> cargo test --release --test
-/// fpfh -- --ignored --nocapture`.
+/// Timing of the 33-D mutual matching on one real pair voxelised at 5 cm (its agreement with a
+/// plain scan is `nearest`'s unit test): `IMLOVE_FPFH_PAIR=<triplet folder> cargo test --release
+/// --test fpfh -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn time_feature_matching() {
     use imlove::io::ply::read_ply;
-    use imlove::pipeline::fpfh_registration::{fpfh_cloud, FpfhOptions};
-    use imlove::pipeline::nearest::{nearest_both_ways, Metric};
+    use imlove::pipeline::fpfh_registration::{fpfh_cloud, fpfh_matches, FpfhOptions};
     use std::time::Instant;
     let Some(dir) = std::env::var_os("IMLOVE_FPFH_PAIR") else { return eprintln!("set IMLOVE_FPFH_PAIR") };
     let dir = Path::new(&dir);
@@ -163,20 +162,6 @@ fn time_feature_matching() {
     let q = fpfh_cloud(&read_ply(&dir.join("Q.ply")).unwrap(), &opts).unwrap();
     eprintln!("features: {} + {} points in {:.3} s", p.points.len(), q.points.len(), t.elapsed().as_secs_f64());
     let t = Instant::now();
-    let forward: Vec<usize> = nearest_both_ways(p.features.as_flattened(), q.features.as_flattened(), 33, Metric::SquaredDistance)
-        .forward
-        .iter()
-        .map(|x| x.0)
-        .collect();
-    eprintln!("both ways, blocked: {:.3} s", t.elapsed().as_secs_f64());
-    let t = Instant::now();
-    let d2 = |f: &[f32], g: &[f32]| f.iter().zip(g).map(|(a, b)| (a - b) * (a - b)).sum::<f32>();
-    let scan: Vec<usize> = p
-        .features
-        .iter()
-        .map(|f| (0..q.features.len()).min_by(|&a, &b| d2(f, &q.features[a]).total_cmp(&d2(f, &q.features[b]))).unwrap())
-        .collect();
-    eprintln!("one way, plain scan: {:.3} s", t.elapsed().as_secs_f64());
-    let same = forward.iter().zip(&scan).filter(|(a, b)| a == b).count();
-    eprintln!("same nearest neighbour for {same} of {}", forward.len());
+    let m = fpfh_matches(&p, &q);
+    eprintln!("mutual matches (both directions): {} in {:.3} s", m.len(), t.elapsed().as_secs_f64());
 }

@@ -16,28 +16,35 @@ def _pr(pred, gt):
     return tp, float(pred.sum()), float(gt.sum())
 
 
+def _ranked(scores, labels):
+    """The labels ranked by descending score (ties broken by order), the true positives and the
+    precision at each rank; None without positives."""
+    scores, labels = np.asarray(scores, np.float64), np.asarray(labels, bool)
+    if labels.sum() == 0:
+        return None
+    hits = labels[np.argsort(-scores, kind="stable")]
+    tp = np.cumsum(hits)
+    return hits, tp, tp / np.arange(1, len(hits) + 1)
+
+
 def average_precision(scores, labels) -> float:
     """Area under the precision-recall curve (the mean of the precisions at each positive, ranked
     by score, ties broken by order); nan without positives."""
-    scores, labels = np.asarray(scores, np.float64), np.asarray(labels, bool)
-    if labels.sum() == 0:
+    r = _ranked(scores, labels)
+    if r is None:
         return float("nan")
-    order = np.argsort(-scores, kind="stable")
-    hits = labels[order]
-    precision = np.cumsum(hits) / np.arange(1, len(hits) + 1)
+    hits, _, precision = r
     return float(precision[hits].mean())
 
 
 def precision_at_recall(scores, labels, recall=0.5) -> float:
     """The highest precision of any score threshold whose recall is at least `recall` (the ranking of
     `average_precision`); nan without positives."""
-    scores, labels = np.asarray(scores, np.float64), np.asarray(labels, bool)
-    if labels.sum() == 0:
+    r = _ranked(scores, labels)
+    if r is None:
         return float("nan")
-    hits = labels[np.argsort(-scores, kind="stable")]
-    tp = np.cumsum(hits)
-    precision = tp / np.arange(1, len(hits) + 1)
-    return float(precision[tp >= recall * labels.sum()].max())
+    _, tp, precision = r
+    return float(precision[tp >= recall * tp[-1]].max())
 
 
 def evaluate(net, val_samples, runner=None):
@@ -92,8 +99,7 @@ def evaluate(net, val_samples, runner=None):
         scores, labels = np.concatenate(scores), np.concatenate(labels)
         m[f"{head}_ap"] = average_precision(scores, labels)
         m[f"{head}_precision_at_recall_50"] = precision_at_recall(scores, labels, 0.5)
-    m["frustum_label_rate"] = float(np.concatenate(fr_scores[1]).mean())
-    m["overlap_label_rate"] = float(np.concatenate(ov_scores[1]).mean())
+        m[f"{head}_label_rate"] = float(labels.mean())
     if cfg.model.aligned_overlap:
         m["aligned_overlap_precision"] = al[0] / max(al[1], 1)
         m["aligned_overlap_recall"] = al[0] / max(al[2], 1)

@@ -4,7 +4,7 @@
 //! feature is that point again (mutual nearest neighbours). Both directions come from one
 //! exhaustive pass ([`nearest_both_ways`]): on a real pair of 5 cm clouds (4596 and 3850 points)
 //! 0.036 s for both directions, where a kiddo k-d tree, which in 33-D visits most of its leaves,
-//! took 0.077 s for each (`tests/fpfh.rs`, `time_feature_matching`).
+//! took 0.077 s for each (`tests/fpfh.rs` `time_feature_matching`, before and after the change).
 
 use crate::geometry::fpfh::{Histogram, FPFH_BINS};
 use crate::pipeline::nearest::{nearest_both_ways, Metric};

@@ -22,15 +22,8 @@ pub type PointMatch = ([f64; 3], [f64; 3]);
 /// Pairs `(i, j, similarity)` where row `j` of `desc_tgt` is the most similar to row `i` of
 /// `desc_src` and row `i` the most similar to row `j` (dot products; ties: the lowest index).
 pub fn mutual_nearest(desc_src: &Features, desc_tgt: &Features) -> Vec<(usize, usize, f64)> {
-    if desc_src.c != desc_tgt.c {
-        return Vec::new();
-    }
-    let found = nearest_both_ways(
-        &desc_src.data[..desc_src.n * desc_src.c],
-        &desc_tgt.data[..desc_tgt.n * desc_tgt.c],
-        desc_src.c,
-        Metric::NegativeDot,
-    );
+    assert_eq!(desc_src.c, desc_tgt.c, "descriptors of one width");
+    let found = nearest_both_ways(&desc_src.data, &desc_tgt.data, desc_src.c, Metric::NegativeDot);
     found.mutual().map(|(i, j, s)| (i, j, -s as f64)).collect()
 }
 
