@@ -3,27 +3,35 @@
 # `imlove.train --keep-every`) of a run, score each with `imlove eval` (the Rust CLI, default
 # robust estimator) on the validation triplets, and copy the one with the highest registration
 # recall (ties: lower MIE(R)) to RUN/selected.pt; RUN/selection.json lists every candidate.
+# Each checkpoint's evaluation is kept in RUN/selection/eval-epN, so running it again while a run
+# trains scores only the epochs that are new (delete that folder to score them all again).
 # Usage: scripts/select_checkpoint.sh RUN [VAL_DIR]        (about 30 s per checkpoint on 2 cores for 39 triplets)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 RUN=$1; VAL=${2:-data/redkitchen-val}
 PY=${PY:-.venv/bin/python}
-TMP=$(mktemp -d); trap 'rm -rf "$TMP"' EXIT
+SEL=$RUN/selection; mkdir -p "$SEL"
 shopt -s nullglob
 cks=("$RUN"/ep*.pt)
 [ ${#cks[@]} -gt 0 ] || { echo "select_checkpoint: no epN.pt in $RUN (train with --keep-every 1)" >&2; exit 1; }
 for ck in "${cks[@]}"; do
   e=$(basename "$ck" .pt)
-  PYTHONPATH=python $PY -m imlove.export --checkpoint "$ck" --out "$TMP/$e" --threads 2 >/dev/null
-  ./target/release/imlove -q eval --dataset triplets --root "$VAL" --model "$TMP/$e" --output "$TMP/eval-$e" --jobs 2 --threads 1 >/dev/null
+  [ -f "$SEL/eval-$e/summary.json" ] && [ "$SEL/eval-$e/summary.json" -nt "$ck" ] && continue
+  rm -rf "$SEL/eval-$e"
+  PYTHONPATH=python $PY -m imlove.export --checkpoint "$ck" --out "$SEL/$e" --threads 2 >/dev/null
+  ./target/release/imlove -q eval --dataset triplets --root "$VAL" --model "$SEL/$e" --output "$SEL/eval-$e.part" --jobs 2 --threads 1 >/dev/null
+  mv "$SEL/eval-$e.part" "$SEL/eval-$e"; rm -rf "${SEL:?}/$e"
 done
-$PY - "$RUN" "$TMP" <<'PY'
+$PY - "$RUN" "$SEL" <<'PY'
 import glob, json, os, shutil, sys
 run, tmp = sys.argv[1:]
 cands = []
 for d in glob.glob(os.path.join(tmp, "eval-ep*")):
+    e = os.path.basename(d)[len("eval-ep"):]
+    if not e.isdigit() or not os.path.exists(os.path.join(run, f"ep{e}.pt")):
+        continue  # an interrupted evaluation, or a checkpoint since deleted
     s = json.load(open(os.path.join(d, "summary.json")))["summary"]
-    cands.append({"epoch": int(os.path.basename(d)[len("eval-ep"):]), "rr": s["registration_recall"],
+    cands.append({"epoch": int(e), "rr": s["registration_recall"],
                   "mie_r": s["mie_rot_deg"], "mie_t": s["mie_trans_m"]})
 cands.sort(key=lambda c: c["epoch"])
 best = max(cands, key=lambda c: (c["rr"], -c["mie_r"]))
