@@ -3,7 +3,8 @@
 # overlap, from scripts/make_splits.sh), where everything is judged: the image ablation (own
 # image, another pair's image, a random frame's, the image-less model B), the paper's Table 4
 # with a classical back-end (Open3D FPFH + RANSAC, the native FPFH + RANSAC with no network,
-# FPFH matches restricted by the network's predicted overlap, learned matches, both), each with
+# FPFH matches restricted by the network's predicted overlap, learned matches, both; the image
+# ablation again on the learned matches alone and on the paper's soft-SVD estimate), each with
 # recall per overlap bin. Then the easy gap-100 splits, the match-sample study, the overlap sweep,
 # the image-position study and plots. Needs scripts/setup.sh, ../shared/data, data/ from
 # scripts/make_splits.sh, the shipped models, and for the Open3D rows `pip install open3d` (with
@@ -36,6 +37,13 @@ low_split() {  # low_split NAME: every row of the low-overlap tables on data/red
   ./target/release/fpfh_peer --root "$D" --out "$O/native" >/dev/null
   $E --method estimates --estimates "$O/native/fpfh_compatible.jsonl" --label "fpfh+ransac (no network)" --output "$O/fpfh-alone" >/dev/null
   $M --features learned --label "learned matches" --output "$O/learned" >/dev/null
+  # the image ablation on the network's own estimates, where no FPFH match can stand in for it:
+  # the learned matches alone and the paper's soft-SVD estimate
+  $M --features learned --image other-pair --label "learned, other pair's image" --output "$O/learned-other" >/dev/null
+  $E --model models/imlove-kitchen-b --features learned --label "learned, B (no image)" --output "$O/learned-b" >/dev/null
+  $M --estimator soft --label "soft-SVD (paper)" --output "$O/soft" >/dev/null
+  $M --estimator soft --image other-pair --label "soft-SVD, other pair's image" --output "$O/soft-other" >/dev/null
+  $E --model models/imlove-kitchen-b --estimator soft --label "soft-SVD, B (no image)" --output "$O/soft-b" >/dev/null
   $M --features fpfh --label "fpfh, all points" --output "$O/fpfh-g1" >/dev/null
   $M --features fpfh --overlap-guide 0.5 --label "fpfh, overlap-guided" --output "$O/fpfh-g0.5" >/dev/null
   $M --features fpfh --overlap-guide 0.5 --image other-pair --label "fpfh, guided, other image" --output "$O/fpfh-g0.5-other" >/dev/null
@@ -49,7 +57,7 @@ low_split() {  # low_split NAME: every row of the low-overlap tables on data/red
   fi
   echo "== $1: $(ls "$D" | grep -c _) triplets (image ablation, then Table 4)"
   $B eval --compare "$O/identity" "$O/imlove" "$O/imlove-other" "$O/imlove-random" "$O/imlove-b" "$O/imlove-geom" "${PEERS[@]}" \
-    "$O/fpfh-alone" "$O/learned" "$O/fpfh-g1" "$O/fpfh-g0.5" "$O/fpfh-g0.5-other" "$O/fpfh-g0.5-b" "$O/both-g0.5"
+    "$O/fpfh-alone" "$O/learned" "$O/learned-other" "$O/learned-b" "$O/soft" "$O/soft-other" "$O/soft-b" "$O/fpfh-g1" "$O/fpfh-g0.5" "$O/fpfh-g0.5-other" "$O/fpfh-g0.5-b" "$O/both-g0.5"
 }
 low_split low-val > "$OUT/low-val.txt" &
 low_split low-test > "$OUT/low-test.txt"

@@ -23,7 +23,8 @@ pub enum RefineArg {
 /// How the final transform is estimated from the network's correspondences.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum EstimatorArg {
-    /// The paper's: weighted SVD over the soft correspondences (3 iterations).
+    /// The paper's: weighted SVD over the soft correspondences (the manifest's iterations: one
+    /// for the shipped models, whose point features do not change as the source moves).
     Soft,
     /// Also RANSAC + reweighted Kabsch over the final correspondences; keeps the candidate that
     /// explains more correspondence weight.

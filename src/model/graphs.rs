@@ -78,9 +78,10 @@ fn open(path: &Path, threads: usize, want: &contract::GraphTensors) -> Result<Se
     let gerr = |d: String| ModelError::Graph { path: path.display().to_string(), detail: d };
     let session = Session::builder(&rt.environment)
         .map_err(|e| gerr(e.to_string()))?
-        // Basic optimisations only: the extended fusions (Level3) changed the numerics enough that
-        // three soft-correspondence iterations drifted past 1e-3 deg from PyTorch (tests/parity.rs).
-        .with_optimization_level(GraphOptimizationLevel::Level1)
+        // All of ONNX Runtime's graph optimisations. They once moved three soft-correspondence
+        // iterations past 1e-3 deg from PyTorch (tests/parity.rs); with the one iteration of the
+        // shipped models every parity test holds, and the graphs run about 8% faster.
+        .with_optimization_level(GraphOptimizationLevel::Level3)
         .map_err(|e| gerr(e.to_string()))?
         .with_intra_threads(threads.max(1))
         .map_err(|e| gerr(e.to_string()))?
