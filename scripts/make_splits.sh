@@ -2,7 +2,7 @@
 # The data splits used for training, validation and test (git-ignored, under data/), built from
 # the shared 7-Scenes redkitchen frames 250-999 at the paper's protocol (gap 100) on disjoint
 # frame ranges, plus four synthetic sequences for training.
-#   train  frames 400-849, stride 1 (351 triplets; overlap mostly 10%-80%, rotation 4-56 deg)
+#   train  frames 400-849, stride 1 (350 triplets; overlap mostly 10%-80%, rotation 4-56 deg)
 #   val    frames 250-399, stride 3 (17 triplets; overlap 30%-60%)
 #   test   frames 850-999, stride 2 (25 triplets; overlap 40%-55%, rotation 35-42 deg)
 # Frames 700-749 (P) have almost no overlap with their Q (under 10%) and stay in training only.
@@ -15,7 +15,7 @@
 #   train-gaps  frames 400-849, gaps 60/80/120/140/160, stride 3 (more training pairs at and
 #               beyond the paper's overlap)
 #   train-i6, train-i6b  frames 400-849, gaps 80-140 stride 4 and gap 100 stride 2, each image from a
-#               random training frame (the paper's I6; 342 + 176 triplets): frustum labels that only
+#               random training frame (the paper's I6; 342 + 175 triplets): frustum labels that only
 #               the image can give, for training stage 1 to read it (cpu-rgb-i6)
 #   low-val     frames 250-399, gaps 80-160, stride 2, overlap 15-40% (39 triplets, mean 29%)
 #   low-test    frames 850-999, gaps 80-160, stride 1, overlap 15-40% (49 triplets, mean 36%)
