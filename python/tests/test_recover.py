@@ -1,6 +1,7 @@
 """A checkpoint recovered from exported graphs holds the network's own weights."""
 
 import json
+import os
 
 import pytest
 import torch
@@ -54,3 +55,9 @@ def test_a_model_with_an_image_encoder_is_refused(tmp_path):
     _shipped(tmp_path, ImLoveNet(PRESETS["tiny"].replace(use_image=True), pretrained=False).eval())
     with pytest.raises(RecoveryError, match="image encoder"):
         recover(str(tmp_path))
+
+
+def test_the_shipped_image_less_model_is_recovered():
+    model = os.path.join(os.path.dirname(__file__), "..", "..", "models", "imlove-kitchen-b")
+    got, info = recover(model)
+    assert info["recovered"] > 90 and verify(got, model) > 100
