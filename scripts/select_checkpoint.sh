@@ -24,13 +24,11 @@ for ck in "${cks[@]}"; do
 done
 $PY - "$RUN" "$SEL" <<'PY'
 import glob, json, os, shutil, sys
-run, tmp = sys.argv[1:]
+run, sel = sys.argv[1:]
 cands = []
-for d in glob.glob(os.path.join(tmp, "eval-ep*")):
-    e = os.path.basename(d)[len("eval-ep"):]
-    if not e.isdigit() or not os.path.exists(os.path.join(run, f"ep{e}.pt")):
-        continue  # an interrupted evaluation, or a checkpoint since deleted
-    s = json.load(open(os.path.join(d, "summary.json")))["summary"]
+for ck in glob.glob(os.path.join(run, "ep*.pt")):  # the checkpoints there are, each scored above
+    e = os.path.basename(ck)[len("ep"):-len(".pt")]
+    s = json.load(open(os.path.join(sel, f"eval-ep{e}", "summary.json")))["summary"]
     cands.append({"epoch": int(e), "rr": s["registration_recall"],
                   "mie_r": s["mie_rot_deg"], "mie_t": s["mie_trans_m"]})
 cands.sort(key=lambda c: c["epoch"])

@@ -15,8 +15,8 @@ Tensors no graph holds (batch-norm statistics of an unused branch) keep their fr
 and are listed.
 
 Image-less models only (imlove-kitchen, imlove-kitchen-b): the exporter folds the image backbone's
-batch norms into its convolutions, and a folded weight cannot be split back into its parts, so for
-a model with an image encoder the check fails and nothing is written.
+batch norms into its convolutions, and a folded weight cannot be split back into its parts, so a
+model with an image encoder is refused and nothing is written.
 """
 from __future__ import annotations
 
@@ -51,9 +51,13 @@ def _initializers(folder: str, fname: str) -> dict[tuple[int, int], np.ndarray]:
     return {(n, j): init[x] for n, node in enumerate(nodes) for j, x in enumerate(node.input) if x in init}
 
 
-def _graph_files(folder: str) -> list[str]:
+def _manifest(folder: str) -> dict:
     with open(os.path.join(folder, "manifest.json")) as f:
-        return [g["file"] for g in json.load(f)["graphs"].values()]
+        return json.load(f)
+
+
+def _graph_files(man: dict) -> list[str]:
+    return [g["file"] for g in man["graphs"].values()]
 
 
 class RecoveryError(RuntimeError):
@@ -85,13 +89,13 @@ def _locate(marks: dict[str, np.ndarray], arr: np.ndarray):
 
 
 def recover(model_dir: str) -> tuple[ImLoveNet, dict]:
-    with open(os.path.join(model_dir, "manifest.json")) as f:
-        man = json.load(f)
+    """The network with the shipped weights, and {"manifest", "recovered": count, "missing": keys}."""
+    man = _manifest(model_dir)
     cfg = Config.from_dict(man["config"])
     if cfg.model.use_image:
         raise RecoveryError(f"{model_dir}: a model with an image encoder cannot be recovered (its batch "
                             "norms are folded into the convolutions); only image-less models can")
-    files = _graph_files(model_dir)
+    files = _graph_files(man)
     probe = ImLoveNet(cfg, pretrained=False).eval()
     marks = _fingerprint(probe)
     found: dict[str, np.ndarray] = {}
@@ -117,7 +121,7 @@ def recover(model_dir: str) -> tuple[ImLoveNet, dict]:
         sd[k] = torch.from_numpy(np.array(v)).to(sd[k].dtype)
     net.load_state_dict(sd)
     missing = sorted(k for k in marks if k not in found)
-    return net, {"config": man["config"], "missing": missing, "recovered": len(found), "manifest": man}
+    return net, {"manifest": man, "missing": missing, "recovered": len(found)}
 
 
 def verify(net: ImLoveNet, model_dir: str) -> int:
@@ -125,7 +129,7 @@ def verify(net: ImLoveNet, model_dir: str) -> int:
     n = 0
     with tempfile.TemporaryDirectory() as tmp:
         export_graphs(net, tmp)
-        for fname in _graph_files(model_dir):
+        for fname in _graph_files(_manifest(model_dir)):
             shipped, again = _initializers(model_dir, fname), _initializers(tmp, fname)
             if shipped.keys() != again.keys():
                 raise RecoveryError(f"{fname}: the re-export has other initializers")
@@ -150,17 +154,17 @@ def main(argv=None):
         n = verify(net, args.model)
     except (RecoveryError, OSError, KeyError) as e:
         raise SystemExit(f"imlove.recover: {e}")
+    man = info["manifest"]
     sd = net.state_dict()
     if args.drop:
-        fresh = ImLoveNet(Config.from_dict(info["config"]), pretrained=False).state_dict()
+        fresh = ImLoveNet(net.cfg, pretrained=False).state_dict()
         for k in sd:
             if any(k.startswith(p) for p in args.drop):
                 sd[k] = fresh[k]
-    man = info["manifest"]
     epoch = (man.get("training") or {}).get("checkpoint_epoch")
     state = {"epoch": epoch, "recovered_from": os.path.abspath(args.model), "dropped": args.drop}
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
-    torch.save({"model": sd, "config": info["config"], "state": state}, args.out)
+    torch.save({"model": sd, "config": man["config"], "state": state}, args.out)
     print(f"{args.model}: {info['recovered']} tensors recovered, {n} initializers identical after re-export"
           + (f"; not in any graph (fresh): {', '.join(info['missing'])}" if info["missing"] else "")
           + f"; wrote {args.out}")
