@@ -14,9 +14,14 @@ The result is checked by exporting it again: every initializer must equal the sh
 Tensors no graph holds (batch-norm statistics of an unused branch) keep their fresh initialisation
 and are listed.
 
-Image-less models only (imlove-kitchen, imlove-kitchen-b): the exporter folds the image backbone's
-batch norms into its convolutions, and a folded weight cannot be split back into its parts, so a
-model with an image encoder is refused and nothing is written.
+Models with an image encoder: the exporter folds every batch norm of the image encoder into the
+convolution before it (w' = w * gamma / sqrt(var + eps), b' = beta - mean * gamma / sqrt(var + eps)),
+and a folded weight cannot be split back into its parts. Those batch norms are recovered folded:
+gamma = 1, mean = 0 and var = 1 - eps (so that the fold divides by exactly 1), the folded weight in
+the convolution and the folded bias in beta. The network computes the same function in inference,
+and its export is the shipped graph bit for bit. Fine-tuning it differs only where a batch norm
+is in training mode (the image encoder's head after the frozen backbone): there it starts from
+batch statistics instead of the lost running ones.
 """
 from __future__ import annotations
 
@@ -64,8 +69,31 @@ class RecoveryError(RuntimeError):
     pass
 
 
+def _folded_norms(net: ImLoveNet) -> dict[str, torch.nn.BatchNorm2d]:
+    """The image encoder's batch norms (the exporter folds each into its convolution), by key prefix."""
+    if net.image_encoder is None:
+        return {}
+    return {f"image_encoder.{n}.": m for n, m in net.image_encoder.named_modules() if isinstance(m, torch.nn.BatchNorm2d)}
+
+
+def _unit_folded_norms(net: ImLoveNet) -> set[str]:
+    """Sets each folded batch norm to divide by exactly 1 (gamma 1, mean 0, var 1 - eps) and returns
+    the keys so fixed: their fold leaves the convolution's weight as it is and makes beta its bias."""
+    fixed = set()
+    with torch.no_grad():
+        for prefix, m in _folded_norms(net).items():
+            m.weight.fill_(1.0)
+            m.running_mean.zero_()
+            m.running_var.fill_(1.0 - m.eps)
+            if float(torch.sqrt(m.running_var[:1] + m.eps)) != 1.0:
+                raise RecoveryError(f"{prefix}: var + eps does not round to 1 (eps {m.eps})")
+            fixed |= {prefix + "weight", prefix + "running_mean", prefix + "running_var"}
+    return fixed
+
+
 def _fingerprint(net: ImLoveNet, seed: int = 0) -> dict[str, np.ndarray]:
-    """Fill every float tensor with distinct values; returns them by state-dict key."""
+    """Fill every float tensor with distinct values (the folded batch norms' scales and statistics
+    with unit ones); returns the distinct ones by state-dict key."""
     g = torch.Generator().manual_seed(seed)
     marks = {}
     with torch.no_grad():
@@ -73,6 +101,8 @@ def _fingerprint(net: ImLoveNet, seed: int = 0) -> dict[str, np.ndarray]:
             if t.is_floating_point() and t.numel() > 0:
                 t.copy_(torch.randn(t.shape, generator=g) + 3.0)
                 marks[k] = t.detach().numpy().copy()
+    for k in _unit_folded_norms(net):
+        del marks[k]
     return marks
 
 
@@ -89,12 +119,10 @@ def _locate(marks: dict[str, np.ndarray], arr: np.ndarray):
 
 
 def recover(model_dir: str) -> tuple[ImLoveNet, dict]:
-    """The network with the shipped weights, and {"manifest", "recovered": count, "missing": keys}."""
+    """The network with the shipped weights (the image encoder's batch norms folded), and
+    {"manifest", "recovered": count, "missing": keys}."""
     man = _manifest(model_dir)
     cfg = Config.from_dict(man["config"])
-    if cfg.model.use_image:
-        raise RecoveryError(f"{model_dir}: a model with an image encoder cannot be recovered (its batch "
-                            "norms are folded into the convolutions); only image-less models can")
     files = _graph_files(man)
     probe = ImLoveNet(cfg, pretrained=False).eval()
     marks = _fingerprint(probe)
@@ -116,6 +144,7 @@ def recover(model_dir: str) -> tuple[ImLoveNet, dict]:
                     raise RecoveryError(f"{key}: two graphs hold different values")
                 found[key] = value
     net = ImLoveNet(cfg, pretrained=False).eval()
+    _unit_folded_norms(net)
     sd = net.state_dict()
     for k, v in found.items():
         sd[k] = torch.from_numpy(np.array(v)).to(sd[k].dtype)

@@ -51,13 +51,36 @@ def test_verify_catches_a_changed_weight(tmp_path):
         verify(got, str(tmp_path))
 
 
-def test_a_model_with_an_image_encoder_is_refused(tmp_path):
-    _shipped(tmp_path, ImLoveNet(PRESETS["tiny"].replace(use_image=True), pretrained=False).eval())
-    with pytest.raises(RecoveryError, match="image encoder"):
-        recover(str(tmp_path))
+def test_an_image_model_is_recovered_with_its_batch_norms_folded(tmp_path):
+    torch.manual_seed(5)
+    net = ImLoveNet(PRESETS["tiny"].replace(use_image=True), pretrained=False).eval()
+    with torch.no_grad():  # batch-norm statistics and scales away from their defaults
+        for m in net.modules():
+            if isinstance(m, torch.nn.BatchNorm2d):
+                m.running_mean.normal_(0.0, 0.3)
+                m.running_var.uniform_(0.5, 2.0)
+                m.weight.uniform_(0.5, 1.5)
+                m.bias.normal_(0.0, 0.3)
+    _shipped(tmp_path, net)
+
+    got, _ = recover(str(tmp_path))
+    assert verify(got, str(tmp_path)) > 50
+    # folded, the norms are not the trained ones, but the encoder computes the same maps
+    assert not torch.equal(got.image_encoder.lat8[1].running_var, net.image_encoder.lat8[1].running_var)
+    image = torch.randn(1, 3, net.cfg.model.image_height, net.cfg.model.image_width)
+    net.eval(), got.eval()  # (exporting leaves the network in training mode)
+    with torch.no_grad():
+        for a, b in zip(net.image_encoder(image), got.image_encoder(image)):
+            assert torch.allclose(a, b, atol=1e-5, rtol=1e-4)
 
 
 def test_the_shipped_image_less_model_is_recovered():
     model = os.path.join(os.path.dirname(__file__), "..", "..", "models", "imlove-kitchen-b")
     got, info = recover(model)
     assert info["recovered"] > 90 and verify(got, model) > 100
+
+
+def test_the_shipped_default_image_model_is_recovered():
+    model = os.path.join(os.path.dirname(__file__), "..", "..", "models", "imlove-kitchen-i6")
+    got, info = recover(model)
+    assert info["recovered"] > 150 and verify(got, model) > 200
