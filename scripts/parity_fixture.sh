@@ -15,7 +15,7 @@ T="$TMP/t/000000_000050_000100"
 rm -rf "$MODEL/parity"; mkdir -p "$MODEL/parity"
 cp "$TMP"/fx/fixture.json "$TMP"/fx/{P,Q}.npy "$TMP"/fx/{P,Q}_*.npy "$TMP"/fx/image.npy "$TMP"/fx/image_u8.npy \
    "$TMP"/fx/fusion.frustum_logits_*.npy "$TMP"/fx/infer.T.npy "$TMP"/fx/infer.*.it*.T.npy \
-   "$TMP"/fx/infer.*.stage2_src.npy "$TMP"/fx/fusion.fused_*.npy "$TMP"/fx/aligned_overlap.*.npy \
+   "$TMP"/fx/infer.*.stage2_src.npy "$TMP"/fx/infer.*.weights.npy "$TMP"/fx/infer.*.targets.npy "$TMP"/fx/fusion.fused_*.npy "$TMP"/fx/aligned_overlap.*.npy \
    "$MODEL/parity/" 2>/dev/null || true
 cp "$T"/P.ply "$T"/Q.ply "$T"/I.png "$MODEL/parity/"
 # The triplet path inside fixture.json points at the temporary folder: say what it was instead.

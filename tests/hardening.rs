@@ -182,7 +182,7 @@ fn model_and_runtime_problems_say_what_to_do() {
     std::fs::write(m.join("fusion.onnx"), b"garbage").unwrap();
     assert_one_line_error(&run(&m, None), "checksum");
     let m = copy_model(&dir.path().join("m3"));
-    let text = std::fs::read_to_string(m.join("manifest.json")).unwrap().replacen("\"version\": 1", "\"version\": 99", 1);
+    let text = std::fs::read_to_string(m.join("manifest.json")).unwrap().replacen("\"version\": 2", "\"version\": 99", 1);
     std::fs::write(m.join("manifest.json"), text).unwrap();
     assert_one_line_error(&run(&m, None), "version 99");
     // A tensor renamed in the manifest's listing, and a graph whose own tensors are not the

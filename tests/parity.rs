@@ -133,7 +133,8 @@ fn graph_outputs_match_pytorch_within_1e4() {
 }
 
 /// The after-registration overlap head: the distances under the fixture's estimate (Rust's
-/// `nearest_distances` against Python's) and the graph's logits on them.
+/// `nearest_distances` against Python's) and the graph's logits on them, fed the overlap
+/// graph's head inputs for the whole clouds (as the pipeline does).
 #[test]
 fn aligned_overlap_matches_pytorch_within_1e4() {
     let mut graphs = Graphs::load(&model_dir(), 1).unwrap();
@@ -148,7 +149,15 @@ fn aligned_overlap_matches_pytorch_within_1e4() {
         let (data, shape) = f32s(&format!("fusion.fused_{c}.npy"));
         imlove::model::graphs::Features { data, n: shape[1], c: shape[2] }
     };
-    let (lp, lq) = graphs.aligned_overlap(&fused("P"), &fused("Q"), &near_p, &near_q).unwrap().unwrap();
+    let whole = graphs.overlap(&fused("P"), &fused("Q")).unwrap();
+    // the descriptors graph (the further samples' matches) gives the overlap graph's descriptors
+    let (dp, dq) = graphs.descriptors(&fused("P"), &fused("Q")).unwrap();
+    for (got, want) in [(&dp, &whole.desc_p), (&dq, &whole.desc_q)] {
+        assert_eq!((got.n, got.c), (want.n, want.c));
+        let worst = got.data.iter().zip(&want.data).map(|(a, b)| (a - b).abs()).fold(0f32, f32::max);
+        assert!(worst <= 1e-5, "descriptors differ from the overlap graph's by {worst}");
+    }
+    let (lp, lq) = graphs.aligned_overlap(&whole.head_p, &whole.head_q, &near_p, &near_q).unwrap().unwrap();
     for (got, file) in [(&lp, "aligned_overlap.aligned_logits_p.npy"), (&lq, "aligned_overlap.aligned_logits_q.npy")] {
         let (want, _) = f32s(file);
         let got: Vec<f32> = got.iter().flatten().copied().collect();
@@ -158,33 +167,70 @@ fn aligned_overlap_matches_pytorch_within_1e4() {
     }
 }
 
+/// How far Kabsch's estimate may move when its targets move as measured: the first-order bound of
+/// the rotation (radians) from the change of the weighted cross-covariance H over the sum of its two
+/// smallest singular values (the polar factor's perturbation bound), and of the translation
+/// (metres). Where the soft targets collapse to nearly one point, H is nearly singular and float32
+/// noise in the descriptors turns into visible rotation: the bound then says by how much.
+fn kabsch_perturbation(src: &[[f64; 3]], weight: &[f64], target: &[[f64; 3]], moved: f64) -> (f64, f64) {
+    use nalgebra::{Matrix3, Vector3};
+    let total: f64 = weight.iter().sum();
+    let v = |p: &[f64; 3]| Vector3::new(p[0], p[1], p[2]);
+    let cs = src.iter().zip(weight).map(|(p, w)| v(p) * (w / total)).sum::<Vector3<f64>>();
+    let ct = target.iter().zip(weight).map(|(p, w)| v(p) * (w / total)).sum::<Vector3<f64>>();
+    let h: Matrix3<f64> = src.iter().zip(target).zip(weight).map(|((s, t), w)| (v(s) - cs) * (v(t) - ct).transpose() * (w / total)).sum();
+    let spread = src.iter().zip(weight).map(|(s, w)| (v(s) - cs).norm() * w / total).sum::<f64>();
+    let sv = h.singular_values();
+    let mut sorted = [sv[0], sv[1], sv[2]];
+    sorted.sort_by(f64::total_cmp);
+    let d_h = 2.0 * spread * moved; // |dH|_F <= sum w |s - cs| (|dt| + |dct|)
+    let rotation = 2.0 * d_h / (sorted[0] + sorted[1]).max(1e-300);
+    (rotation, moved + rotation * cs.norm())
+}
+
 #[test]
 fn full_registration_matches_pytorch_within_1e3() {
     let mut graphs = Graphs::load(&model_dir(), 1).unwrap();
     let image = graphs.manifest.uses_image.then(|| f32s("image.npy").0);
     let idx = Some((fixture_inputs("P", &graphs), fixture_inputs("Q", &graphs)));
     let r = register(&mut graphs, &points("P.npy"), &points("Q.npy"), (None, None), image.as_deref(), idx, Vec::new).unwrap();
+    // The default model's fixture is well conditioned and keeps the plain bounds; another model's may
+    // loosen them to what its Kabsch inputs' measured differences allow.
+    let loosen = graphs.manifest.model != imlove::cli::flags::DEFAULT_MODEL;
+    let mut loosest = 1e-3f64;
     for d in &r.directions {
         let dname = match d.direction {
             Direction::PToQ => "p_to_q",
             Direction::QToP => "q_to_p",
         };
         for (k, it) in d.iterations.iter().enumerate() {
-            let want = rigid(&format!("infer.{dname}.it{}.T.npy", k + 1));
+            let pre = format!("infer.{dname}.it{}", k + 1);
+            let (s2, _) = i64s(&format!("{pre}.stage2_src.npy"));
+            assert_eq!(it.stage2_src_idx.iter().map(|&i| i as i64).collect::<Vec<_>>(), s2, "{dname} it{} stage 2", k + 1);
+            // Kabsch's inputs: the weights and the soft targets
+            let c = &it.correspondences;
+            let (w, _) = npy::read::<f64>(&fixture().join(format!("{pre}.weights.npy"))).unwrap();
+            let dw = c.weight.iter().zip(&w).map(|(a, b)| (a - b).abs()).fold(0f64, f64::max);
+            assert!(c.weight.len() == w.len() && dw <= 1e-5, "{pre}: weights differ by {dw:.2e}");
+            let (t, _) = npy::read::<f64>(&fixture().join(format!("{pre}.targets.npy"))).unwrap();
+            let target: Vec<[f64; 3]> = t.chunks_exact(3).map(|x| [x[0], x[1], x[2]]).collect();
+            let dt_max =
+                c.dst.iter().zip(&target).map(|(a, b)| (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt()).fold(0f64, f64::max);
+            assert!(c.dst.len() == target.len() && dt_max <= 1e-5, "{pre}: soft targets differ by {dt_max:.2e} m");
+            // the estimate: within 1e-3 deg and 1e-3 m, or within what its inputs' differences allow
+            let (rot_bound, tr_bound) = kabsch_perturbation(&c.src, &c.weight, &target, 2.0 * dt_max + 1e-12);
+            let (dr_ok, dt_ok) = if loosen { (1e-3f64.max(rot_bound.to_degrees()), 1e-3f64.max(tr_bound)) } else { (1e-3, 1e-3) };
+            loosest = loosest.max(dr_ok);
+            let want = rigid(&format!("{pre}.T.npy"));
             let got = imlove::geometry::se3::rigid_from_matrix(&Matrix4::from_row_slice(&it.total.concat()), 1e-6).unwrap();
             let (dr, dt) = isotropic_errors(&got, &want);
-            assert!(dr < 1e-3 && dt < 1e-3, "{dname} iteration {}: {dr:.2e} deg, {dt:.2e} m", k + 1);
-            let (s2, _) = i64s(&format!("infer.{dname}.it{}.stage2_src.npy", k + 1));
-            assert_eq!(it.stage2_src_idx.iter().map(|&i| i as i64).collect::<Vec<_>>(), s2, "{dname} it{} stage 2", k + 1);
+            assert!(dr < dr_ok && dt < dt_ok, "{dname} iteration {}: {dr:.2e} deg, {dt:.2e} m (allowed {dr_ok:.1e}, {dt_ok:.1e})", k + 1);
         }
     }
     let (dr, dt) = isotropic_errors(&r.transform, &rigid("infer.T.npy"));
-    assert!(dr < 1e-3 && dt < 1e-3, "final T: {dr:.2e} deg, {dt:.2e} m");
+    assert!(dr < loosest && dt < 1e-3, "final T: {dr:.2e} deg, {dt:.2e} m");
 }
 
-/// The shipped model's point input is rotation invariant: registering P rotated about the sensor
-/// (its normals rotated with it, indices kept, as `EncoderInputs::rotated` gives them) and Q yields
-/// the same alignment, T' · R = T, through the ONNX graphs. The paper's "xyz" input fails this.
 #[test]
 fn rotated_source_gives_the_same_alignment() {
     let mut graphs = Graphs::load(&model_dir(), 1).unwrap();

@@ -25,7 +25,7 @@ from .model import IMAGENET_MEAN, IMAGENET_STD, ImLoveNet
 from .ply import read_ply
 
 OPSET = 17
-MANIFEST_VERSION = 1
+MANIFEST_VERSION = 2  # 2: the overlap graph gives its heads' inputs to the after-registration head; descriptors graph
 
 
 class _Image(nn.Module):
@@ -56,12 +56,26 @@ class _Fusion(nn.Module):
 
 
 class _Overlap(nn.Module):
+    """Stage 2: logits, descriptors and the heads' inputs (which the after-registration head reuses)."""
+
     def __init__(self, net):
         super().__init__()
         self.m = net.overlap
 
     def forward(self, fused_p, fused_q):
-        return self.m(fused_p, fused_q)
+        hp, hq, dp, dq = self.m.head_inputs(fused_p, fused_q)
+        return self.m.overlap(hp), self.m.overlap(hq), dp, dq, hp, hq
+
+
+class _Descriptors(nn.Module):
+    """The overlap graph's descriptors alone (for matching further samples: no heads, no evidence)."""
+
+    def __init__(self, net):
+        super().__init__()
+        self.m = net.overlap
+
+    def forward(self, fused_p, fused_q):
+        return self.m.descriptors(fused_p, fused_q)[2:]
 
 
 class _AlignedOverlap(nn.Module):
@@ -69,8 +83,8 @@ class _AlignedOverlap(nn.Module):
         super().__init__()
         self.m = net.overlap
 
-    def forward(self, fused_p, fused_q, near_p, near_q):
-        return self.m.aligned_logits(fused_p, fused_q, near_p, near_q)
+    def forward(self, head_p, head_q, near_p, near_q):
+        return self.m.aligned_from_heads(head_p, head_q, near_p, near_q)
 
 
 def graph_specs(cfg: Config):
@@ -97,12 +111,16 @@ def graph_specs(cfg: Config):
         fin += [("f2d", "float32", [1, C, h, w]), ("f3d_mimic", "float32", [1, C, h, w])]
     specs["fusion"] = ("fusion.onnx", fin, [("fused", "float32", [1, "N", C]),
                                              ("frustum_logits", "float32", [1, "N", 2])])
-    specs["overlap"] = ("overlap.onnx", [("fused_p", "float32", [1, "Np", C]), ("fused_q", "float32", [1, "Nq", C])],
-                        [("overlap_logits_p", "float32", [1, "Np", 2]), ("overlap_logits_q", "float32", [1, "Nq", 2]),
-                         ("desc_p", "float32", [1, "Np", C]), ("desc_q", "float32", [1, "Nq", C])])
+    ch = C + (2 if cfg.model.overlap_evidence else 0)
+    pair_in = [("fused_p", "float32", [1, "Np", C]), ("fused_q", "float32", [1, "Nq", C])]
+    desc_out = [("desc_p", "float32", [1, "Np", C]), ("desc_q", "float32", [1, "Nq", C])]
+    specs["overlap"] = ("overlap.onnx", pair_in,
+                        [("overlap_logits_p", "float32", [1, "Np", 2]), ("overlap_logits_q", "float32", [1, "Nq", 2])]
+                        + desc_out + [("head_p", "float32", [1, "Np", ch]), ("head_q", "float32", [1, "Nq", ch])])
+    specs["descriptors"] = ("descriptors.onnx", pair_in, desc_out)
     if cfg.model.aligned_overlap:
         specs["aligned_overlap"] = ("aligned_overlap.onnx",
-                                    [("fused_p", "float32", [1, "Np", C]), ("fused_q", "float32", [1, "Nq", C]),
+                                    [("head_p", "float32", [1, "Np", ch]), ("head_q", "float32", [1, "Nq", ch]),
                                      ("near_p", "float32", [1, "Np", 1]), ("near_q", "float32", [1, "Nq", 1])],
                                     [("aligned_logits_p", "float32", [1, "Np", 2]),
                                      ("aligned_logits_q", "float32", [1, "Nq", 2])])
@@ -116,6 +134,7 @@ def example_inputs(cfg: Config, n=None, seed=0):
     pts = rng.normal(size=(n, 3)).astype(np.float32) * 0.5 + np.array([0, 0, 2], np.float32)
     idx = cloud_inputs(pts, cfg, colors=rng.integers(0, 256, size=(n, 3)))
     C, h, w = cfg.model.channels, cfg.model.feature_height, cfg.model.feature_width
+    ch = C + (2 if cfg.model.overlap_evidence else 0)
     ex = {
         "image_encoder": {"image": rng.normal(size=(1, 3, cfg.model.image_height,
                                                      cfg.model.image_width)).astype(np.float32)},
@@ -125,8 +144,10 @@ def example_inputs(cfg: Config, n=None, seed=0):
                    "f3d_mimic": rng.normal(size=(1, C, h, w)).astype(np.float32)},
         "overlap": {"fused_p": rng.normal(size=(1, n // 3, C)).astype(np.float32),
                     "fused_q": rng.normal(size=(1, n // 4, C)).astype(np.float32)},
-        "aligned_overlap": {"fused_p": rng.normal(size=(1, n // 3, C)).astype(np.float32),
-                            "fused_q": rng.normal(size=(1, n // 4, C)).astype(np.float32),
+        "descriptors": {"fused_p": rng.normal(size=(1, n // 3, C)).astype(np.float32),
+                        "fused_q": rng.normal(size=(1, n // 4, C)).astype(np.float32)},
+        "aligned_overlap": {"head_p": rng.normal(size=(1, n // 3, ch)).astype(np.float32),
+                            "head_q": rng.normal(size=(1, n // 4, ch)).astype(np.float32),
                             "near_p": np.abs(rng.normal(scale=0.2, size=(1, n // 3, 1))).astype(np.float32),
                             "near_q": np.abs(rng.normal(scale=0.2, size=(1, n // 4, 1))).astype(np.float32)},
     }
@@ -139,7 +160,8 @@ def example_inputs(cfg: Config, n=None, seed=0):
 
 
 def wrappers(net):
-    w = {"point_encoder": _Points(net), "fusion": _Fusion(net), "overlap": _Overlap(net)}
+    w = {"point_encoder": _Points(net), "fusion": _Fusion(net), "overlap": _Overlap(net),
+         "descriptors": _Descriptors(net)}
     if net.cfg.model.aligned_overlap:
         w["aligned_overlap"] = _AlignedOverlap(net)
     if net.cfg.model.use_image:
@@ -273,8 +295,10 @@ def build_manifest(cfg: Config, specs, out_dir, model_name, training=None):
             "aligned_overlap": None if not cfg.model.aligned_overlap else (
                 "after the pipeline's final estimate T (T . P ~ Q): near_p_i = min_j |T p_i - q_j| and "
                 "near_q_j = min_i |q_j - T p_i| over the network points of both clouds (float64, then float32); "
-                "aligned_overlap.onnx(fused P, fused Q of all network points (fusion outputs), near_p, near_q) -> "
-                "p_overlap per point; predicted overlap: p > stage2.threshold"),
+                "aligned_overlap.onnx(head_p, head_q of overlap.onnx on all network points of both clouds, near_p, "
+                "near_q) -> p_overlap per point; predicted overlap: p > stage2.threshold"),
+            "further_samples": "descriptors.onnx gives overlap.onnx's desc_p, desc_q alone (for the matches "
+                               "of further samples)",
         },
         "config": cfg.to_dict(),
         "training": training,
@@ -361,7 +385,8 @@ def write_fixture(net, triplet_dir, out_dir):
         save(f"overlap.{k}", v)
     if cfg.model.aligned_overlap:
         near_p, near_q = nearest_distances(P, Q, r.T)
-        feeds = {"fused_p": fused["P"]["fused"], "fused_q": fused["Q"]["fused"],
+        whole = torch_outputs(net, "overlap", {"fused_p": fused["P"]["fused"], "fused_q": fused["Q"]["fused"]})
+        feeds = {"head_p": whole["head_p"], "head_q": whole["head_q"],
                  "near_p": near_p[None, :, None], "near_q": near_q[None, :, None]}
         save("aligned_overlap.near_p", feeds["near_p"])
         save("aligned_overlap.near_q", feeds["near_q"])
@@ -378,6 +403,7 @@ def write_fixture(net, triplet_dir, out_dir):
             save(pre + ".stage2_src", it["stage2_src"])
             save(pre + ".stage2_tgt", it["stage2_tgt"])
             save(pre + ".weights", it["weights"])
+            save(pre + ".targets", it["targets"])
             its.append({"residual": it["residual"], "T": it["T"].tolist(),
                         "n_stage1_src": int(len(it["stage1_src"])), "n_stage2_src": int(len(it["stage2_src"])),
                         "n_stage2_tgt": int(len(it["stage2_tgt"]))})
@@ -392,8 +418,8 @@ def write_fixture(net, triplet_dir, out_dir):
                                "'infer.<direction>.it<k>.*' = full inference, iteration k (1-based)",
                       "overlap_inputs": "overlap.fused_p/q = fusion.fused_P/Q at infer.p_to_q.it1.stage1_src / "
                                         "infer.p_to_q.stage1_tgt",
-                      "aligned_overlap_inputs": "fusion.fused_P/Q (all points) and aligned_overlap.near_p/q, "
-                                                "the distances under infer.T"}}
+                      "aligned_overlap_inputs": "head_p/q of overlap.onnx on fusion.fused_P/Q (all points) and "
+                                                "aligned_overlap.near_p/q, the distances under infer.T"}}
     with open(os.path.join(out_dir, "fixture.json"), "w") as f:
         json.dump(meta, f, indent=2)
     return meta
@@ -407,6 +433,9 @@ def main(argv=None):
     ap.add_argument("--metrics", help="training metrics.json to embed as the training summary")
     ap.add_argument("--head-metrics", help="metrics.json of the after-registration overlap head's training "
                                            "(train --train-only aligned_overlap), embedded beside it")
+    ap.add_argument("--keep-training", action="store_true",
+                    help="re-export into a shipped model folder: keep its manifest's training summary (the "
+                         "checkpoint then comes from `python -m imlove.recover` of that folder)")
     ap.add_argument("--parity-fixture", help="triplet folder to build a parity fixture from")
     ap.add_argument("--fixture-out", help="where to write the parity fixture")
     ap.add_argument("--threads", type=int, default=1)
@@ -414,8 +443,7 @@ def main(argv=None):
     torch.set_num_threads(args.threads)
     net, ck = load_net(args.checkpoint)
     if args.out:
-        specs = export_graphs(net, args.out)
-        training = None
+        training, history = None, None
         if args.metrics:
             with open(args.metrics) as f:
                 m = json.load(f)
@@ -432,9 +460,19 @@ def main(argv=None):
             training["aligned_overlap_head"] = {k: m.get(k) for k in ("command", "train_data", "val_data", "machine",
                                                                       "elapsed_s", "epochs", "steps", "finished_utc",
                                                                       "last")}
+        if args.keep_training:
+            with open(os.path.join(args.out, "manifest.json")) as f:
+                old = json.load(f)
+            training = old.get("training")
+            history = old.get("reexports", []) + [{"utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+                                                   "from_version": old.get("version"), "to_version": MANIFEST_VERSION,
+                                                   "created_utc_before": old.get("created_utc")}]
+        specs = export_graphs(net, args.out)
         diffs = check_onnx(net, args.out)
         man = build_manifest(net.cfg, specs, args.out, args.name or os.path.basename(args.out.rstrip("/")), training)
         man["export_check"] = {"max_abs_diff_onnxruntime_vs_torch": diffs}
+        if history:
+            man["reexports"] = history
         with open(os.path.join(args.out, "manifest.json"), "w") as f:
             json.dump(man, f, indent=2)
         print(json.dumps(diffs, indent=1))

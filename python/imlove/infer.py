@@ -199,8 +199,10 @@ class OnnxRunner:
         return tuple(o[0] for o in out)
 
     def aligned(self, fp, fq, near_p, near_q):
+        hp, hq = self.s["overlap"].run(["head_p", "head_q"], {"fused_p": np.ascontiguousarray(fp),
+                                                              "fused_q": np.ascontiguousarray(fq)})
         out = self.s["aligned_overlap"].run(["aligned_logits_p", "aligned_logits_q"], {
-            "fused_p": np.ascontiguousarray(fp), "fused_q": np.ascontiguousarray(fq),
+            "head_p": hp, "head_q": hq,
             "near_p": np.asarray(near_p, np.float32)[None, :, None],
             "near_q": np.asarray(near_q, np.float32)[None, :, None]})
         return tuple(o[0] for o in out)

@@ -339,32 +339,45 @@ class OverlapModule(nn.Module):
         self.aligned_head = head(c_head + 3, 2) if cfg.model.aligned_overlap else None
 
     def _evidence(self, sim):
-        """[B,Ns,Nt] similarities -> [B,Ns,2]: max_j s_ij and T * logsumexp_j(s_ij / T)."""
+        """[B,Ns,Nt] similarities -> [B,Ns,2]: max_j s_ij and T * logsumexp_j(s_ij / T) - max_j s_ij, the
+        log-sum-exp written out about the row's maximum (ONNX Runtime's ReduceLogSumExp is slower)."""
         best = sim.max(dim=2, keepdim=True)[0]
-        soft = self.temperature * torch.logsumexp(sim / self.temperature, dim=2, keepdim=True)
-        return torch.cat([best, soft - best], dim=-1)
+        soft = self.temperature * torch.log(torch.exp((sim - best) / self.temperature).sum(dim=2, keepdim=True))
+        return torch.cat([best, soft], dim=-1)
 
-    def _head_inputs(self, fused_p, fused_q):
-        """The overlap heads' inputs of both clouds, and the descriptors."""
+    def descriptors(self, fused_p, fused_q):
+        """The cross fusion of both clouds and their unit descriptors: (p2, q2, dp, dq)."""
         p2 = self.cross(fused_p, fused_q)
         q2 = self.cross(fused_q, fused_p)
         dp = F.normalize(self.desc(p2), dim=-1, eps=1e-6)
         dq = F.normalize(self.desc(q2), dim=-1, eps=1e-6)
+        return p2, q2, dp, dq
+
+    def head_inputs(self, fused_p, fused_q):
+        """The overlap heads' inputs of both clouds, and the descriptors: (hp, hq, dp, dq)."""
+        p2, q2, dp, dq = self.descriptors(fused_p, fused_q)
         if not self.evidence:
             return p2, q2, dp, dq
-        sim = torch.matmul(dp, dq.transpose(1, 2))
-        ep, eq = self._evidence(sim), self._evidence(sim.transpose(1, 2))
+        # the similarities both ways as two products: ONNX Runtime reduces along the last axis
+        # much faster than along another
+        ep = self._evidence(torch.matmul(dp, dq.transpose(1, 2)))
+        eq = self._evidence(torch.matmul(dq, dp.transpose(1, 2)))
         return torch.cat([p2, ep], -1), torch.cat([q2, eq], -1), dp, dq
 
     def forward(self, fused_p, fused_q):
-        hp, hq, dp, dq = self._head_inputs(fused_p, fused_q)
+        hp, hq, dp, dq = self.head_inputs(fused_p, fused_q)
         return self.overlap(hp), self.overlap(hq), dp, dq
 
-    def aligned_logits(self, fused_p, fused_q, near_p, near_q):
-        """Overlap logits after registration; near_* [B,N,1]: distances to the other cloud."""
-        hp, hq, _, _ = self._head_inputs(fused_p, fused_q)
+    def aligned_from_heads(self, hp, hq, near_p, near_q):
+        """Overlap logits after registration from the heads' inputs (`head_inputs`) and near_* [B,N,1],
+        each point's distance to the other cloud under the estimate."""
         return (self.aligned_head(torch.cat([hp, distance_evidence(near_p)], -1)),
                 self.aligned_head(torch.cat([hq, distance_evidence(near_q)], -1)))
+
+    def aligned_logits(self, fused_p, fused_q, near_p, near_q):
+        """Overlap logits after registration from the fused features of both clouds."""
+        hp, hq, _, _ = self.head_inputs(fused_p, fused_q)
+        return self.aligned_from_heads(hp, hq, near_p, near_q)
 
 
 class ImLoveNet(nn.Module):

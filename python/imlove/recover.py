@@ -73,7 +73,8 @@ def _folded_norms(net: ImLoveNet) -> dict[str, torch.nn.BatchNorm2d]:
     """The image encoder's batch norms (the exporter folds each into its convolution), by key prefix."""
     if net.image_encoder is None:
         return {}
-    return {f"image_encoder.{n}.": m for n, m in net.image_encoder.named_modules() if isinstance(m, torch.nn.BatchNorm2d)}
+    return {f"image_encoder.{n}.": m for n, m in net.image_encoder.named_modules()
+            if isinstance(m, torch.nn.BatchNorm2d)}
 
 
 def _unit_folded_norms(net: ImLoveNet) -> set[str]:

@@ -97,7 +97,7 @@ class IterationResult:
                 "stage1_src": s.stage1.src, "stage1_tgt": s.stage1.tgt,
                 "overlap_prob_src": s.overlap.prob_src, "overlap_prob_tgt": s.overlap.prob_tgt,
                 "stage2_src": s.stage1.src[s.overlap.keep_src], "stage2_tgt": s.stage1.tgt[s.overlap.keep_tgt],
-                "weights": s.correspondences.weight}
+                "weights": s.correspondences.weight, "targets": s.correspondences.target}
 
 
 @dataclass

@@ -29,8 +29,8 @@ def test_onnx_matches_torch(tmp_path, use_image):
     net = _net(use_image)
     specs = export_graphs(net, str(tmp_path))
     names = set(specs)
-    assert names == ({"image_encoder", "point_encoder", "fusion", "overlap", "aligned_overlap"} if use_image
-                     else {"point_encoder", "fusion", "overlap", "aligned_overlap"})
+    graphs = {"point_encoder", "fusion", "overlap", "descriptors", "aligned_overlap"}
+    assert names == (graphs | {"image_encoder"} if use_image else graphs)
     diffs = check_onnx(net, str(tmp_path), n_values=(None, 300))  # two different point counts (dynamic dims)
     assert len(diffs) == sum(len(s[2]) for s in specs.values())
     for k, d in diffs.items():
@@ -61,3 +61,21 @@ def test_register_identity_and_determinism():
     assert np.isclose(np.linalg.det(T[:3, :3]), 1.0)
     assert r1.direction in ("p_to_q", "q_to_p")
     assert len(r1.directions["p_to_q"].iterations) == 3
+
+
+def test_overlap_evidence_is_the_log_sum_exp_of_the_similarities():
+    net = _net(False)
+    om = net.overlap
+    torch.manual_seed(1)
+    d = torch.nn.functional.normalize(torch.randn(1, 50, 16), dim=-1)
+    e = torch.nn.functional.normalize(torch.randn(1, 70, 16), dim=-1)
+    sim = d @ e.transpose(1, 2)
+    got = om._evidence(sim)
+    best = sim.max(dim=2, keepdim=True)[0]
+    want = om.temperature * torch.logsumexp(sim / om.temperature, dim=2, keepdim=True) - best
+    assert torch.allclose(got[..., :1], best) and torch.allclose(got[..., 1:], want, atol=1e-6)
+    # and the after-registration head on the overlap graph's head inputs is the head on the fused features
+    fp, fq, near_p, near_q = torch.randn(1, 40, 32), torch.randn(1, 30, 32), torch.rand(1, 40, 1), torch.rand(1, 30, 1)
+    hp, hq, _, _ = om.head_inputs(fp, fq)
+    for a, b in zip(om.aligned_from_heads(hp, hq, near_p, near_q), om.aligned_logits(fp, fq, near_p, near_q)):
+        assert torch.equal(a, b)

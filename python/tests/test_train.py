@@ -79,7 +79,8 @@ def test_train_cli_resume_and_export(triplets, tmp_path):
     export.main(["--checkpoint", os.path.join(run, "last.pt"), "--out", out, "--metrics",
                  os.path.join(run, "metrics.json"), "--parity-fixture", first, "--fixture-out", str(tmp_path / "fx")])
     man = json.load(open(os.path.join(out, "manifest.json")))
-    assert set(man["graphs"]) == {"image_encoder", "point_encoder", "fusion", "overlap", "aligned_overlap"}
+    assert set(man["graphs"]) == {"image_encoder", "point_encoder", "fusion", "overlap", "descriptors",
+                                 "aligned_overlap"}
     assert os.path.exists(tmp_path / "fx" / "fixture.json")
     shutil.rmtree(run)
 

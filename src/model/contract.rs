@@ -69,13 +69,26 @@ pub mod overlap {
     pub const LOGITS_Q: &str = "overlap_logits_q";
     pub const DESC_P: &str = "desc_p";
     pub const DESC_Q: &str = "desc_q";
+    /// The overlap heads' inputs per point (the cross-fused features and the match evidence),
+    /// which the after-registration head reuses.
+    pub const HEAD_P: &str = "head_p";
+    pub const HEAD_Q: &str = "head_q";
+}
+
+/// The overlap graph's descriptors alone (the further match samples need nothing else).
+pub mod descriptors {
+    pub const GRAPH: &str = "descriptors";
+    pub const FUSED_P: &str = super::overlap::FUSED_P;
+    pub const FUSED_Q: &str = super::overlap::FUSED_Q;
+    pub const DESC_P: &str = super::overlap::DESC_P;
+    pub const DESC_Q: &str = super::overlap::DESC_Q;
 }
 
 /// The after-registration overlap head (optional: a model has it when its manifest lists it).
 pub mod aligned_overlap {
     pub const GRAPH: &str = "aligned_overlap";
-    pub const FUSED_P: &str = super::overlap::FUSED_P;
-    pub const FUSED_Q: &str = super::overlap::FUSED_Q;
+    pub const HEAD_P: &str = super::overlap::HEAD_P;
+    pub const HEAD_Q: &str = super::overlap::HEAD_Q;
     pub const NEAR_P: &str = "near_p";
     pub const NEAR_Q: &str = "near_q";
     pub const LOGITS_P: &str = "aligned_logits_p";
@@ -129,12 +142,17 @@ pub fn graphs(shape: &ModelShape) -> Vec<GraphTensors> {
     out.push(GraphTensors {
         graph: overlap::GRAPH,
         inputs: owned(&[overlap::FUSED_P, overlap::FUSED_Q]),
-        outputs: vec![overlap::LOGITS_P, overlap::LOGITS_Q, overlap::DESC_P, overlap::DESC_Q],
+        outputs: vec![overlap::LOGITS_P, overlap::LOGITS_Q, overlap::DESC_P, overlap::DESC_Q, overlap::HEAD_P, overlap::HEAD_Q],
+    });
+    out.push(GraphTensors {
+        graph: descriptors::GRAPH,
+        inputs: owned(&[descriptors::FUSED_P, descriptors::FUSED_Q]),
+        outputs: vec![descriptors::DESC_P, descriptors::DESC_Q],
     });
     if shape.aligned_overlap {
         out.push(GraphTensors {
             graph: aligned_overlap::GRAPH,
-            inputs: owned(&[aligned_overlap::FUSED_P, aligned_overlap::FUSED_Q, aligned_overlap::NEAR_P, aligned_overlap::NEAR_Q]),
+            inputs: owned(&[aligned_overlap::HEAD_P, aligned_overlap::HEAD_Q, aligned_overlap::NEAR_P, aligned_overlap::NEAR_Q]),
             outputs: vec![aligned_overlap::LOGITS_P, aligned_overlap::LOGITS_Q],
         });
     }
@@ -183,11 +201,13 @@ mod tests {
     fn a_renamed_tensor_is_named_in_the_error() {
         let shape = ModelShape { uses_image: true, normals: true, colors: false, levels: 3, aligned_overlap: false };
         let all = graphs(&shape);
-        assert_eq!(all.iter().map(|g| g.graph).collect::<Vec<_>>(), ["image_encoder", "point_encoder", "fusion", "overlap"]);
+        assert_eq!(all.iter().map(|g| g.graph).collect::<Vec<_>>(), ["image_encoder", "point_encoder", "fusion", "overlap", "descriptors"]);
         let ov = all.iter().find(|g| g.graph == overlap::GRAPH).unwrap();
-        let outs = ["overlap_logits_p", "overlap_logits_q", "desc_p", "desc_q"];
+        let outs = ["overlap_logits_p", "overlap_logits_q", "desc_p", "desc_q", "head_p", "head_q"];
         assert_eq!(ov.check(&["fused_p", "fused_q"], &outs), Ok(()));
-        let err = ov.check(&["fused_p", "fused_b"], &["overlap_logits_p", "overlap_logits_q", "desc_p", "descriptors_q"]).unwrap_err();
+        let err = ov
+            .check(&["fused_p", "fused_b"], &["overlap_logits_p", "overlap_logits_q", "desc_p", "descriptors_q", "head_p", "head_q"])
+            .unwrap_err();
         assert!(
             err.contains("no input 'fused_q'") && err.contains("unexpected input 'fused_b'") && err.contains("no output 'desc_q'"),
             "{err}"

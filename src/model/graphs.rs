@@ -8,7 +8,9 @@ use ort::session::builder::GraphOptimizationLevel;
 use ort::session::Session;
 use ort::value::{DynValue, Tensor};
 
-use super::contract::{self, aligned_overlap as ao, fusion as fu, image_encoder as ie, overlap as ov, point_encoder as pe};
+use super::contract::{
+    self, aligned_overlap as ao, descriptors as de, fusion as fu, image_encoder as ie, overlap as ov, point_encoder as pe,
+};
 use super::inputs::EncoderInputs;
 use super::manifest::{Manifest, ALIGNED_OVERLAP};
 use super::runtime::runtime;
@@ -52,13 +54,23 @@ pub struct OverlapOutput {
     pub logits_q: Vec<[f32; 2]>,
     pub desc_p: Features,
     pub desc_q: Features,
+    /// The overlap heads' inputs per point (what the after-registration head reads).
+    pub head_p: Features,
+    pub head_q: Features,
 }
 
 impl OverlapOutput {
     /// The output for the clouds in the other order. The overlap graph treats its two inputs alike
     /// (the same cross fusion both ways, shared heads), so this is what it returns for them swapped.
     pub fn swapped(self) -> OverlapOutput {
-        OverlapOutput { logits_p: self.logits_q, logits_q: self.logits_p, desc_p: self.desc_q, desc_q: self.desc_p }
+        OverlapOutput {
+            logits_p: self.logits_q,
+            logits_q: self.logits_p,
+            desc_p: self.desc_q,
+            desc_q: self.desc_p,
+            head_p: self.head_q,
+            head_q: self.head_p,
+        }
     }
 }
 
@@ -69,6 +81,7 @@ pub struct Graphs {
     points: Session,
     fusion: Session,
     overlap: Session,
+    descriptors: Session,
     aligned_overlap: Option<Session>,
 }
 
@@ -142,6 +155,19 @@ fn run(session: &mut Session, graph: &str, feed: Feed, outputs: &[&str]) -> Resu
         .collect()
 }
 
+/// The `[1, n, c]` output as per-point rows.
+fn per_point((shape, data): Output) -> Features {
+    Features { data, n: shape[1], c: shape[2] }
+}
+
+/// The feed of a graph over both clouds' fused features (the overlap and descriptors graphs).
+fn pair_feed(fused_p: &Features, fused_q: &Features) -> Result<Feed, ModelError> {
+    Ok(vec![
+        f32_tensor(ov::FUSED_P, vec![1, fused_p.n, fused_p.c], fused_p.data.clone())?,
+        f32_tensor(ov::FUSED_Q, vec![1, fused_q.n, fused_q.c], fused_q.data.clone())?,
+    ])
+}
+
 fn logits(data: &[f32]) -> Vec<[f32; 2]> {
     data.chunks_exact(2).map(|c| [c[0], c[1]]).collect()
 }
@@ -173,6 +199,7 @@ impl Graphs {
             points: take(pe::GRAPH).expect("every model has a point encoder"),
             fusion: take(fu::GRAPH).expect("every model has a fusion graph"),
             overlap: take(ov::GRAPH).expect("every model has an overlap graph"),
+            descriptors: take(de::GRAPH).expect("every model has a descriptors graph"),
             aligned_overlap: take(ALIGNED_OVERLAP),
             manifest,
         })
@@ -229,21 +256,22 @@ impl Graphs {
 
     /// The second fusion (P with Q) and the stage-2 head on the stage-1 points of both clouds.
     pub fn overlap(&mut self, fused_p: &Features, fused_q: &Features) -> Result<OverlapOutput, ModelError> {
-        let feed = vec![
-            f32_tensor(ov::FUSED_P, vec![1, fused_p.n, fused_p.c], fused_p.data.clone())?,
-            f32_tensor(ov::FUSED_Q, vec![1, fused_q.n, fused_q.c], fused_q.data.clone())?,
-        ];
-        let mut out = run(&mut self.overlap, ov::GRAPH, feed, &[ov::LOGITS_P, ov::LOGITS_Q, ov::DESC_P, ov::DESC_Q])?;
-        let (sq, dq) = out.pop().unwrap();
-        let (sp, dp) = out.pop().unwrap();
-        let (_, lq) = out.pop().unwrap();
-        let (_, lp) = out.pop().unwrap();
-        Ok(OverlapOutput {
-            logits_p: logits(&lp),
-            logits_q: logits(&lq),
-            desc_p: Features { data: dp, n: sp[1], c: sp[2] },
-            desc_q: Features { data: dq, n: sq[1], c: sq[2] },
-        })
+        let feed = pair_feed(fused_p, fused_q)?;
+        let names = [ov::LOGITS_P, ov::LOGITS_Q, ov::DESC_P, ov::DESC_Q, ov::HEAD_P, ov::HEAD_Q];
+        let mut out = run(&mut self.overlap, ov::GRAPH, feed, &names)?.into_iter();
+        let mut next = || out.next().expect("one output per name");
+        let (lp, lq) = (logits(&next().1), logits(&next().1));
+        let (desc_p, desc_q) = (per_point(next()), per_point(next()));
+        let (head_p, head_q) = (per_point(next()), per_point(next()));
+        Ok(OverlapOutput { logits_p: lp, logits_q: lq, desc_p, desc_q, head_p, head_q })
+    }
+
+    /// The overlap graph's descriptors alone, (P's, Q's): its cross fusion without the heads.
+    pub fn descriptors(&mut self, fused_p: &Features, fused_q: &Features) -> Result<(Features, Features), ModelError> {
+        let feed = pair_feed(fused_p, fused_q)?;
+        let mut out = run(&mut self.descriptors, de::GRAPH, feed, &[de::DESC_P, de::DESC_Q])?.into_iter();
+        let mut next = || per_point(out.next().expect("one output per name"));
+        Ok((next(), next()))
     }
 
     /// Whether the model has the after-registration overlap head.
@@ -251,19 +279,20 @@ impl Graphs {
         self.aligned_overlap.is_some()
     }
 
-    /// The after-registration overlap head on all network points of both clouds: `near_*` is
-    /// each point's distance to the other cloud under the estimate. `None` for models without it.
+    /// The after-registration overlap head on all network points of both clouds: `head_*` are the
+    /// overlap graph's head inputs for them, `near_*` each point's distance to the other cloud
+    /// under the estimate. `None` for models without it.
     pub fn aligned_overlap(
         &mut self,
-        fused_p: &Features,
-        fused_q: &Features,
+        head_p: &Features,
+        head_q: &Features,
         near_p: &[f32],
         near_q: &[f32],
     ) -> Result<Option<LogitPair>, ModelError> {
         let Some(session) = self.aligned_overlap.as_mut() else { return Ok(None) };
         let feed = vec![
-            f32_tensor(ao::FUSED_P, vec![1, fused_p.n, fused_p.c], fused_p.data.clone())?,
-            f32_tensor(ao::FUSED_Q, vec![1, fused_q.n, fused_q.c], fused_q.data.clone())?,
+            f32_tensor(ao::HEAD_P, vec![1, head_p.n, head_p.c], head_p.data.clone())?,
+            f32_tensor(ao::HEAD_Q, vec![1, head_q.n, head_q.c], head_q.data.clone())?,
             f32_tensor(ao::NEAR_P, vec![1, near_p.len(), 1], near_p.to_vec())?,
             f32_tensor(ao::NEAR_Q, vec![1, near_q.len(), 1], near_q.to_vec())?,
         ];

@@ -12,7 +12,7 @@ use super::ModelError;
 
 /// The manifest format this binary reads.
 pub const FORMAT: &str = "imlove-model";
-pub const SUPPORTED_VERSION: u32 = 1;
+pub const SUPPORTED_VERSION: u32 = 2;
 
 #[derive(Debug, Clone, Deserialize)]
 pub struct Manifest {

@@ -51,7 +51,7 @@ pub fn aligned_overlap(
 ) -> Result<Option<AlignedOverlap>, ModelError> {
     let (near_p, near_q) = nearest_distances(p, q, t);
     let threshold = graphs.manifest.inference.stage2.threshold;
-    Ok(graphs.aligned_overlap(&reg.fused_p, &reg.fused_q, &near_p, &near_q)?.map(|(lp, lq)| AlignedOverlap {
+    Ok(graphs.aligned_overlap(&reg.head_p, &reg.head_q, &near_p, &near_q)?.map(|(lp, lq)| AlignedOverlap {
         prob_p: lp.iter().map(probability).collect(),
         prob_q: lq.iter().map(probability).collect(),
         threshold,

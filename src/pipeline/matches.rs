@@ -5,7 +5,7 @@
 
 use crate::geometry::sampling::farthest_point_sampling_from;
 use crate::geometry::PointCloud;
-use crate::model::graphs::{Features, Graphs, ImageFeatures, OverlapOutput};
+use crate::model::graphs::{Features, Graphs, ImageFeatures};
 use crate::model::inputs::EncoderInputs;
 use crate::model::ModelError;
 use crate::pipeline::encode::encode_and_fuse;
@@ -27,15 +27,19 @@ pub fn mutual_nearest(desc_src: &Features, desc_tgt: &Features) -> Vec<(usize, u
     found.mutual().map(|(i, j, s)| (i, j, -s as f64)).collect()
 }
 
-/// The mutual nearest neighbours of an overlap call's descriptors as point pairs `(P point, Q
-/// point)`: `p_at(i)` and `q_at(j)` give the points of its rows.
-pub fn point_matches(ov: &OverlapOutput, p_at: impl Fn(usize) -> [f32; 3], q_at: impl Fn(usize) -> [f32; 3]) -> Vec<PointMatch> {
+/// The mutual nearest neighbours of two clouds' descriptors as point pairs `(P point, Q point)`:
+/// `p_at(i)` and `q_at(j)` give the points of their rows.
+pub fn point_matches(
+    (desc_p, desc_q): (&Features, &Features),
+    p_at: impl Fn(usize) -> [f32; 3],
+    q_at: impl Fn(usize) -> [f32; 3],
+) -> Vec<PointMatch> {
     let as64 = |x: [f32; 3]| x.map(|c| c as f64);
-    mutual_nearest(&ov.desc_p, &ov.desc_q).into_iter().map(|(i, j, _)| (as64(p_at(i)), as64(q_at(j)))).collect()
+    mutual_nearest(desc_p, desc_q).into_iter().map(|(i, j, _)| (as64(p_at(i)), as64(q_at(j)))).collect()
 }
 
 /// The mutual matches of each further sample pair `(P', Q')`: both encoded and fused with the
-/// image, the overlap graph on the whole samples, their descriptors matched.
+/// image, the overlap graph's descriptors of the whole samples (the descriptors graph), matched.
 pub fn sample_matches(
     graphs: &mut Graphs,
     samples: &[SamplePair],
@@ -49,8 +53,8 @@ pub fn sample_matches(
         let (ips, iqs) = timed(&mut tm.indices, || (inputs(ps), inputs(qs)));
         let (fps, _) = encode_and_fuse(graphs, &ps.points, &ips, image, tm)?;
         let (fqs, _) = encode_and_fuse(graphs, &qs.points, &iqs, image, tm)?;
-        let ov = timed(&mut tm.overlap, || graphs.overlap(&fps, &fqs))?;
-        out.extend(timed(&mut tm.correspondence_kabsch, || point_matches(&ov, |i| ps.points[i], |j| qs.points[j])));
+        let (dp, dq) = timed(&mut tm.overlap, || graphs.descriptors(&fps, &fqs))?;
+        out.extend(timed(&mut tm.correspondence_kabsch, || point_matches((&dp, &dq), |i| ps.points[i], |j| qs.points[j])));
     }
     Ok(out)
 }

@@ -45,9 +45,10 @@ pub struct Registration {
     /// overlap graph on the whole clouds.
     pub overlap_score_p: Vec<f64>,
     pub overlap_score_q: Vec<f64>,
-    /// The fusion outputs of all network points of P and of Q (for the after-registration head).
-    pub fused_p: Features,
-    pub fused_q: Features,
+    /// The overlap heads' inputs for all network points of P and of Q (the overlap graph on the
+    /// whole clouds), which the after-registration head reads.
+    pub head_p: Features,
+    pub head_q: Features,
     pub timings: Timings,
 }
 
@@ -99,8 +100,8 @@ pub fn register(
     // clouds), the stage-1 points (the first overlap call) and each further sample pair.
     let whole = timed(&mut tm.overlap, || graphs.overlap(&cp.fused, &cq.fused))?;
     let mut matches = timed(&mut tm.correspondence_kabsch, || {
-        let mut m = point_matches(&whole, |i| p[i], |j| q[j]);
-        m.extend(point_matches(&first, |i| p[cp.stage1[i]], |j| q[cq.stage1[j]]));
+        let mut m = point_matches((&whole.desc_p, &whole.desc_q), |i| p[i], |j| q[j]);
+        m.extend(point_matches((&first.desc_p, &first.desc_q), |i| p[cp.stage1[i]], |j| q[cq.stage1[j]]));
         m
     });
     matches.extend(sample_matches(graphs, &match_samples(), img.as_ref(), &mut tm)?);
@@ -128,8 +129,8 @@ pub fn register(
         matches: Correspondences::from_pairs(&matches),
         overlap_score_p,
         overlap_score_q,
-        fused_p: cp.fused,
-        fused_q: cq.fused,
+        head_p: whole.head_p,
+        head_q: whole.head_q,
         timings: tm,
     })
 }
