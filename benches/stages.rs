@@ -11,11 +11,9 @@ use imlove::geometry::kabsch::weighted_kabsch;
 use imlove::geometry::neighbours::NeighbourIndex;
 use imlove::geometry::sampling::{farthest_point_sampling, voxel_downsample};
 use imlove::geometry::se3::{axis_angle, rigid, transform_point, Rigid};
-use imlove::model::graphs::Features;
 use imlove::pipeline::checkers::EdgeLength;
 use imlove::pipeline::correspondences::Correspondences;
 use imlove::pipeline::fpfh_registration::{fpfh_cloud, fpfh_matches, FpfhOptions};
-use imlove::pipeline::matches::mutual_nearest;
 use imlove::pipeline::ransac::{ransac, Ransac, RansacCriteria, Sampling};
 use imlove::rng::Rng;
 use nalgebra::Vector3;
@@ -153,14 +151,4 @@ fn sizes_of_the_room(b: Bencher) {
         voxel_downsample(&cloud, 0.05).len()
     );
     b.bench(|| ());
-}
-
-#[divan::bench(sample_count = 20)]
-fn descriptor_mutual_nearest_1024(b: Bencher) {
-    // The learned matches of one overlap call: mutual nearest neighbours of 1024 x 1024
-    // 128-dimensional descriptors.
-    let mut rng = Rng::new(4);
-    let mut desc = || Features { data: (0..1024 * 128).map(|_| rng.range(-1.0, 1.0) as f32).collect(), n: 1024, c: 128 };
-    let (p, q) = (desc(), desc());
-    b.bench(|| mutual_nearest(black_box(&p), &q).len());
 }

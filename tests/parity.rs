@@ -12,6 +12,7 @@ use imlove::io::ply::read_ply;
 use imlove::model::Graphs;
 use imlove::pipeline::aligned::nearest_distances;
 use imlove::pipeline::indices::{pointnet_indices, EncoderInputs, IndexTensor};
+use imlove::pipeline::matches::mutual_nearest;
 use imlove::pipeline::prepare::{image_tensor, resize_image, sample_cloud};
 use imlove::pipeline::register::{register, Direction};
 use nalgebra::Matrix4;
@@ -150,13 +151,29 @@ fn aligned_overlap_matches_pytorch_within_1e4() {
         imlove::model::graphs::Features { data, n: shape[1], c: shape[2] }
     };
     let whole = graphs.overlap(&fused("P"), &fused("Q")).unwrap();
-    // the descriptors graph (the further samples' matches) gives the overlap graph's descriptors
-    let (dp, dq) = graphs.descriptors(&fused("P"), &fused("Q")).unwrap();
-    for (got, want) in [(&dp, &whole.desc_p), (&dq, &whole.desc_q)] {
-        assert_eq!((got.n, got.c), (want.n, want.c));
-        let worst = got.data.iter().zip(&want.data).map(|(a, b)| (a - b).abs()).fold(0f32, f32::max);
-        assert!(worst <= 1e-5, "descriptors differ from the overlap graph's by {worst}");
+    // the descriptors graph (the further samples' matches) finds the overlap graph's nearest
+    // descriptors; each is the most similar one (in f64, up to float32 rounding: 1e-5, for
+    // near-ties of descriptors that barely differ), and most mutual pairs are the exhaustive
+    // search's exactly
+    assert_eq!(graphs.nearest_descriptors(&fused("P"), &fused("Q")).unwrap(), whole.nearest);
+    let dot = |a: &[f32], b: &[f32]| a.iter().zip(b).map(|(x, y)| *x as f64 * *y as f64).sum::<f64>();
+    for (src, dst, chosen) in [(&whole.desc_p, &whole.desc_q, &whole.nearest.p_to_q), (&whole.desc_q, &whole.desc_p, &whole.nearest.q_to_p)]
+    {
+        for (i, &j) in chosen.iter().enumerate() {
+            let best = (0..dst.n).map(|k| dot(src.row(i), dst.row(k))).fold(f64::MIN, f64::max);
+            let got = dot(src.row(i), dst.row(j));
+            assert!(got >= best - 1e-5, "row {i}: the graph's nearest has similarity {got}, the best {best}");
+        }
     }
+    let got = whole.nearest.mutual();
+    let want: Vec<(usize, usize)> = mutual_nearest(&whole.desc_p, &whole.desc_q).into_iter().map(|(i, j, _)| (i, j)).collect();
+    let agree = got.iter().filter(|m| want.contains(m)).count();
+    assert!(
+        want.len() > 20 && agree * 100 >= want.len().max(got.len()) * 95,
+        "mutual matches: {agree} of {} / {} agree",
+        got.len(),
+        want.len()
+    );
     let (lp, lq) = graphs.aligned_overlap(&whole.head_p, &whole.head_q, &near_p, &near_q).unwrap().unwrap();
     for (got, file) in [(&lp, "aligned_overlap.aligned_logits_p.npy"), (&lq, "aligned_overlap.aligned_logits_q.npy")] {
         let (want, _) = f32s(file);

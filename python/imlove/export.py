@@ -63,19 +63,21 @@ class _Overlap(nn.Module):
         self.m = net.overlap
 
     def forward(self, fused_p, fused_q):
-        hp, hq, dp, dq = self.m.head_inputs(fused_p, fused_q)
-        return self.m.overlap(hp), self.m.overlap(hq), dp, dq, hp, hq
+        hp, hq, dp, dq, np_, nq = self.m.head_inputs(fused_p, fused_q, with_nearest=True)
+        return self.m.overlap(hp), self.m.overlap(hq), dp, dq, hp, hq, np_, nq
 
 
 class _Descriptors(nn.Module):
-    """The overlap graph's descriptors alone (for matching further samples: no heads, no evidence)."""
+    """The overlap graph's descriptors and nearest descriptors alone (for matching further samples:
+    no heads, no evidence)."""
 
     def __init__(self, net):
         super().__init__()
         self.m = net.overlap
 
     def forward(self, fused_p, fused_q):
-        return self.m.descriptors(fused_p, fused_q)[2:]
+        dp, dq = self.m.descriptors(fused_p, fused_q)[2:]
+        return (dp, dq) + self.m.nearest(dp, dq)
 
 
 class _AlignedOverlap(nn.Module):
@@ -114,10 +116,12 @@ def graph_specs(cfg: Config):
     ch = C + (2 if cfg.model.overlap_evidence else 0)
     pair_in = [("fused_p", "float32", [1, "Np", C]), ("fused_q", "float32", [1, "Nq", C])]
     desc_out = [("desc_p", "float32", [1, "Np", C]), ("desc_q", "float32", [1, "Nq", C])]
+    nearest_out = [("nearest_p", "int64", [1, "Np"]), ("nearest_q", "int64", [1, "Nq"])]
     specs["overlap"] = ("overlap.onnx", pair_in,
                         [("overlap_logits_p", "float32", [1, "Np", 2]), ("overlap_logits_q", "float32", [1, "Nq", 2])]
-                        + desc_out + [("head_p", "float32", [1, "Np", ch]), ("head_q", "float32", [1, "Nq", ch])])
-    specs["descriptors"] = ("descriptors.onnx", pair_in, desc_out)
+                        + desc_out + [("head_p", "float32", [1, "Np", ch]), ("head_q", "float32", [1, "Nq", ch])]
+                        + nearest_out)
+    specs["descriptors"] = ("descriptors.onnx", pair_in, desc_out + nearest_out)
     if cfg.model.aligned_overlap:
         specs["aligned_overlap"] = ("aligned_overlap.onnx",
                                     [("head_p", "float32", [1, "Np", ch]), ("head_q", "float32", [1, "Nq", ch]),
@@ -297,8 +301,11 @@ def build_manifest(cfg: Config, specs, out_dir, model_name, training=None):
                 "near_q_j = min_i |q_j - T p_i| over the network points of both clouds (float64, then float32); "
                 "aligned_overlap.onnx(head_p, head_q of overlap.onnx on all network points of both clouds, near_p, "
                 "near_q) -> p_overlap per point; predicted overlap: p > stage2.threshold"),
-            "further_samples": "descriptors.onnx gives overlap.onnx's desc_p, desc_q alone (for the matches "
-                               "of further samples)",
+            "further_samples": "descriptors.onnx gives overlap.onnx's desc_p, desc_q, nearest_p, nearest_q alone "
+                               "(for the matches of further samples)",
+            "matches": "nearest_p[i] = argmax_j desc_p_i . desc_q_j, nearest_q[j] = argmax_i desc_q_j . desc_p_i "
+                       "(ties -> lower index); the mutual matches are the pairs (i, nearest_p[i]) with "
+                       "nearest_q[nearest_p[i]] = i",
         },
         "config": cfg.to_dict(),
         "training": training,
@@ -315,7 +322,8 @@ def load_net(checkpoint, no_image=False):
 
 
 def check_onnx(net, out_dir, atol=1e-4, n_values=(None, 700)):
-    """Max abs difference of each graph output, onnxruntime vs PyTorch."""
+    """Max abs difference of each graph output, onnxruntime vs PyTorch (of an index output: the fraction
+    that differ)."""
     import onnxruntime as ort
     specs = graph_specs(net.cfg)
     diffs = {}
@@ -326,7 +334,8 @@ def check_onnx(net, out_dir, atol=1e-4, n_values=(None, 700)):
             got = sess.run([o[0] for o in outs], {i[0]: ex[name][i[0]] for i in ins})
             ref = torch_outputs(net, name, ex[name])
             for (o, _, _), g in zip(outs, got):
-                d = float(np.abs(g - ref[o]).max())
+                # indices (the nearest descriptors): the fraction that differ
+                d = float(np.mean(g != ref[o])) if g.dtype.kind == "i" else float(np.abs(g - ref[o]).max())
                 key = f"{name}.{o}"
                 diffs[key] = max(diffs.get(key, 0.0), d)
     return diffs

@@ -353,16 +353,27 @@ class OverlapModule(nn.Module):
         dq = F.normalize(self.desc(q2), dim=-1, eps=1e-6)
         return p2, q2, dp, dq
 
-    def head_inputs(self, fused_p, fused_q):
-        """The overlap heads' inputs of both clouds, and the descriptors: (hp, hq, dp, dq)."""
+    def head_inputs(self, fused_p, fused_q, with_nearest: bool = False):
+        """The overlap heads' inputs of both clouds, and the descriptors: (hp, hq, dp, dq); with
+        `with_nearest` also each point's nearest descriptor in the other cloud (`nearest`)."""
         p2, q2, dp, dq = self.descriptors(fused_p, fused_q)
-        if not self.evidence:
-            return p2, q2, dp, dq
         # the similarities both ways as two products: ONNX Runtime reduces along the last axis
         # much faster than along another
-        ep = self._evidence(torch.matmul(dp, dq.transpose(1, 2)))
-        eq = self._evidence(torch.matmul(dq, dp.transpose(1, 2)))
-        return torch.cat([p2, ep], -1), torch.cat([q2, eq], -1), dp, dq
+        sims = (torch.matmul(dp, dq.transpose(1, 2)), torch.matmul(dq, dp.transpose(1, 2))) \
+            if self.evidence or with_nearest else None
+        if self.evidence:
+            p2, q2 = torch.cat([p2, self._evidence(sims[0])], -1), torch.cat([q2, self._evidence(sims[1])], -1)
+        out = (p2, q2, dp, dq)
+        return out + self.nearest(dp, dq, sims) if with_nearest else out
+
+    @staticmethod
+    def nearest(dp, dq, sims=None):
+        """For each point of P the index of its most similar descriptor in Q, and the other way
+        round ([B,Np], [B,Nq]; ties -> the lower index): the candidates of the mutual matches."""
+        if sims is None:
+            sims = torch.matmul(dp, dq.transpose(1, 2)), torch.matmul(dq, dp.transpose(1, 2))
+        s_pq, s_qp = sims
+        return s_pq.argmax(dim=2), s_qp.argmax(dim=2)
 
     def forward(self, fused_p, fused_q):
         hp, hq, dp, dq = self.head_inputs(fused_p, fused_q)

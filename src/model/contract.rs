@@ -73,6 +73,10 @@ pub mod overlap {
     /// which the after-registration head reuses.
     pub const HEAD_P: &str = "head_p";
     pub const HEAD_Q: &str = "head_q";
+    /// `[1, N]` int64: each point's most similar descriptor in the other cloud (ties to the lower
+    /// index), the candidates of the mutual matches.
+    pub const NEAREST_P: &str = "nearest_p";
+    pub const NEAREST_Q: &str = "nearest_q";
 }
 
 /// The overlap graph's descriptors alone (the further match samples need nothing else).
@@ -82,6 +86,8 @@ pub mod descriptors {
     pub const FUSED_Q: &str = super::overlap::FUSED_Q;
     pub const DESC_P: &str = super::overlap::DESC_P;
     pub const DESC_Q: &str = super::overlap::DESC_Q;
+    pub const NEAREST_P: &str = super::overlap::NEAREST_P;
+    pub const NEAREST_Q: &str = super::overlap::NEAREST_Q;
 }
 
 /// The after-registration overlap head (optional: a model has it when its manifest lists it).
@@ -142,12 +148,21 @@ pub fn graphs(shape: &ModelShape) -> Vec<GraphTensors> {
     out.push(GraphTensors {
         graph: overlap::GRAPH,
         inputs: owned(&[overlap::FUSED_P, overlap::FUSED_Q]),
-        outputs: vec![overlap::LOGITS_P, overlap::LOGITS_Q, overlap::DESC_P, overlap::DESC_Q, overlap::HEAD_P, overlap::HEAD_Q],
+        outputs: vec![
+            overlap::LOGITS_P,
+            overlap::LOGITS_Q,
+            overlap::DESC_P,
+            overlap::DESC_Q,
+            overlap::HEAD_P,
+            overlap::HEAD_Q,
+            overlap::NEAREST_P,
+            overlap::NEAREST_Q,
+        ],
     });
     out.push(GraphTensors {
         graph: descriptors::GRAPH,
         inputs: owned(&[descriptors::FUSED_P, descriptors::FUSED_Q]),
-        outputs: vec![descriptors::DESC_P, descriptors::DESC_Q],
+        outputs: vec![descriptors::NEAREST_P, descriptors::NEAREST_Q],
     });
     if shape.aligned_overlap {
         out.push(GraphTensors {
@@ -203,10 +218,13 @@ mod tests {
         let all = graphs(&shape);
         assert_eq!(all.iter().map(|g| g.graph).collect::<Vec<_>>(), ["image_encoder", "point_encoder", "fusion", "overlap", "descriptors"]);
         let ov = all.iter().find(|g| g.graph == overlap::GRAPH).unwrap();
-        let outs = ["overlap_logits_p", "overlap_logits_q", "desc_p", "desc_q", "head_p", "head_q"];
+        let outs = ["overlap_logits_p", "overlap_logits_q", "desc_p", "desc_q", "head_p", "head_q", "nearest_p", "nearest_q"];
         assert_eq!(ov.check(&["fused_p", "fused_q"], &outs), Ok(()));
         let err = ov
-            .check(&["fused_p", "fused_b"], &["overlap_logits_p", "overlap_logits_q", "desc_p", "descriptors_q", "head_p", "head_q"])
+            .check(
+                &["fused_p", "fused_b"],
+                &["overlap_logits_p", "overlap_logits_q", "desc_p", "descriptors_q", "head_p", "head_q", "nearest_p", "nearest_q"],
+            )
             .unwrap_err();
         assert!(
             err.contains("no input 'fused_q'") && err.contains("unexpected input 'fused_b'") && err.contains("no output 'desc_q'"),

@@ -57,6 +57,27 @@ pub struct OverlapOutput {
     /// The overlap heads' inputs per point (what the after-registration head reads).
     pub head_p: Features,
     pub head_q: Features,
+    /// Each point's most similar descriptor in the other cloud (P's rows into Q's and back).
+    pub nearest: NearestDescriptors,
+}
+
+/// For each row of P the most similar descriptor row of Q (`p_to_q`) and the other way round
+/// (`q_to_p`), as the graphs compute them (ties to the lower index).
+#[derive(Debug, Clone, PartialEq)]
+pub struct NearestDescriptors {
+    pub p_to_q: Vec<usize>,
+    pub q_to_p: Vec<usize>,
+}
+
+impl NearestDescriptors {
+    /// The pairs (P row, Q row) that are each other's most similar, in P's order.
+    pub fn mutual(&self) -> Vec<(usize, usize)> {
+        self.p_to_q.iter().enumerate().filter(|&(i, &j)| self.q_to_p.get(j) == Some(&i)).map(|(i, &j)| (i, j)).collect()
+    }
+
+    fn swapped(self) -> NearestDescriptors {
+        NearestDescriptors { p_to_q: self.q_to_p, q_to_p: self.p_to_q }
+    }
 }
 
 impl OverlapOutput {
@@ -70,6 +91,7 @@ impl OverlapOutput {
             desc_q: self.desc_p,
             head_p: self.head_q,
             head_q: self.head_p,
+            nearest: self.nearest.swapped(),
         }
     }
 }
@@ -143,16 +165,40 @@ type Output = (Vec<usize>, Vec<f32>);
 pub type LogitPair = (Vec<[f32; 2]>, Vec<[f32; 2]>);
 
 fn run(session: &mut Session, graph: &str, feed: Feed, outputs: &[&str]) -> Result<Vec<Output>, ModelError> {
+    Ok(run_with_indices(session, graph, feed, outputs, &[])?.0)
+}
+
+/// `run`, also reading the int64 outputs named in `indices` (as `usize`, which they must fit).
+fn run_with_indices(
+    session: &mut Session,
+    graph: &str,
+    feed: Feed,
+    outputs: &[&str],
+    indices: &[&str],
+) -> Result<(Vec<Output>, Vec<Vec<usize>>), ModelError> {
     let rerr = |d: String| ModelError::Run { graph: graph.into(), detail: d };
     let out = session.run(feed).map_err(|e| rerr(e.to_string()))?;
-    outputs
+    let get = |name: &str| out.get(name).ok_or_else(|| rerr(format!("no output '{name}'")));
+    let floats = outputs
         .iter()
         .map(|name| {
-            let v = out.get(*name).ok_or_else(|| rerr(format!("no output '{name}'")))?;
-            let (shape, data) = v.try_extract_tensor::<f32>().map_err(|e| rerr(e.to_string()))?;
+            let (shape, data) = get(name)?.try_extract_tensor::<f32>().map_err(|e| rerr(e.to_string()))?;
             Ok((shape.iter().map(|&d| d as usize).collect(), data.to_vec()))
         })
-        .collect()
+        .collect::<Result<Vec<Output>, ModelError>>()?;
+    let ints = indices
+        .iter()
+        .map(|name| {
+            let (_, data) = get(name)?.try_extract_tensor::<i64>().map_err(|e| rerr(e.to_string()))?;
+            data.iter().map(|&i| usize::try_from(i).map_err(|_| rerr(format!("output '{name}' holds the index {i}")))).collect()
+        })
+        .collect::<Result<Vec<Vec<usize>>, ModelError>>()?;
+    Ok((floats, ints))
+}
+
+fn nearest_pair(mut two: Vec<Vec<usize>>) -> NearestDescriptors {
+    let q_to_p = two.pop().expect("two index outputs");
+    NearestDescriptors { p_to_q: two.pop().expect("two index outputs"), q_to_p }
 }
 
 /// The `[1, n, c]` output as per-point rows.
@@ -258,20 +304,21 @@ impl Graphs {
     pub fn overlap(&mut self, fused_p: &Features, fused_q: &Features) -> Result<OverlapOutput, ModelError> {
         let feed = pair_feed(fused_p, fused_q)?;
         let names = [ov::LOGITS_P, ov::LOGITS_Q, ov::DESC_P, ov::DESC_Q, ov::HEAD_P, ov::HEAD_Q];
-        let mut out = run(&mut self.overlap, ov::GRAPH, feed, &names)?.into_iter();
+        let (out, nearest) = run_with_indices(&mut self.overlap, ov::GRAPH, feed, &names, &[ov::NEAREST_P, ov::NEAREST_Q])?;
+        let mut out = out.into_iter();
         let mut next = || out.next().expect("one output per name");
         let (lp, lq) = (logits(&next().1), logits(&next().1));
         let (desc_p, desc_q) = (per_point(next()), per_point(next()));
         let (head_p, head_q) = (per_point(next()), per_point(next()));
-        Ok(OverlapOutput { logits_p: lp, logits_q: lq, desc_p, desc_q, head_p, head_q })
+        Ok(OverlapOutput { logits_p: lp, logits_q: lq, desc_p, desc_q, head_p, head_q, nearest: nearest_pair(nearest) })
     }
 
-    /// The overlap graph's descriptors alone, (P's, Q's): its cross fusion without the heads.
-    pub fn descriptors(&mut self, fused_p: &Features, fused_q: &Features) -> Result<(Features, Features), ModelError> {
+    /// The overlap graph's nearest descriptors alone: its cross fusion and descriptors, without
+    /// the heads (what the further match samples need).
+    pub fn nearest_descriptors(&mut self, fused_p: &Features, fused_q: &Features) -> Result<NearestDescriptors, ModelError> {
         let feed = pair_feed(fused_p, fused_q)?;
-        let mut out = run(&mut self.descriptors, de::GRAPH, feed, &[de::DESC_P, de::DESC_Q])?.into_iter();
-        let mut next = || per_point(out.next().expect("one output per name"));
-        Ok((next(), next()))
+        let (_, nearest) = run_with_indices(&mut self.descriptors, de::GRAPH, feed, &[], &[de::NEAREST_P, de::NEAREST_Q])?;
+        Ok(nearest_pair(nearest))
     }
 
     /// Whether the model has the after-registration overlap head.

@@ -5,7 +5,7 @@
 
 use crate::geometry::sampling::farthest_point_sampling_from;
 use crate::geometry::PointCloud;
-use crate::model::graphs::{Features, Graphs, ImageFeatures};
+use crate::model::graphs::{Features, Graphs, ImageFeatures, NearestDescriptors};
 use crate::model::inputs::EncoderInputs;
 use crate::model::ModelError;
 use crate::pipeline::encode::encode_and_fuse;
@@ -20,22 +20,20 @@ pub type SamplePair = (PointCloud, PointCloud);
 pub type PointMatch = ([f64; 3], [f64; 3]);
 
 /// Pairs `(i, j, similarity)` where row `j` of `desc_tgt` is the most similar to row `i` of
-/// `desc_src` and row `i` the most similar to row `j` (dot products; ties: the lowest index).
+/// `desc_src` and row `i` the most similar to row `j` (dot products; ties: the lowest index), by
+/// the exhaustive search of `nearest.rs`: the reference the graphs' own nearest descriptors
+/// (`NearestDescriptors`, what the pipeline matches on) are tested against.
 pub fn mutual_nearest(desc_src: &Features, desc_tgt: &Features) -> Vec<(usize, usize, f64)> {
     assert_eq!(desc_src.c, desc_tgt.c, "descriptors of one width");
     let found = nearest_both_ways(&desc_src.data, &desc_tgt.data, desc_src.c, Metric::NegativeDot);
     found.mutual().map(|(i, j, s)| (i, j, -s as f64)).collect()
 }
 
-/// The mutual nearest neighbours of two clouds' descriptors as point pairs `(P point, Q point)`:
-/// `p_at(i)` and `q_at(j)` give the points of their rows.
-pub fn point_matches(
-    (desc_p, desc_q): (&Features, &Features),
-    p_at: impl Fn(usize) -> [f32; 3],
-    q_at: impl Fn(usize) -> [f32; 3],
-) -> Vec<PointMatch> {
+/// The mutual nearest neighbours of two clouds' descriptors (as the graphs find them) as point
+/// pairs `(P point, Q point)`: `p_at(i)` and `q_at(j)` give the points of their rows.
+pub fn point_matches(nearest: &NearestDescriptors, p_at: impl Fn(usize) -> [f32; 3], q_at: impl Fn(usize) -> [f32; 3]) -> Vec<PointMatch> {
     let as64 = |x: [f32; 3]| x.map(|c| c as f64);
-    mutual_nearest(desc_p, desc_q).into_iter().map(|(i, j, _)| (as64(p_at(i)), as64(q_at(j)))).collect()
+    nearest.mutual().into_iter().map(|(i, j)| (as64(p_at(i)), as64(q_at(j)))).collect()
 }
 
 /// The mutual matches of each further sample pair `(P', Q')`: both encoded and fused with the
@@ -53,8 +51,8 @@ pub fn sample_matches(
         let (ips, iqs) = timed(&mut tm.indices, || (inputs(ps), inputs(qs)));
         let (fps, _) = encode_and_fuse(graphs, &ps.points, &ips, image, tm)?;
         let (fqs, _) = encode_and_fuse(graphs, &qs.points, &iqs, image, tm)?;
-        let (dp, dq) = timed(&mut tm.overlap, || graphs.descriptors(&fps, &fqs))?;
-        out.extend(timed(&mut tm.correspondence_kabsch, || point_matches((&dp, &dq), |i| ps.points[i], |j| qs.points[j])));
+        let nearest = timed(&mut tm.overlap, || graphs.nearest_descriptors(&fps, &fqs))?;
+        out.extend(timed(&mut tm.correspondence_kabsch, || point_matches(&nearest, |i| ps.points[i], |j| qs.points[j])));
     }
     Ok(out)
 }
@@ -94,5 +92,15 @@ mod tests {
         // Swapping the two rows moves the mutual pair with them.
         let src2 = d(&[[0.9, 0.1], [1.0, 0.0]]);
         assert_eq!(mutual_nearest(&src2, &tgt).iter().map(|x| (x.0, x.1)).collect::<Vec<_>>(), vec![(1, 0)]);
+    }
+
+    #[test]
+    fn the_graphs_nearest_descriptors_give_the_mutual_pairs_as_points() {
+        // P 0 and 1 both choose Q 0, which chooses P 0; P 2 and Q 1 choose each other; Q 2 chooses P 1.
+        let nearest = NearestDescriptors { p_to_q: vec![0, 0, 1], q_to_p: vec![0, 2, 1] };
+        assert_eq!(nearest.mutual(), vec![(0, 0), (2, 1)]);
+        let at = |i: usize| [i as f32, 0.0, 0.0];
+        let m = point_matches(&nearest, at, |j| [0.0, j as f32 + 10.0, 0.0]);
+        assert_eq!(m, vec![([0.0, 0.0, 0.0], [0.0, 10.0, 0.0]), ([2.0, 0.0, 0.0], [0.0, 11.0, 0.0])]);
     }
 }

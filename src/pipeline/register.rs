@@ -100,8 +100,8 @@ pub fn register(
     // clouds), the stage-1 points (the first overlap call) and each further sample pair.
     let whole = timed(&mut tm.overlap, || graphs.overlap(&cp.fused, &cq.fused))?;
     let mut matches = timed(&mut tm.correspondence_kabsch, || {
-        let mut m = point_matches((&whole.desc_p, &whole.desc_q), |i| p[i], |j| q[j]);
-        m.extend(point_matches((&first.desc_p, &first.desc_q), |i| p[cp.stage1[i]], |j| q[cq.stage1[j]]));
+        let mut m = point_matches(&whole.nearest, |i| p[i], |j| q[j]);
+        m.extend(point_matches(&first.nearest, |i| p[cp.stage1[i]], |j| q[cq.stage1[j]]));
         m
     });
     matches.extend(sample_matches(graphs, &match_samples(), img.as_ref(), &mut tm)?);
