@@ -60,34 +60,47 @@ pub struct DirectionResult {
 }
 
 /// Descriptor similarity (dot product, accumulated in f64).
+/// Σ a_k b_k in f64, in four interleaved partial sums (which the compiler vectorises).
 fn dot(a: &[f32], b: &[f32]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| *x as f64 * *y as f64).sum()
+    let mut acc = [0f64; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| *x as f64 * *y as f64).sum();
+    for (x, y) in ca.zip(cb) {
+        for k in 0..4 {
+            acc[k] += x[k] as f64 * y[k] as f64;
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 /// For each row of `desc_src`: Σ_j softmax_j(d_i · d_j / τ) tgt_j over the rows of `desc_tgt`
-/// (f64, max-subtracted for stability).
+/// (f64, max-subtracted for stability; the rows in parallel).
 pub fn soft_targets(desc_src: &Features, desc_tgt: &Features, tgt: &[[f64; 3]], temperature: f64) -> Vec<[f64; 3]> {
+    use rayon::prelude::*;
     assert_eq!(desc_tgt.n, tgt.len());
-    let mut out = Vec::with_capacity(desc_src.n);
-    let mut sim = vec![0f64; desc_tgt.n];
-    for i in 0..desc_src.n {
-        let a = desc_src.row(i);
-        for (j, s) in sim.iter_mut().enumerate() {
-            *s = dot(a, desc_tgt.row(j)) / temperature;
-        }
-        let max = sim.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-        let mut total = 0.0;
-        let mut acc = [0f64; 3];
-        for (j, s) in sim.iter().enumerate() {
-            let e = (s - max).exp();
-            total += e;
-            for k in 0..3 {
-                acc[k] += e * tgt[j][k];
-            }
-        }
-        out.push([acc[0] / total, acc[1] / total, acc[2] / total]);
-    }
-    out
+    (0..desc_src.n)
+        .into_par_iter()
+        .map_init(
+            || vec![0f64; desc_tgt.n],
+            |sim, i| {
+                let a = desc_src.row(i);
+                for (j, s) in sim.iter_mut().enumerate() {
+                    *s = dot(a, desc_tgt.row(j)) / temperature;
+                }
+                let max = sim.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+                let mut total = 0.0;
+                let mut acc = [0f64; 3];
+                for (j, s) in sim.iter().enumerate() {
+                    let e = (s - max).exp();
+                    total += e;
+                    for k in 0..3 {
+                        acc[k] += e * tgt[j][k];
+                    }
+                }
+                [acc[0] / total, acc[1] / total, acc[2] / total]
+            },
+        )
+        .collect()
 }
 
 /// One iteration's soft correspondences (in the current frame of the source) from an overlap
@@ -177,6 +190,15 @@ pub fn register_direction(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_dot_product_in_partial_sums_is_the_plain_one() {
+        let a: Vec<f32> = (0..130).map(|i| ((i * 37 % 11) as f32 - 5.0) / 7.0).collect();
+        let b: Vec<f32> = (0..130).map(|i| ((i * 13 % 17) as f32 - 8.0) / 3.0).collect();
+        let plain: f64 = a.iter().zip(&b).map(|(x, y)| *x as f64 * *y as f64).sum();
+        assert!((dot(&a, &b) - plain).abs() <= 1e-12 * plain.abs().max(1.0), "{} against {plain}", dot(&a, &b));
+        assert_eq!(dot(&a[..3], &b[..3]), a[..3].iter().zip(&b[..3]).map(|(x, y)| *x as f64 * *y as f64).sum::<f64>());
+    }
 
     #[test]
     fn sharp_similarities_pick_the_matching_point() {
