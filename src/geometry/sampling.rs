@@ -70,6 +70,12 @@ pub fn farthest_point_sampling(points: &[[f32; 3]], m: usize) -> Vec<usize> {
 
 /// Farthest point sampling from point `start` (taken modulo the cloud size); ties go to the
 /// lowest index.
+///
+/// The picks are exactly those of the plain scan (each point keeps its smallest squared distance
+/// to the chosen points, the largest is next), found faster: the points are cut into blocks of
+/// neighbours (along a Z-order curve), and a block whose bounding box is farther from the new
+/// point than every distance it holds is skipped, since none of its distances can shrink. Late
+/// picks touch only the blocks around them.
 pub fn farthest_point_sampling_from(points: &[[f32; 3]], m: usize, start: usize) -> Vec<usize> {
     let n = points.len();
     if m >= n {
@@ -79,52 +85,97 @@ pub fn farthest_point_sampling_from(points: &[[f32; 3]], m: usize, start: usize)
     if m == 0 {
         return chosen;
     }
-    // Coordinates in three arrays and the scan in lanes of LANES points, each lane keeping its
-    // own farthest point (the first of equals), so the loop vectorises; the lanes' winners are
-    // then compared (ties: the lower index), which picks what one sequential scan would.
-    let axis = |k: usize| points.iter().map(|p| p[k]).collect::<Vec<f32>>();
-    let (xs, ys, zs) = (axis(0), axis(1), axis(2));
-    let mut best = vec![f32::INFINITY; n];
+    let mut blocks = FpsBlocks::new(points);
     let mut current = start % n;
-    let whole = n - n % LANES;
     for _ in 0..m {
         chosen.push(current);
-        let c = points[current];
-        let mut lane_d = [-1.0f32; LANES];
-        let mut lane_i = [0u32; LANES];
-        let lanes = xs.chunks_exact(LANES).zip(ys.chunks_exact(LANES)).zip(zs.chunks_exact(LANES)).zip(best.chunks_exact_mut(LANES));
-        for (chunk, (((x, y), z), bs)) in lanes.enumerate() {
-            let base = (chunk * LANES) as u32;
-            for l in 0..LANES {
-                let (dx, dy, dz) = (x[l] - c[0], y[l] - c[1], z[l] - c[2]);
-                let d = dx * dx + dy * dy + dz * dz;
-                let b = if d < bs[l] { d } else { bs[l] };
-                bs[l] = b;
-                let further = b > lane_d[l];
-                lane_d[l] = if further { b } else { lane_d[l] };
-                lane_i[l] = if further { base + l as u32 } else { lane_i[l] };
-            }
-        }
-        let (mut next, mut next_d) = (0usize, -1.0f32);
-        for l in 0..LANES {
-            let (d, i) = (lane_d[l], lane_i[l] as usize);
-            if d > next_d || (d == next_d && i < next) {
-                (next, next_d) = (i, d);
-            }
-        }
-        for (i, b) in best.iter_mut().enumerate().skip(whole) {
-            *b = b.min(dist_sq(&points[i], &c));
-            if *b > next_d {
-                (next, next_d) = (i, *b);
-            }
-        }
-        current = next;
+        current = blocks.add(&points[current]);
     }
     chosen
 }
 
-/// Points per lane group of [`farthest_point_sampling_from`]'s scan.
-const LANES: usize = 16;
+/// Points per block of [`FpsBlocks`].
+const BLOCK: usize = 64;
+
+/// The state of farthest point sampling in blocks: the points in Z-order with their original
+/// indices, each point's smallest squared distance to the chosen set, and per block its bounding
+/// box and its farthest point (the largest distance, the lowest original index among equals).
+struct FpsBlocks {
+    pts: Vec<[f32; 3]>,
+    index: Vec<u32>,
+    best: Vec<f32>,
+    boxes: Vec<([f32; 3], [f32; 3])>,
+    far: Vec<(f32, u32)>,
+}
+
+impl FpsBlocks {
+    fn new(points: &[[f32; 3]]) -> FpsBlocks {
+        let mut order: Vec<u32> = (0..points.len() as u32).collect();
+        let key = z_order_keys(points);
+        order.sort_by_key(|&i| (key[i as usize], i));
+        let pts: Vec<[f32; 3]> = order.iter().map(|&i| points[i as usize]).collect();
+        let boxes = pts
+            .chunks(BLOCK)
+            .map(|c| {
+                let lo = [0, 1, 2].map(|k| c.iter().map(|p| p[k]).fold(f32::INFINITY, f32::min));
+                let hi = [0, 1, 2].map(|k| c.iter().map(|p| p[k]).fold(f32::NEG_INFINITY, f32::max));
+                (lo, hi)
+            })
+            .collect();
+        let far = order.chunks(BLOCK).map(|c| (f32::INFINITY, *c.iter().min().expect("blocks are not empty"))).collect();
+        FpsBlocks { best: vec![f32::INFINITY; pts.len()], pts, index: order, boxes, far }
+    }
+
+    /// Adds the point `c` to the chosen set; returns the (original) index of the farthest point.
+    fn add(&mut self, c: &[f32; 3]) -> usize {
+        for (b, (lo, hi)) in self.boxes.iter().enumerate() {
+            // The nearest the box can be to c (a lower bound of every distance in it, kept below
+            // the computed distances with a margin for rounding); no distance there can shrink
+            // when even that is larger than the block's largest.
+            let gap = [0, 1, 2].map(|k| (lo[k] - c[k]).max(c[k] - hi[k]).max(0.0));
+            let near = gap[0] * gap[0] + gap[1] * gap[1] + gap[2] * gap[2];
+            if near > self.far[b].0 * (1.0 + 1e-5) {
+                continue;
+            }
+            let (start, end) = (b * BLOCK, ((b + 1) * BLOCK).min(self.pts.len()));
+            let mut far = (-1.0f32, u32::MAX);
+            for k in start..end {
+                let d = self.best[k].min(dist_sq(&self.pts[k], c));
+                self.best[k] = d;
+                let i = self.index[k];
+                if d > far.0 || (d == far.0 && i < far.1) {
+                    far = (d, i);
+                }
+            }
+            self.far[b] = far;
+        }
+        let mut next = (-1.0f32, u32::MAX);
+        for &(d, i) in &self.far {
+            if d > next.0 || (d == next.0 && i < next.1) {
+                next = (d, i);
+            }
+        }
+        next.1 as usize
+    }
+}
+
+/// Z-order (Morton) keys of the points on a 1024-cell grid per axis over their bounding box.
+fn z_order_keys(points: &[[f32; 3]]) -> Vec<u32> {
+    let lo = [0, 1, 2].map(|k| points.iter().map(|p| p[k]).fold(f32::INFINITY, f32::min));
+    let hi = [0, 1, 2].map(|k| points.iter().map(|p| p[k]).fold(f32::NEG_INFINITY, f32::max));
+    let cell = |p: &[f32; 3], k: usize| {
+        let span = (hi[k] - lo[k]).max(f32::MIN_POSITIVE);
+        (((p[k] - lo[k]) / span * 1023.0) as u32).min(1023)
+    };
+    let spread = |mut x: u32| {
+        // the 10 bits of x, two zero bits between each
+        x = (x | (x << 16)) & 0x030000FF;
+        x = (x | (x << 8)) & 0x0300F00F;
+        x = (x | (x << 4)) & 0x030C30C3;
+        (x | (x << 2)) & 0x09249249
+    };
+    points.iter().map(|p| spread(cell(p, 0)) | (spread(cell(p, 1)) << 1) | (spread(cell(p, 2)) << 2)).collect()
+}
 
 /// The plain sequential scan that [`farthest_point_sampling_from`] must agree with (tests).
 #[cfg(test)]
@@ -153,12 +204,26 @@ mod tests {
     use super::*;
 
     #[test]
-    fn lane_scan_picks_what_the_sequential_scan_picks() {
+    fn block_scan_picks_what_the_sequential_scan_picks() {
         let mut rng = crate::rng::Rng::new(7);
-        // Random points, and a grid full of equal distances (ties decide every pick).
+        // Random points, a grid full of equal distances (ties decide every pick), a room-like
+        // surface of 20k points (two walls and a floor, as a depth frame sees them) with repeats.
         let random: Vec<[f32; 3]> = (0..1003).map(|_| [0, 1, 2].map(|_| rng.range(-1.0, 1.0) as f32)).collect();
         let grid: Vec<[f32; 3]> = (0..21 * 21).map(|i| [(i % 21) as f32 * 0.1, (i / 21) as f32 * 0.1, 0.0]).collect();
-        for (pts, m, start) in [(&random, 200, 0), (&random, 1002, 5), (&grid, 100, 3), (&grid, 440, 0)] {
+        let mut room: Vec<[f32; 3]> = (0..20_000)
+            .map(|i| {
+                let (u, v) = (rng.range(0.0, 3.0) as f32, rng.range(0.0, 2.5) as f32);
+                match i % 3 {
+                    0 => [u, v, 4.0],
+                    1 => [0.0, v, 1.0 + u],
+                    _ => [u, 2.5, 1.0 + v],
+                }
+            })
+            .collect();
+        room.extend_from_within(..500);
+        for (pts, m, start) in
+            [(&random, 200, 0), (&random, 1002, 5), (&grid, 100, 3), (&grid, 440, 0), (&room, 1024, 0), (&room, 1024, 7777)]
+        {
             assert_eq!(farthest_point_sampling_from(pts, m, start), farthest_point_sampling_sequential(pts, m, start));
         }
     }
