@@ -214,9 +214,15 @@ class ImageEncoder(nn.Module):
 
     def train(self, mode: bool = True):
         super().train(mode)
-        # backbone batch norms stay in inference mode (tiny batches, one scene)
+        # backbone batch norms stay in inference mode (tiny batches, one scene), and every batch
+        # norm does once they are folded (`frozen_norms`: a network read back from its graphs by
+        # imlove.recover, whose norms hold no running statistics to normalise by)
         for m in self.backbone_modules():
             m.eval()
+        if getattr(self, "frozen_norms", False):
+            for m in self.modules():
+                if isinstance(m, nn.BatchNorm2d):
+                    m.eval()
         return self
 
     def forward(self, image):
@@ -404,6 +410,14 @@ class ImLoveNet(nn.Module):
         self.overlap = OverlapModule(cfg)
         # target normaliser for L_F (no parameters)
         self.mimic_bn = nn.BatchNorm1d(cfg.model.channels, affine=False)
+
+    def freeze_image_norms(self):
+        """Keeps every batch norm of the image encoder in inference mode, in training too (for a
+        network whose norms imlove.recover read back folded)."""
+        if self.image_encoder is not None:
+            self.image_encoder.frozen_norms = True
+            self.image_encoder.train(self.image_encoder.training)
+        return self
 
     def param_groups(self, cfg: Config):
         back, rest = [], []

@@ -19,9 +19,10 @@ convolution before it (w' = w * gamma / sqrt(var + eps), b' = beta - mean * gamm
 and a folded weight cannot be split back into its parts. Those batch norms are recovered folded:
 gamma = 1, mean = 0 and var = 1 - eps (so that the fold divides by exactly 1), the folded weight in
 the convolution and the folded bias in beta. The network computes the same function in inference,
-and its export is the shipped graph bit for bit. Fine-tuning it differs only where a batch norm
-is in training mode (the image encoder's head after the frozen backbone): there it starts from
-batch statistics instead of the lost running ones.
+and its export is the shipped graph bit for bit. The checkpoint says so (`folded_norms`), and
+`train --init` then keeps those norms in inference mode (they hold no statistics to normalise by);
+the image encoder's head after the backbone, whose norms trained in batch mode, fine-tunes with
+them fixed.
 """
 from __future__ import annotations
 
@@ -192,7 +193,9 @@ def main(argv=None):
             if any(k.startswith(p) for p in args.drop):
                 sd[k] = fresh[k]
     epoch = (man.get("training") or {}).get("checkpoint_epoch")
-    state = {"epoch": epoch, "recovered_from": os.path.abspath(args.model), "dropped": args.drop}
+    # train --init keeps the folded norms in inference mode (see ImLoveNet.freeze_image_norms)
+    state = {"epoch": epoch, "recovered_from": os.path.abspath(args.model), "dropped": args.drop,
+             "folded_norms": net.image_encoder is not None}
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     torch.save({"model": sd, "config": man["config"], "state": state}, args.out)
     print(f"{args.model}: {info['recovered']} tensors recovered, {n} initializers identical after re-export"

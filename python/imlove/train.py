@@ -145,6 +145,8 @@ def load(ap, args, argv=None) -> Run:
         net.load_state_dict(ck["model"])
         opt.load_state_dict(ck["optim"])
         state = ck["state"]
+        if state.get("folded_norms"):
+            net.freeze_image_norms()
         rng = np.random.default_rng(cfg.optim.seed + 1000 * state["epoch"])
         torch.manual_seed(cfg.optim.seed + state["epoch"])
         print(f"resumed from epoch {state['epoch']} step {state['step']}", flush=True)
@@ -155,6 +157,9 @@ def load(ap, args, argv=None) -> Run:
         net.load_state_dict(take, strict=False)
         rng = np.random.default_rng(cfg.optim.seed + 1)   # not the first stage's sample order again
         state["init"] = {"path": args.init, "epoch": ck.get("state", {}).get("epoch")}
+        if ck.get("state", {}).get("folded_norms"):  # read back from graphs by imlove.recover
+            net.freeze_image_norms()
+            state["folded_norms"] = True
         fresh = sorted(set(own) - set(take))
         print(f"initialised {len(take)} of {len(own)} tensors from {args.init}"
               + (f"; fresh: {', '.join(fresh)}" if fresh else ""), flush=True)

@@ -1,5 +1,6 @@
 """A checkpoint recovered from exported graphs holds the network's own weights."""
 
+import copy
 import json
 import os
 
@@ -70,7 +71,18 @@ def test_an_image_model_is_recovered_with_its_batch_norms_folded(tmp_path):
     image = torch.randn(1, 3, net.cfg.model.image_height, net.cfg.model.image_width)
     net.eval(), got.eval()  # (exporting leaves the network in training mode)
     with torch.no_grad():
-        for a, b in zip(net.image_encoder(image), got.image_encoder(image)):
+        want = net.image_encoder(image)
+        for a, b in zip(want, got.image_encoder(image)):
+            assert torch.allclose(a, b, atol=1e-5, rtol=1e-4)
+        # in training mode (a batch of two images) the folded norms would normalise by batch
+        # statistics; frozen, they compute the same maps there too
+        two = torch.randn(2, 3, net.cfg.model.image_height, net.cfg.model.image_width)
+        want = got.image_encoder(two)
+        loose = copy.deepcopy(got).train()
+        assert not torch.allclose(loose.image_encoder(two)[0], want[0], atol=1e-3)
+        got.freeze_image_norms().train()
+        assert got.training and got.image_encoder.training
+        for a, b in zip(want, got.image_encoder(two)):
             assert torch.allclose(a, b, atol=1e-5, rtol=1e-4)
 
 
