@@ -58,6 +58,12 @@ class ModelConfig:
     def feature_height(self) -> int:
         return self.image_height // self.feature_stride
 
+    @property
+    def head_channels(self) -> int:
+        """Channels of the overlap heads' inputs: the cross-fused features and, with
+        overlap_evidence, each point's best similarity and soft-max margin."""
+        return self.channels + (2 if self.overlap_evidence else 0)
+
     def level_sizes(self, n: Optional[int] = None) -> List[int]:
         return level_sizes(self.num_points if n is None else n, self.level_ratios)
 

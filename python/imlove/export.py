@@ -63,8 +63,11 @@ class _Overlap(nn.Module):
         self.m = net.overlap
 
     def forward(self, fused_p, fused_q):
-        hp, hq, dp, dq, np_, nq = self.m.head_inputs(fused_p, fused_q, with_nearest=True)
-        return self.m.overlap(hp), self.m.overlap(hq), dp, dq, hp, hq, np_, nq
+        p2, q2, dp, dq = self.m.descriptors(fused_p, fused_q)
+        sims = self.m.similarities(dp, dq)
+        hp, hq = self.m.heads_from(p2, q2, sims)
+        nearest = self.m.nearest(sims)
+        return (self.m.overlap(hp), self.m.overlap(hq), dp, dq, hp, hq) + nearest
 
 
 class _Descriptors(nn.Module):
@@ -77,7 +80,7 @@ class _Descriptors(nn.Module):
 
     def forward(self, fused_p, fused_q):
         dp, dq = self.m.descriptors(fused_p, fused_q)[2:]
-        return (dp, dq) + self.m.nearest(dp, dq)
+        return (dp, dq) + self.m.nearest(self.m.similarities(dp, dq))
 
 
 class _AlignedOverlap(nn.Module):
@@ -113,7 +116,7 @@ def graph_specs(cfg: Config):
         fin += [("f2d", "float32", [1, C, h, w]), ("f3d_mimic", "float32", [1, C, h, w])]
     specs["fusion"] = ("fusion.onnx", fin, [("fused", "float32", [1, "N", C]),
                                              ("frustum_logits", "float32", [1, "N", 2])])
-    ch = C + (2 if cfg.model.overlap_evidence else 0)
+    ch = cfg.model.head_channels
     pair_in = [("fused_p", "float32", [1, "Np", C]), ("fused_q", "float32", [1, "Nq", C])]
     desc_out = [("desc_p", "float32", [1, "Np", C]), ("desc_q", "float32", [1, "Nq", C])]
     nearest_out = [("nearest_p", "int64", [1, "Np"]), ("nearest_q", "int64", [1, "Nq"])]
@@ -138,7 +141,7 @@ def example_inputs(cfg: Config, n=None, seed=0):
     pts = rng.normal(size=(n, 3)).astype(np.float32) * 0.5 + np.array([0, 0, 2], np.float32)
     idx = cloud_inputs(pts, cfg, colors=rng.integers(0, 256, size=(n, 3)))
     C, h, w = cfg.model.channels, cfg.model.feature_height, cfg.model.feature_width
-    ch = C + (2 if cfg.model.overlap_evidence else 0)
+    ch = cfg.model.head_channels
     ex = {
         "image_encoder": {"image": rng.normal(size=(1, 3, cfg.model.image_height,
                                                      cfg.model.image_width)).astype(np.float32)},

@@ -193,6 +193,7 @@ class ImageEncoder(nn.Module):
         self.blocks = nn.ModuleList(list(eff._blocks[:11]))  # up to stride 16 (112 ch)
         self.s8_index = 4                                     # output of block 4: stride 8, 40 ch
         self.freeze = cfg.model.freeze_backbone_blocks
+        self.frozen_norms = False  # every batch norm in inference mode (ImLoveNet.freeze_image_norms)
         c = cfg.model.channels
         self.hw = (cfg.model.feature_height, cfg.model.feature_width)
         self.lat8 = conv_bn_relu(40, c)
@@ -219,7 +220,7 @@ class ImageEncoder(nn.Module):
         # imlove.recover, whose norms hold no running statistics to normalise by)
         for m in self.backbone_modules():
             m.eval()
-        if getattr(self, "frozen_norms", False):
+        if self.frozen_norms:
             for m in self.modules():
                 if isinstance(m, nn.BatchNorm2d):
                     m.eval()
@@ -339,7 +340,7 @@ class OverlapModule(nn.Module):
         self.evidence = cfg.model.overlap_evidence
         self.temperature = cfg.inference.temperature
         self.cross = FusionBlock(c, cfg.model.attn_heads)
-        c_head = c + (2 if self.evidence else 0)
+        c_head = cfg.model.head_channels
         self.overlap = head(c_head, 2)
         self.desc = nn.Sequential(nn.Linear(c, c), nn.ReLU(), nn.Linear(c, c))
         self.aligned_head = head(c_head + 3, 2) if cfg.model.aligned_overlap else None
@@ -359,27 +360,30 @@ class OverlapModule(nn.Module):
         dq = F.normalize(self.desc(q2), dim=-1, eps=1e-6)
         return p2, q2, dp, dq
 
-    def head_inputs(self, fused_p, fused_q, with_nearest: bool = False):
-        """The overlap heads' inputs of both clouds, and the descriptors: (hp, hq, dp, dq); with
-        `with_nearest` also each point's nearest descriptor in the other cloud (`nearest`)."""
+    @staticmethod
+    def similarities(dp, dq):
+        """The descriptor similarities both ways, (P x Q, Q x P), as two products: ONNX Runtime
+        reduces along the last axis much faster than along another."""
+        return torch.matmul(dp, dq.transpose(1, 2)), torch.matmul(dq, dp.transpose(1, 2))
+
+    def heads_from(self, p2, q2, sims):
+        """The overlap heads' inputs from the cross-fused features and the similarities (unused
+        without overlap_evidence)."""
+        if not self.evidence:
+            return p2, q2
+        return torch.cat([p2, self._evidence(sims[0])], -1), torch.cat([q2, self._evidence(sims[1])], -1)
+
+    def head_inputs(self, fused_p, fused_q):
+        """The overlap heads' inputs of both clouds, and the descriptors: (hp, hq, dp, dq)."""
         p2, q2, dp, dq = self.descriptors(fused_p, fused_q)
-        # the similarities both ways as two products: ONNX Runtime reduces along the last axis
-        # much faster than along another
-        sims = (torch.matmul(dp, dq.transpose(1, 2)), torch.matmul(dq, dp.transpose(1, 2))) \
-            if self.evidence or with_nearest else None
-        if self.evidence:
-            p2, q2 = torch.cat([p2, self._evidence(sims[0])], -1), torch.cat([q2, self._evidence(sims[1])], -1)
-        out = (p2, q2, dp, dq)
-        return out + self.nearest(dp, dq, sims) if with_nearest else out
+        hp, hq = self.heads_from(p2, q2, self.similarities(dp, dq) if self.evidence else None)
+        return hp, hq, dp, dq
 
     @staticmethod
-    def nearest(dp, dq, sims=None):
+    def nearest(sims):
         """For each point of P the index of its most similar descriptor in Q, and the other way
         round ([B,Np], [B,Nq]; ties -> the lower index): the candidates of the mutual matches."""
-        if sims is None:
-            sims = torch.matmul(dp, dq.transpose(1, 2)), torch.matmul(dq, dp.transpose(1, 2))
-        s_pq, s_qp = sims
-        return s_pq.argmax(dim=2), s_qp.argmax(dim=2)
+        return sims[0].argmax(dim=2), sims[1].argmax(dim=2)
 
     def forward(self, fused_p, fused_q):
         hp, hq, dp, dq = self.head_inputs(fused_p, fused_q)
