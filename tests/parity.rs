@@ -6,6 +6,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
+use imlove::geometry::kabsch::{weighted_cross_covariance, WeightedCovariance};
 use imlove::geometry::se3::isotropic_errors;
 use imlove::io::npy;
 use imlove::io::ply::read_ply;
@@ -190,12 +191,10 @@ fn aligned_overlap_matches_pytorch_within_1e4() {
 /// (metres). Where the soft targets collapse to nearly one point, H is nearly singular and float32
 /// noise in the descriptors turns into visible rotation: the bound then says by how much.
 fn kabsch_perturbation(src: &[[f64; 3]], weight: &[f64], target: &[[f64; 3]], moved: f64) -> (f64, f64) {
-    use nalgebra::{Matrix3, Vector3};
+    use nalgebra::Vector3;
     let total: f64 = weight.iter().sum();
     let v = |p: &[f64; 3]| Vector3::new(p[0], p[1], p[2]);
-    let cs = src.iter().zip(weight).map(|(p, w)| v(p) * (w / total)).sum::<Vector3<f64>>();
-    let ct = target.iter().zip(weight).map(|(p, w)| v(p) * (w / total)).sum::<Vector3<f64>>();
-    let h: Matrix3<f64> = src.iter().zip(target).zip(weight).map(|((s, t), w)| (v(s) - cs) * (v(t) - ct).transpose() * (w / total)).sum();
+    let WeightedCovariance { cs, h, .. } = weighted_cross_covariance(src, target, weight, total);
     let spread = src.iter().zip(weight).map(|(s, w)| (v(s) - cs).norm() * w / total).sum::<f64>();
     let sv = h.singular_values();
     let mut sorted = [sv[0], sv[1], sv[2]];
@@ -248,6 +247,9 @@ fn full_registration_matches_pytorch_within_1e3() {
     assert!(dr < loosest && dt < 1e-3, "final T: {dr:.2e} deg, {dt:.2e} m");
 }
 
+/// The shipped model's point input is rotation invariant: registering P rotated about the sensor
+/// (its normals rotated with it, indices kept, as `EncoderInputs::rotated` gives them) and Q yields
+/// the same alignment, T' · R = T, through the ONNX graphs. The paper's "xyz" input fails this.
 #[test]
 fn rotated_source_gives_the_same_alignment() {
     let mut graphs = Graphs::load(&model_dir(), 1).unwrap();

@@ -18,19 +18,16 @@ pub enum KabschError {
     NonFinite,
 }
 
-/// R, t minimising the weighted squared distances. Weights are normalised to sum 1;
-/// H = Σ w (s − c_s)(t − c_t)ᵀ = U S Vᵀ; R = V diag(1, 1, d) Uᵀ with d = sign det(V Uᵀ).
-pub fn weighted_kabsch(src: &[[f64; 3]], dst: &[[f64; 3]], w: &[f64]) -> Result<Rigid, KabschError> {
-    if src.len() != dst.len() || src.len() != w.len() {
-        return Err(KabschError::Mismatch(src.len(), dst.len()));
-    }
-    if src.len() < 3 {
-        return Err(KabschError::TooFew(src.len()));
-    }
-    let total: f64 = w.iter().sum();
-    if total <= 1e-12 || !total.is_finite() {
-        return Err(KabschError::NoWeight(total));
-    }
+/// The weighted centroids of the sources and targets and their cross-covariance
+/// H = Σ w (s − c_s)(t − c_t)ᵀ, the weights normalised by `total` (their sum).
+pub struct WeightedCovariance {
+    pub cs: Vector3<f64>,
+    pub ct: Vector3<f64>,
+    pub h: Matrix3<f64>,
+}
+
+/// [`WeightedCovariance`] of matched `src` and `dst` with weights `w` summing to `total`.
+pub fn weighted_cross_covariance(src: &[[f64; 3]], dst: &[[f64; 3]], w: &[f64], total: f64) -> WeightedCovariance {
     let v = |p: &[f64; 3]| Vector3::new(p[0], p[1], p[2]);
     let mut cs = Vector3::zeros();
     let mut ct = Vector3::zeros();
@@ -44,6 +41,23 @@ pub fn weighted_kabsch(src: &[[f64; 3]], dst: &[[f64; 3]], w: &[f64]) -> Result<
         let wi = w[i] / total;
         h += (v(&src[i]) - cs) * wi * (v(&dst[i]) - ct).transpose();
     }
+    WeightedCovariance { cs, ct, h }
+}
+
+/// R, t minimising the weighted squared distances. Weights are normalised to sum 1;
+/// H = Σ w (s − c_s)(t − c_t)ᵀ = U S Vᵀ; R = V diag(1, 1, d) Uᵀ with d = sign det(V Uᵀ).
+pub fn weighted_kabsch(src: &[[f64; 3]], dst: &[[f64; 3]], w: &[f64]) -> Result<Rigid, KabschError> {
+    if src.len() != dst.len() || src.len() != w.len() {
+        return Err(KabschError::Mismatch(src.len(), dst.len()));
+    }
+    if src.len() < 3 {
+        return Err(KabschError::TooFew(src.len()));
+    }
+    let total: f64 = w.iter().sum();
+    if total <= 1e-12 || !total.is_finite() {
+        return Err(KabschError::NoWeight(total));
+    }
+    let WeightedCovariance { cs, ct, h } = weighted_cross_covariance(src, dst, w, total);
     if h.iter().any(|x| !x.is_finite()) {
         return Err(KabschError::NonFinite);
     }

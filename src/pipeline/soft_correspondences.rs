@@ -59,8 +59,8 @@ pub struct DirectionResult {
     pub iterations: Vec<Iteration>,
 }
 
-/// Descriptor similarity (dot product, accumulated in f64).
-/// Σ a_k b_k in f64, in four interleaved partial sums (which the compiler vectorises).
+/// Descriptor similarity: Σ a_k b_k in f64, in four interleaved partial sums (which the
+/// compiler vectorises).
 fn dot(a: &[f32], b: &[f32]) -> f64 {
     let mut acc = [0f64; 4];
     let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
