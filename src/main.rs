@@ -10,6 +10,7 @@ fn main() {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    keep_freed_memory();
     let cli = imlove::cli::Cli::parse();
     if let Err(e) = imlove::cli::run(cli) {
         // Context first, then causes; a cause already quoted by its parent is not repeated.
@@ -23,3 +24,20 @@ fn main() {
         std::process::exit(1);
     }
 }
+
+/// Memory freed by one graph call is kept for the next instead of going back to the system:
+/// ONNX Runtime runs without its per-session arenas (`model::graphs`), so its tensors come from
+/// malloc, and with these settings glibc neither maps blocks under 32 MB afresh nor trims the
+/// heap. A pair then touches about a third fewer fresh pages (page faults 52k -> 33k, peak RSS
+/// 224 -> 155 MB on a bench pair) and takes about 3% less time.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn keep_freed_memory() {
+    // SAFETY: mallopt only changes the allocator's thresholds; called before any thread starts.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 1 << 30);
+    }
+}
+
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+fn keep_freed_memory() {}

@@ -128,6 +128,11 @@ fn open(path: &Path, threads: usize, want: &contract::GraphTensors) -> Result<Se
         // planned pattern is rarely reused; without it a pair takes 2% less time and 60 MB less memory.
         .with_memory_pattern(false)
         .map_err(|e| gerr(e.to_string()))?
+        // No arena: each session's arena kept its own peak (about 70 MB of the graphs' share of a
+        // pair's memory); from malloc the sessions share freed memory (see `keep_freed_memory` in
+        // main.rs).
+        .with_execution_providers([ort::ep::CPU::default().with_arena_allocator(false).build()])
+        .map_err(|e| gerr(e.to_string()))?
         .commit_from_file(path)
         .map_err(|e| gerr(format!("not a loadable ONNX graph ({e})")))?;
     let inputs: Vec<&str> = session.inputs().iter().map(|o| o.name()).collect();
