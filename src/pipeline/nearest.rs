@@ -1,8 +1,8 @@
 //! Nearest neighbours between two sets of feature rows, both ways at once, by an exhaustive
 //! search: the FPFH matches (squared distance in the 33-D histogram space) use it, and the
 //! learned descriptors' (dot product) are checked against it (the graphs find those
-//! themselves). The targets are stored eight at a time, value-major, so that one source row's
-//! scores against eight targets are eight lanes of plain vertical arithmetic; each score is
+//! themselves). The targets are stored eight at a time, value-major, so that four source rows'
+//! scores against eight targets are four sums of eight lanes of plain vertical arithmetic; each score is
 //! summed over the values in order, so the results are the same on every machine, thread count
 //! and instruction set (no fused multiply-add).
 
@@ -52,7 +52,7 @@ pub fn nearest_both_ways(src: &[f32], dst: &[f32], dim: usize, metric: Metric) -
         // Blocks come in row order, so strict < keeps the lower row on ties.
         for ((best, d), i) in backward.iter_mut().zip(b.column_score).zip(b.column_row) {
             if d < best.0 {
-                *best = (d, i);
+                *best = (d, i as usize);
             }
         }
     }
@@ -80,7 +80,28 @@ fn lanes_of_eight(m: &[f32], dim: usize) -> Vec<Vec<f32>> {
 struct Block {
     forward: Vec<(usize, f32)>,
     column_score: Vec<f32>,
-    column_row: Vec<usize>,
+    column_row: Vec<u32>,
+}
+
+/// The lowest score that is a number and the first index holding it; `(0, infinity)` when none
+/// is below infinity (what a scan keeping the first strictly lower score gives).
+#[inline(always)]
+fn first_minimum(scores: &[f32]) -> (usize, f32) {
+    // The minimum in eight lanes (exact in any order; a NaN is never lower), then its first index.
+    let mut lanes = [f32::INFINITY; 8];
+    let chunks = scores.chunks_exact(8);
+    let tail = chunks.remainder();
+    for c in chunks {
+        for (m, &d) in lanes.iter_mut().zip(c) {
+            *m = if d < *m { d } else { *m };
+        }
+    }
+    let least = lanes.iter().chain(tail).fold(f32::INFINITY, |m, &d| if d < m { d } else { m });
+    if least == f32::INFINITY {
+        return (0, f32::INFINITY);
+    }
+    let j = scores.iter().position(|&d| d == least).expect("the minimum is one of the scores");
+    (j, scores[j])
 }
 
 fn block(first: usize, rows: &[f32], groups: &[Vec<f32>], dim: usize, n: usize, metric: Metric) -> Block {
@@ -99,54 +120,86 @@ unsafe fn block_avx2(first: usize, rows: &[f32], groups: &[Vec<f32>], dim: usize
     block_impl(first, rows, groups, dim, n, metric)
 }
 
+/// Source rows scored at once against each group of eight targets: four independent sums per
+/// target load, which keeps the vector units busy (one row at a time waits on each addition).
+const ROWS_AT_ONCE: usize = 4;
+
 #[inline(always)]
 fn block_impl(first: usize, rows: &[f32], groups: &[Vec<f32>], dim: usize, n: usize, metric: Metric) -> Block {
     let mut forward = Vec::with_capacity(rows.len() / dim);
-    let (mut column_score, mut column_row) = (vec![f32::INFINITY; n], vec![usize::MAX; n]);
-    let mut scores = vec![0f32; groups.len() * 8];
-    for (r, x) in rows.chunks_exact(dim).enumerate() {
-        for (g, out) in groups.iter().zip(scores.chunks_exact_mut(8)) {
-            out.copy_from_slice(&match metric {
-                Metric::SquaredDistance => squared_distances(x, g),
-                Metric::NegativeDot => negative_dots(x, g),
-            });
-        }
-        let mut best = (0usize, f32::INFINITY);
-        for (j, &d) in scores[..n].iter().enumerate() {
-            if d < best.1 {
-                best = (j, d);
+    let (mut column_score, mut column_row) = (vec![f32::INFINITY; n], vec![u32::MAX; n]);
+    let width = groups.len() * 8;
+    let mut scores = vec![0f32; ROWS_AT_ONCE * width];
+    let mut r0 = 0;
+    for chunk in rows.chunks(ROWS_AT_ONCE * dim) {
+        let count = chunk.len() / dim;
+        if count == ROWS_AT_ONCE {
+            let x: [&[f32]; ROWS_AT_ONCE] = std::array::from_fn(|k| &chunk[k * dim..(k + 1) * dim]);
+            for (gi, g) in groups.iter().enumerate() {
+                let acc = match metric {
+                    Metric::SquaredDistance => squared_distances(x, g),
+                    Metric::NegativeDot => negative_dots(x, g),
+                };
+                for (k, a) in acc.iter().enumerate() {
+                    scores[k * width + gi * 8..k * width + gi * 8 + 8].copy_from_slice(a);
+                }
             }
-            if d < column_score[j] {
-                column_score[j] = d;
-                column_row[j] = first + r;
+        } else {
+            for (k, x) in chunk.chunks_exact(dim).enumerate() {
+                for (gi, g) in groups.iter().enumerate() {
+                    let acc = match metric {
+                        Metric::SquaredDistance => squared_distances([x], g),
+                        Metric::NegativeDot => negative_dots([x], g),
+                    };
+                    scores[k * width + gi * 8..k * width + gi * 8 + 8].copy_from_slice(&acc[0]);
+                }
             }
         }
-        forward.push(best);
+        for (k, row_scores) in scores.chunks_exact(width).take(count).enumerate() {
+            let row = (first + r0 + k) as u32;
+            forward.push(first_minimum(&row_scores[..n]));
+            // Branch-free, so that it vectorises; rows come in order and strict < keeps the lower
+            // row on ties.
+            for ((c, i), &d) in column_score.iter_mut().zip(column_row.iter_mut()).zip(&row_scores[..n]) {
+                let nearer = d < *c;
+                *c = if nearer { d } else { *c };
+                *i = if nearer { row } else { *i };
+            }
+        }
+        r0 += count;
     }
     Block { forward, column_score, column_row }
 }
 
+/// Σ (x − t)² of each row `x` against the eight targets of group `g`, summed in value order.
 #[inline(always)]
-fn squared_distances(x: &[f32], g: &[f32]) -> [f32; 8] {
-    let mut acc = [0f32; 8];
-    for (xv, gv) in x.iter().zip(g.chunks_exact(8)) {
-        for (a, &t) in acc.iter_mut().zip(gv) {
-            let d = xv - t;
-            *a += d * d;
+fn squared_distances<const R: usize>(x: [&[f32]; R], g: &[f32]) -> [[f32; 8]; R] {
+    let mut acc = [[0f32; 8]; R];
+    for (v, gv) in g.chunks_exact(8).enumerate() {
+        for (a, row) in acc.iter_mut().zip(&x) {
+            let xv = row[v];
+            for (s, &t) in a.iter_mut().zip(gv) {
+                let d = xv - t;
+                *s += d * d;
+            }
         }
     }
     acc
 }
 
+/// −Σ x·t of each row `x` against the eight targets of group `g`, summed in value order.
 #[inline(always)]
-fn negative_dots(x: &[f32], g: &[f32]) -> [f32; 8] {
-    let mut acc = [0f32; 8];
-    for (xv, gv) in x.iter().zip(g.chunks_exact(8)) {
-        for (a, &t) in acc.iter_mut().zip(gv) {
-            *a += xv * t;
+fn negative_dots<const R: usize>(x: [&[f32]; R], g: &[f32]) -> [[f32; 8]; R] {
+    let mut acc = [[0f32; 8]; R];
+    for (v, gv) in g.chunks_exact(8).enumerate() {
+        for (a, row) in acc.iter_mut().zip(&x) {
+            let xv = row[v];
+            for (s, &t) in a.iter_mut().zip(gv) {
+                *s += xv * t;
+            }
         }
     }
-    acc.map(|s| -s)
+    acc.map(|a| a.map(|s| -s))
 }
 
 #[cfg(test)]
@@ -201,5 +254,11 @@ mod tests {
         assert_eq!(found.forward[1].1, f32::INFINITY);
         assert!(found.mutual().all(|m| m.0 != 1));
         assert_eq!(nearest_both_ways(&[], &b, 4, Metric::NegativeDot), Nearest::default());
+        // Repeated source rows, scored four at a time: each target goes to the first copy.
+        let repeated: Vec<f32> = [2, 0, 1, 2, 0, 1, 2, 0, 1].iter().flat_map(|&i| row(i)).collect();
+        let found = nearest_both_ways(&repeated, &b, 4, Metric::SquaredDistance);
+        assert_eq!(found.backward, vec![2, 1, 1, 2, 0, 0]);
+        let back: Vec<usize> = nearest_by_scan(&b, &repeated, 4, Metric::SquaredDistance).iter().map(|x| x.0).collect();
+        assert_eq!(found.backward, back);
     }
 }
