@@ -66,7 +66,9 @@ pub fn pair_features(p1: &[f64; 3], n1: &[f64; 3], p2: &[f64; 3], n2: &[f64; 3])
         return [0.0; 4];
     }
     let (angle1, angle2) = (dot(n1, &d) / len, dot(n2, &d) / len);
-    let (u, nt, phi) = if angle1.abs().acos() > angle2.abs().acos() {
+    // Open3D compares acos|angle1| > acos|angle2|; acos falls strictly, so the comparison of the
+    // absolute values is the same one (but for angles both within about 1e-16 of a right angle).
+    let (u, nt, phi) = if angle1.abs() < angle2.abs() {
         d = [-d[0], -d[1], -d[2]];
         (n2, n1, -angle2)
     } else {
@@ -83,10 +85,11 @@ pub fn pair_features(p1: &[f64; 3], n1: &[f64; 3], p2: &[f64; 3], n2: &[f64; 3])
 }
 
 /// The bin of `x` among 11 equal bins of [lo, hi], clamped to the end bins: Open3D's
-/// floor(11 · (x + π) / 2π) and floor(11 · (x + 1) · 0.5), with the same rounding.
+/// floor(11 · (x + π) / 2π) and floor(11 · (x + 1) · 0.5), with the same rounding. (Below 0 the
+/// clamp gives bin 0 either way, so truncation serves for floor; NaN goes to bin 0 as well.)
 fn bin(x: f64, lo: f64, hi: f64) -> usize {
-    let b = (BINS_PER_ANGLE as f64 * (x - lo) / (hi - lo)).floor();
-    b.clamp(0.0, (BINS_PER_ANGLE - 1) as f64) as usize
+    let b = BINS_PER_ANGLE as f64 * (x - lo) / (hi - lo);
+    (b.max(0.0) as usize).min(BINS_PER_ANGLE - 1)
 }
 
 /// The simplified point feature histogram of point `i` over its neighbours (itself first).
@@ -106,25 +109,32 @@ fn spfh_of(i: usize, neighbours: &[Neighbour], points: &[[f64; 3]], normals: &[[
 }
 
 /// The FPFH of point `i`: its neighbours' SPFHs weighted by 1 / squared distance (neighbours at
-/// distance 0 skipped), each 11-bin block normalised to sum 100, plus its own SPFH.
+/// distance 0 skipped), each 11-bin block normalised to sum 100, plus its own SPFH. (Open3D
+/// divides each bin by the squared distance and sums the blocks as it goes; one reciprocal per
+/// neighbour and the block sums at the end differ from that by rounding only, and vectorise.)
 fn fpfh_of(i: usize, neighbours: &[Neighbour], spfh: &[[f64; FPFH_BINS]]) -> Histogram {
     let mut out = [0f32; FPFH_BINS];
     if neighbours.len() <= 1 {
         return out;
     }
     let mut acc = [0f64; FPFH_BINS];
-    let mut sum = [0f64; 3];
     for n in &neighbours[1..] {
         if n.distance2 == 0.0 {
             continue;
         }
-        for (j, a) in acc.iter_mut().enumerate() {
-            let val = spfh[n.index][j] / n.distance2;
-            sum[j / BINS_PER_ANGLE] += val;
-            *a += val;
+        let weight = 1.0 / n.distance2;
+        for (a, &h) in acc.iter_mut().zip(&spfh[n.index]) {
+            *a += h * weight;
         }
     }
-    let scale = sum.map(|s| if s != 0.0 { 100.0 / s } else { 0.0 });
+    let scale: [f64; 3] = std::array::from_fn(|b| {
+        let s: f64 = acc[b * BINS_PER_ANGLE..(b + 1) * BINS_PER_ANGLE].iter().sum();
+        if s != 0.0 {
+            100.0 / s
+        } else {
+            0.0
+        }
+    });
     for j in 0..FPFH_BINS {
         out[j] = (acc[j] * scale[j / BINS_PER_ANGLE] + spfh[i][j]) as f32;
     }
