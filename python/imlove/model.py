@@ -24,13 +24,13 @@ IMAGENET_STD = [0.229, 0.224, 0.225]
 
 
 def gather(x: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
-    """x [B,N,C], idx [B,M] or [B,M,K] (int64) -> [B,M,C] or [B,M,K,C]."""
-    b, c = x.shape[0], x.shape[-1]
-    flat = idx.reshape(b, -1, 1).expand(-1, -1, c)
-    out = torch.gather(x, 1, flat)
-    if idx.dim() == 3:
-        return out.reshape(b, idx.shape[1], idx.shape[2], c)
-    return out
+    """x [B,N,C], idx [B,M] or [B,M,K] (int64) -> [B,M,C] or [B,M,K,C]: rows of x by index, as one
+    Gather over the B*N rows (the indices offset by each batch's first row). torch.gather would need
+    the indices expanded over the C channels: in the exported point encoder that Expand and its
+    GatherElements were a quarter of the time, and twice the nodes."""
+    b, n = x.shape[0], x.shape[1]
+    offset = (torch.arange(b, device=idx.device) * n).reshape([b] + [1] * (idx.dim() - 1))
+    return x.flatten(0, 1)[idx + offset]
 
 
 def mlp(dims: List[int], last_act: bool = True) -> nn.Sequential:
