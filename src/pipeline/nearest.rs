@@ -135,24 +135,10 @@ fn block_impl(first: usize, rows: &[f32], groups: &[Vec<f32>], dim: usize, n: us
         let count = chunk.len() / dim;
         if count == ROWS_AT_ONCE {
             let x: [&[f32]; ROWS_AT_ONCE] = std::array::from_fn(|k| &chunk[k * dim..(k + 1) * dim]);
-            for (gi, g) in groups.iter().enumerate() {
-                let acc = match metric {
-                    Metric::SquaredDistance => squared_distances(x, g),
-                    Metric::NegativeDot => negative_dots(x, g),
-                };
-                for (k, a) in acc.iter().enumerate() {
-                    scores[k * width + gi * 8..k * width + gi * 8 + 8].copy_from_slice(a);
-                }
-            }
+            score_rows(x, groups, metric, &mut scores);
         } else {
-            for (k, x) in chunk.chunks_exact(dim).enumerate() {
-                for (gi, g) in groups.iter().enumerate() {
-                    let acc = match metric {
-                        Metric::SquaredDistance => squared_distances([x], g),
-                        Metric::NegativeDot => negative_dots([x], g),
-                    };
-                    scores[k * width + gi * 8..k * width + gi * 8 + 8].copy_from_slice(&acc[0]);
-                }
+            for (x, out) in chunk.chunks_exact(dim).zip(scores.chunks_exact_mut(width)) {
+                score_rows([x], groups, metric, out);
             }
         }
         for (k, row_scores) in scores.chunks_exact(width).take(count).enumerate() {
@@ -171,35 +157,36 @@ fn block_impl(first: usize, rows: &[f32], groups: &[Vec<f32>], dim: usize, n: us
     Block { forward, column_score, column_row }
 }
 
-/// Σ (x − t)² of each row `x` against the eight targets of group `g`, summed in value order.
+/// The scores of rows `x` against every target, into `out` (row after row, `groups.len() * 8`
+/// each; the lanes past the last target hold NaN).
 #[inline(always)]
-fn squared_distances<const R: usize>(x: [&[f32]; R], g: &[f32]) -> [[f32; 8]; R] {
+fn score_rows<const R: usize>(x: [&[f32]; R], groups: &[Vec<f32>], metric: Metric, out: &mut [f32]) {
+    let width = groups.len() * 8;
+    for (gi, g) in groups.iter().enumerate() {
+        let acc = match metric {
+            Metric::SquaredDistance => sums(x, g, |v, t| (v - t) * (v - t)),
+            Metric::NegativeDot => sums(x, g, |v, t| v * t).map(|a| a.map(|s| -s)),
+        };
+        for (k, a) in acc.iter().enumerate() {
+            out[k * width + gi * 8..k * width + gi * 8 + 8].copy_from_slice(a);
+        }
+    }
+}
+
+/// Σ_v term(x_v, t_v) of each row `x` against the eight targets of group `g`, summed in value
+/// order (one sum per row and lane, each added to once per value: the rows' sums run side by side).
+#[inline(always)]
+fn sums<const R: usize>(x: [&[f32]; R], g: &[f32], term: impl Fn(f32, f32) -> f32) -> [[f32; 8]; R] {
     let mut acc = [[0f32; 8]; R];
     for (v, gv) in g.chunks_exact(8).enumerate() {
         for (a, row) in acc.iter_mut().zip(&x) {
             let xv = row[v];
             for (s, &t) in a.iter_mut().zip(gv) {
-                let d = xv - t;
-                *s += d * d;
+                *s += term(xv, t);
             }
         }
     }
     acc
-}
-
-/// −Σ x·t of each row `x` against the eight targets of group `g`, summed in value order.
-#[inline(always)]
-fn negative_dots<const R: usize>(x: [&[f32]; R], g: &[f32]) -> [[f32; 8]; R] {
-    let mut acc = [[0f32; 8]; R];
-    for (v, gv) in g.chunks_exact(8).enumerate() {
-        for (a, row) in acc.iter_mut().zip(&x) {
-            let xv = row[v];
-            for (s, &t) in a.iter_mut().zip(gv) {
-                *s += xv * t;
-            }
-        }
-    }
-    acc.map(|a| a.map(|s| -s))
 }
 
 #[cfg(test)]
