@@ -1,8 +1,8 @@
 """Times imlove register and Open3D FPFH+RANSAC on the same pairs in the same run and prints a
 table with ratios to Open3D, and the CPU seconds each spends (user + system, all threads: a pair
 cannot take less wall time than its CPU time over the cores); then the throughput of `imlove
-eval` over the same pairs one at a time and with two workers. Called by scripts/bench.sh (argv: binary, triplet folder, pairs,
-optional baseline binary to time beside the current one)."""
+eval` over the same pairs one at a time and with two workers. Called by scripts/bench.sh (argv:
+binary, triplet folder, pairs, optional baseline binary to time beside the current one)."""
 import json
 import os
 import platform

@@ -2,9 +2,9 @@
 //! search: the FPFH matches (squared distance in the 33-D histogram space) use it, and the
 //! learned descriptors' (dot product) are checked against it (the graphs find those
 //! themselves). The targets are stored eight at a time, value-major, so that four source rows'
-//! scores against eight targets are four sums of eight lanes of plain vertical arithmetic; each score is
-//! summed over the values in order, so the results are the same on every machine, thread count
-//! and instruction set (no fused multiply-add).
+//! scores against eight targets are four sums of eight lanes of plain vertical arithmetic; each
+//! score is summed over the values in order, so the results are the same on every machine,
+//! thread count and instruction set (no fused multiply-add).
 
 use rayon::prelude::*;
 
