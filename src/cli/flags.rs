@@ -59,6 +59,12 @@ pub struct PipelineArgs {
     /// RANSAC hypotheses over the descriptor matches (robust estimator).
     #[arg(long, default_value_t = 50_000)]
     pub ransac_iterations: usize,
+    /// RANSAC over the matches stops early once an all-inlier sample has been drawn with this
+    /// probability, given the best inlier fraction so far (Open3D's rule and its 3DMatch value;
+    /// 1 = never early). 0.999 registers the same 39 low-overlap validation pairs as 1 with the
+    /// robust stage in about half the time.
+    #[arg(long, default_value_t = 0.999, value_parser = parse_fraction)]
+    pub ransac_confidence: f64,
     /// The robust estimator considers only rotations up to this many degrees between P and Q
     /// (scans along one walk-through rarely turn further; 180 = any rotation).
     #[arg(long, default_value_t = 90.0)]
@@ -98,6 +104,7 @@ impl From<&PipelineArgs> for PipelineOptions {
             },
             icp_voxel: a.icp_voxel,
             ransac_iterations: a.ransac_iterations,
+            ransac_confidence: a.ransac_confidence,
             max_rotation: a.max_rotation,
             match_samples: a.match_samples as usize,
             features: match a.features {

@@ -61,6 +61,9 @@ pub struct PipelineOptions {
     pub icp_voxel: f32,
     /// RANSAC hypotheses over the pooled descriptor matches.
     pub ransac_iterations: usize,
+    /// RANSAC over the matches stops once an all-inlier sample has been drawn with this
+    /// probability, given the best inlier fraction so far (Open3D's rule; 1 = never early).
+    pub ransac_confidence: f64,
     /// Robust candidates turn by at most this many degrees (180 = any rotation).
     pub max_rotation: f64,
     /// Samples of each cloud the descriptors are matched on: the network's and this many minus
@@ -228,7 +231,11 @@ fn choose_estimate(reg: &Registration, fpfh: Option<&Correspondences>, opts: &Pi
     let max_rotation = MaxRotation { degrees: opts.max_rotation };
     let on_soft = Ransac { max_rotation, ..Ransac::new(RansacCriteria::default(), INLIER_DISTANCE) };
     let on_matches = Ransac {
-        criteria: RansacCriteria { max_iterations: opts.ransac_iterations, ..RansacCriteria::default() },
+        criteria: RansacCriteria {
+            max_iterations: opts.ransac_iterations,
+            confidence: opts.ransac_confidence,
+            ..RansacCriteria::default()
+        },
         sampling: Sampling::EdgeLength(EdgeLength { tolerance: INLIER_DISTANCE }),
         ..on_soft
     };
