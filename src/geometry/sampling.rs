@@ -114,55 +114,55 @@ impl FpsBlocks {
         let key = z_order_keys(points);
         order.sort_by_key(|&i| (key[i as usize], i));
         let pts: Vec<[f32; 3]> = order.iter().map(|&i| points[i as usize]).collect();
-        let boxes = pts
-            .chunks(BLOCK)
-            .map(|c| {
-                let lo = [0, 1, 2].map(|k| c.iter().map(|p| p[k]).fold(f32::INFINITY, f32::min));
-                let hi = [0, 1, 2].map(|k| c.iter().map(|p| p[k]).fold(f32::NEG_INFINITY, f32::max));
-                (lo, hi)
-            })
-            .collect();
+        let boxes = pts.chunks(BLOCK).map(bounding_box).collect();
         let far = order.chunks(BLOCK).map(|c| (f32::INFINITY, *c.iter().min().expect("blocks are not empty"))).collect();
         FpsBlocks { best: vec![f32::INFINITY; pts.len()], pts, index: order, boxes, far }
     }
 
     /// Adds the point `c` to the chosen set; returns the (original) index of the farthest point.
     fn add(&mut self, c: &[f32; 3]) -> usize {
+        let mut next = (-1.0f32, u32::MAX);
         for (b, (lo, hi)) in self.boxes.iter().enumerate() {
             // The nearest the box can be to c (a lower bound of every distance in it, kept below
             // the computed distances with a margin for rounding); no distance there can shrink
             // when even that is larger than the block's largest.
             let gap = [0, 1, 2].map(|k| (lo[k] - c[k]).max(c[k] - hi[k]).max(0.0));
             let near = gap[0] * gap[0] + gap[1] * gap[1] + gap[2] * gap[2];
-            if near > self.far[b].0 * (1.0 + 1e-5) {
-                continue;
-            }
-            let (start, end) = (b * BLOCK, ((b + 1) * BLOCK).min(self.pts.len()));
-            let mut far = (-1.0f32, u32::MAX);
-            for k in start..end {
-                let d = self.best[k].min(dist_sq(&self.pts[k], c));
-                self.best[k] = d;
-                let i = self.index[k];
-                if d > far.0 || (d == far.0 && i < far.1) {
-                    far = (d, i);
+            if near <= self.far[b].0 * (1.0 + 1e-5) {
+                let (start, end) = (b * BLOCK, ((b + 1) * BLOCK).min(self.pts.len()));
+                let mut far = (-1.0f32, u32::MAX);
+                for k in start..end {
+                    let d = self.best[k].min(dist_sq(&self.pts[k], c));
+                    self.best[k] = d;
+                    far = farther(far, (d, self.index[k]));
                 }
+                self.far[b] = far;
             }
-            self.far[b] = far;
-        }
-        let mut next = (-1.0f32, u32::MAX);
-        for &(d, i) in &self.far {
-            if d > next.0 || (d == next.0 && i < next.1) {
-                next = (d, i);
-            }
+            next = farther(next, self.far[b]);
         }
         next.1 as usize
     }
 }
 
-/// Z-order (Morton) keys of the points on a 1024-cell grid per axis over their bounding box.
-fn z_order_keys(points: &[[f32; 3]]) -> Vec<u32> {
+/// The farther of two (squared distance, index) candidates; equals go to the lower index.
+fn farther(a: (f32, u32), b: (f32, u32)) -> (f32, u32) {
+    if b.0 > a.0 || (b.0 == a.0 && b.1 < a.1) {
+        b
+    } else {
+        a
+    }
+}
+
+/// The smallest and largest coordinate on each axis.
+fn bounding_box(points: &[[f32; 3]]) -> ([f32; 3], [f32; 3]) {
     let lo = [0, 1, 2].map(|k| points.iter().map(|p| p[k]).fold(f32::INFINITY, f32::min));
     let hi = [0, 1, 2].map(|k| points.iter().map(|p| p[k]).fold(f32::NEG_INFINITY, f32::max));
+    (lo, hi)
+}
+
+/// Z-order (Morton) keys of the points on a 1024-cell grid per axis over their bounding box.
+fn z_order_keys(points: &[[f32; 3]]) -> Vec<u32> {
+    let (lo, hi) = bounding_box(points);
     let cell = |p: &[f32; 3], k: usize| {
         let span = (hi[k] - lo[k]).max(f32::MIN_POSITIVE);
         (((p[k] - lo[k]) / span * 1023.0) as u32).min(1023)
