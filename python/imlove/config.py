@@ -199,11 +199,15 @@ _CPU_RGB = dict(_CPU, name="cpu-rgb", point_colors=True, gamma=0.25, stage2_gt_f
 # cpu-rgb fine-tuned with random-frame images (the paper's I6) mixed into the training triplets: their
 # frustum labels follow that frame, so stage 1 must read the image; a third of cpu-rgb's learning rate.
 _CPU_RGB_I6 = dict(_CPU_RGB, name="cpu-rgb-i6", lr=1e-4, backbone_lr=3e-5)
+# a second fine-tune of the shipped cpu-rgb-i6 model (recovered from its graphs) on the same data, at a
+# third of cpu-rgb-i6's learning rate again.
+_CPU_RGB_I6B = dict(_CPU_RGB_I6, name="cpu-rgb-i6b", lr=3e-5, backbone_lr=1e-5)
 
 PRESETS = {
     "cpu": _preset(**_CPU),
     "cpu-rgb": _preset(**_CPU_RGB),
     "cpu-rgb-i6": _preset(**_CPU_RGB_I6),
+    "cpu-rgb-i6b": _preset(**_CPU_RGB_I6B),
     # sizes of the paper (GPU)
     "paper": _preset(name="paper", num_points=6000, channels=256, image_width=640, image_height=480,
                      sa_mlps=[[64, 128], [128, 256], [256, 512]], attn_heads=8,

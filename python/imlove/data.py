@@ -12,6 +12,8 @@ from .config import Config
 from .geometry import inv_T, random_rotation, transform_np
 from .indices import cloud_inputs, color_features, fps, moved_inputs, sample_input
 from .model import IMAGENET_MEAN, IMAGENET_STD
+from .pack import SUFFIX as PACK_SUFFIX
+from .pack import read_pack
 from .ply import read_ply
 
 
@@ -36,10 +38,16 @@ def read_T(path):
 
 
 class Triplet:
-    """Raw arrays of one triplet folder (cached)."""
+    """Raw arrays of one triplet: a folder of `imlove make-triplets`, or a packed `.npz`
+    (imlove.pack, read into the same arrays)."""
 
     def __init__(self, folder: str, cfg: Config):
         self.folder = folder
+        self.draws: List[Dict] = []   # training draws reused by _cached_draw
+        if folder.endswith(PACK_SUFFIX):
+            self.name = os.path.basename(folder)[:-len(PACK_SUFFIX)]
+            self._read_pack(folder, cfg)
+            return
         self.name = os.path.basename(folder.rstrip("/"))
         self.P, self.P_rgb = read_ply(os.path.join(folder, "P.ply"))
         self.Q, self.Q_rgb = read_ply(os.path.join(folder, "Q.ply"))
@@ -62,9 +70,20 @@ class Triplet:
             col = np.clip(self.PI_pixels[:, 0].astype(np.int64), 0, full_rgb.shape[1] - 1)
             row = np.clip(self.PI_pixels[:, 1].astype(np.int64), 0, full_rgb.shape[0] - 1)
             self.PI_rgb = full_rgb[row, col]
-        self.draws: List[Dict] = []   # training draws reused by _cached_draw
         meta_path = os.path.join(folder, "meta.json")
         self.meta = json.load(open(meta_path)) if os.path.exists(meta_path) else {}
+
+    def _read_pack(self, path: str, cfg: Config):
+        d = read_pack(path)
+        for k in ("P", "Q", "P_rgb", "Q_rgb", "P_frustum", "P_overlap", "Q_frustum", "Q_overlap", "T", "PI",
+                  "PI_pixels", "full_size", "meta"):
+            setattr(self, k, d[k])
+        self.PI_rgb = d["PI_rgb"] if cfg.model.point_colors else None
+        im = d["image"]
+        if im.shape[:2] != (cfg.model.image_height, cfg.model.image_width):
+            im = np.asarray(Image.fromarray(im).resize((cfg.model.image_width, cfg.model.image_height),
+                                                       Image.BILINEAR), np.uint8)
+        self.image = im
 
 
 def list_triplets(root: str) -> List[str]:

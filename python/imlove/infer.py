@@ -40,44 +40,49 @@ from .stages import (
 )
 
 
-def _t(x, dtype=torch.float32):
-    return torch.from_numpy(np.ascontiguousarray(x)).to(dtype)
+def _t(x, dtype=torch.float32, device=None):
+    return torch.from_numpy(np.ascontiguousarray(x)).to(device=device, dtype=dtype)
 
 
 class TorchRunner:
-    """Runs the four sub-networks of an ImLoveNet (PyTorch) on single clouds."""
+    """Runs the four sub-networks of an ImLoveNet (PyTorch) on single clouds, on the network's device;
+    what it returns is numpy (the CPU)."""
 
     def __init__(self, net):
         self.net = net
         self.cfg: Config = net.cfg
+        self.device = net.mimic_bn.running_mean.device
 
     @torch.no_grad()
     def image(self, image):
         if not self.cfg.model.use_image or image is None:
             return None, None
-        f2d, f3d = self.net.image_encoder(_t(image))
+        f2d, f3d = self.net.image_encoder(_t(image, device=self.device))
         return f2d, f3d
 
     @torch.no_grad()
     def encode(self, pts, idx):
         names = encoder_input_names(self.cfg)
-        return self.net.point_encoder(_t(pts)[None],
-                                      *[torch.from_numpy(np.ascontiguousarray(idx[n]))[None] for n in names])
+        return self.net.point_encoder(_t(pts, device=self.device)[None],
+                                      *[torch.from_numpy(np.ascontiguousarray(idx[n])).to(self.device)[None]
+                                        for n in names])
 
     @torch.no_grad()
     def fuse(self, feats, f2d, f3d):
         fused, logits = self.net.fusion(feats, f2d, f3d) if self.cfg.model.use_image else self.net.fusion(feats)
-        return fused.numpy(), logits[0].numpy()
+        return fused.cpu().numpy(), logits[0].cpu().numpy()
 
     @torch.no_grad()
     def overlap(self, fp, fq):
-        lp, lq, dp, dq = self.net.overlap(_t(fp), _t(fq))
-        return lp[0].numpy(), lq[0].numpy(), dp[0].numpy(), dq[0].numpy()
+        lp, lq, dp, dq = self.net.overlap(_t(fp, device=self.device), _t(fq, device=self.device))
+        return lp[0].cpu().numpy(), lq[0].cpu().numpy(), dp[0].cpu().numpy(), dq[0].cpu().numpy()
 
     @torch.no_grad()
     def aligned(self, fp, fq, near_p, near_q):
-        lp, lq = self.net.overlap.aligned_logits(_t(fp), _t(fq), _t(near_p)[None, :, None], _t(near_q)[None, :, None])
-        return lp[0].numpy(), lq[0].numpy()
+        d = self.device
+        near_p, near_q = _t(near_p, device=d)[None, :, None], _t(near_q, device=d)[None, :, None]
+        lp, lq = self.net.overlap.aligned_logits(_t(fp, device=d), _t(fq, device=d), near_p, near_q)
+        return lp[0].cpu().numpy(), lq[0].cpu().numpy()
 
 
 def soft_targets(desc_s, desc_t, tgt_pts, temperature):

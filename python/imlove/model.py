@@ -168,6 +168,8 @@ def adaptive_avg(x, b: int):
     """Adaptive average pooling to b x b as two constant matmuls (exact bins, exports cleanly)."""
     ah = pool_matrix(x.shape[2], b).to(x.dtype)
     aw = pool_matrix(x.shape[3], b).to(x.dtype)
+    if x.device != ah.device:  # training on an accelerator (a Python test: the exported graph has no copy)
+        ah, aw = ah.to(x.device), aw.to(x.device)
     return torch.matmul(torch.matmul(ah, x), aw.t())
 
 
@@ -441,15 +443,17 @@ class ImLoveNet(nn.Module):
         similarities / temperature) and the weighted Kabsch step is solved with the sources' overlap
         probabilities as weights (detached with `detach_weights`)."""
         cfg = self.cfg
-        S_s, S_t = torch.from_numpy(stage1.src), torch.from_numpy(stage1.tgt)
+        dev = src.fused.device
+        S_s, S_t = torch.from_numpy(stage1.src).to(dev), torch.from_numpy(stage1.tgt).to(dev)
         ols, olt, ds, dt = self.overlap(src.fused[S_s][None], tgt.fused[S_t][None])
         ols, olt, ds, dt = ols[0], olt[0], ds[0], dt[0]
         ps = torch.softmax(ols, -1)[:, 1]
         pt = torch.softmax(olt, -1)[:, 1]
         rule = (cfg.inference.overlap_threshold, cfg.inference.min_points_overlap)
-        ls = torch.from_numpy(select(ps.detach().numpy(), *rule))
-        lt = torch.from_numpy(select(pt.detach().numpy(), *rule))
-        stage2 = OverlapStage(ols, olt, ds, dt, ps, pt, ls.numpy(), lt.numpy())
+        ls_np = select(ps.detach().cpu().numpy(), *rule)
+        lt_np = select(pt.detach().cpu().numpy(), *rule)
+        ls, lt = torch.from_numpy(ls_np).to(dev), torch.from_numpy(lt_np).to(dev)
+        stage2 = OverlapStage(ols, olt, ds, dt, ps, pt, ls_np, lt_np)
         tgt_pts = tgt_points[S_t[lt]].double()
         loga = torch.log_softmax((ds[ls] @ dt[lt].T) / cfg.inference.temperature, dim=1)
         target = torch.exp(loga).double() @ tgt_pts

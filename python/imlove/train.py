@@ -61,6 +61,9 @@ def parse_args(argv=None):
                          "keep their fresh initialisation), with a fresh optimiser and schedule")
     ap.add_argument("--no-image", action="store_true", help="ablation B: no image branch")
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--device", default="cpu",
+                    help="torch device of the network and the loss (cpu, cuda, cuda:1, or auto: cuda when there "
+                         "is one); data preparation and the inference-rule selections stay on the CPU")
     ap.add_argument("--val-every", type=int, default=1, help="validate every K epochs")
     ap.add_argument("--steps-per-epoch", type=int, default=None,
                     help="steps per epoch (default: one pass over the training triplets)")
@@ -101,7 +104,30 @@ class Run:
         self.net.train(not self.args.train_only)
 
     def weights(self) -> Dict:
-        return {"model": self.net.state_dict(), "config": self.cfg.to_dict(), "state": self.state}
+        return {"model": _cpu(self.net.state_dict()), "config": self.cfg.to_dict(), "state": self.state}
+
+
+def _cpu(tensors):
+    """A state dict (nested dicts and lists too) with every tensor on the CPU: checkpoints written on an
+    accelerator load anywhere without a map_location."""
+    if torch.is_tensor(tensors):
+        return tensors.cpu()
+    if isinstance(tensors, dict):
+        return {k: _cpu(v) for k, v in tensors.items()}
+    if isinstance(tensors, (list, tuple)):
+        return type(tensors)(_cpu(v) for v in tensors)
+    return tensors
+
+
+def resolve_device(name: str) -> torch.device:
+    """--device: "auto" is cuda when PyTorch sees one, else cpu; a named accelerator that is not there
+    is an error (a run meant for a GPU does not quietly train on the CPU)."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    dev = torch.device(name)
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        raise SystemExit(f"--device {name}: PyTorch sees no CUDA device (torch {torch.__version__})")
+    return dev
 
 
 def load(ap, args, argv=None) -> Run:
@@ -109,6 +135,7 @@ def load(ap, args, argv=None) -> Run:
     network (--train-only freezes all but the after-registration head) and its optimiser, resumed from
     last.pt (--resume) or initialised from a checkpoint (--init)."""
     torch.set_num_threads(args.threads)
+    device = resolve_device(args.device)
     cfg = load_config(args.config)
     if args.epochs is not None:
         cfg.optim.epochs = args.epochs
@@ -129,7 +156,13 @@ def load(ap, args, argv=None) -> Run:
     print(f"loaded {len(train_set)} training / {len(val_set)} validation triplets in {time.time() - t0:.1f}s",
           flush=True)
 
-    net = ImLoveNet(cfg)
+    last_path = os.path.join(args.out, "last.pt")
+    resuming = args.resume and os.path.exists(last_path)
+    init = torch.load(args.init, weights_only=False, map_location="cpu") if args.init and not resuming else None
+    # the ImageNet backbone's file is read only when no checkpoint brings the backbone's weights (so
+    # a machine without that package's 18 MB of weights can train from --init or --resume)
+    brings_backbone = init is not None and any(k.startswith("image_encoder.blocks.") for k in init["model"])
+    net = ImLoveNet(cfg, pretrained=not (resuming or brings_backbone)).to(device)
     if args.train_only:
         if not (cfg.model.aligned_overlap and args.init):
             ap.error("--train-only aligned_overlap needs a config with aligned_overlap and --init")
@@ -139,9 +172,8 @@ def load(ap, args, argv=None) -> Run:
     opt = torch.optim.AdamW(net.param_groups(cfg), weight_decay=cfg.optim.weight_decay)
     base_lrs = [g["lr"] for g in opt.param_groups]
     state = {"epoch": 0, "step": 0, "elapsed_s": 0.0, "history": [], "best": None}
-    last_path = os.path.join(args.out, "last.pt")
-    if args.resume and os.path.exists(last_path):
-        ck = torch.load(last_path, weights_only=False)
+    if resuming:
+        ck = torch.load(last_path, weights_only=False, map_location=device)
         net.load_state_dict(ck["model"])
         opt.load_state_dict(ck["optim"])
         state = ck["state"]
@@ -150,8 +182,8 @@ def load(ap, args, argv=None) -> Run:
         rng = np.random.default_rng(cfg.optim.seed + 1000 * state["epoch"])
         torch.manual_seed(cfg.optim.seed + state["epoch"])
         print(f"resumed from epoch {state['epoch']} step {state['step']}", flush=True)
-    elif args.init:
-        ck = torch.load(args.init, weights_only=False)
+    elif init is not None:
+        ck = init
         own = net.state_dict()
         take = {k: v for k, v in ck["model"].items() if k in own and own[k].shape == v.shape}
         net.load_state_dict(take, strict=False)
@@ -164,7 +196,7 @@ def load(ap, args, argv=None) -> Run:
         print(f"initialised {len(take)} of {len(own)} tensors from {args.init}"
               + (f"; fresh: {', '.join(fresh)}" if fresh else ""), flush=True)
     ident = identity_metrics(val_samples)
-    print("identity:", fmt(ident), flush=True)
+    print("identity:", fmt(ident), f"(device {device})", flush=True)
     cfg.save(os.path.join(args.out, "config.json"))
     budget = None if args.minutes is None else args.minutes * 60.0
     session_start = time.time() - state["elapsed_s"]
@@ -261,7 +293,8 @@ def save(run: Run, tag_best: bool = False, final: bool = False, val: Optional[Di
     (command, config, data, machine, identity baseline, bests, the last validation, history)."""
     args, state, cfg = run.args, run.state, run.cfg
     last_path = run.path("last.pt")
-    ck = {"model": run.net.state_dict(), "optim": run.opt.state_dict(), "state": state, "config": cfg.to_dict()}
+    ck = {"model": _cpu(run.net.state_dict()), "optim": _cpu(run.opt.state_dict()), "state": state,
+          "config": cfg.to_dict()}
     torch.save(ck, last_path + ".tmp")
     os.replace(last_path + ".tmp", last_path)
     if tag_best:
@@ -272,7 +305,8 @@ def save(run: Run, tag_best: bool = False, final: bool = False, val: Optional[Di
         "train_triplets": len(run.train_set), "val_triplets": len(run.val_set),
         "machine": {"platform": platform.platform(), "processor": platform.processor(),
                     "torch_threads": args.threads, "cpu_count": os.cpu_count(),
-                    "cuda": torch.cuda.is_available()},
+                    "cuda": torch.cuda.is_available(), "device": args.device,
+                    "gpu": torch.cuda.get_device_name() if torch.cuda.is_available() else None},
         "finished_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "elapsed_s": state["elapsed_s"], "epochs": state["epoch"], "steps": state["step"],
         "identity": run.identity, "best": state["best"], "best_heads": state.get("best_heads"), "last": val,

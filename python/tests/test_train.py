@@ -1,40 +1,12 @@
-"""Tiny training run on synthetic triplets made by the Rust CLI (`imlove synth` + `imlove make-triplets`).
-
-The binary is taken from $IMLOVE_BIN or <repo>/target/release/imlove; without it the test is skipped.
-"""
+"""Tiny training run on synthetic triplets made by the Rust CLI (the `triplets` fixture of conftest.py)."""
 import json
 import os
 import shutil
-import subprocess
 
 import numpy as np
-import pytest
 import torch
 
 from imlove.config import PRESETS
-
-REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-
-
-def _bin():
-    b = os.environ.get("IMLOVE_BIN") or os.path.join(REPO, "target", "release", "imlove")
-    return b if os.path.isfile(b) and os.access(b, os.X_OK) else None
-
-
-@pytest.fixture(scope="module")
-def triplets(tmp_path_factory):
-    b = _bin()
-    if b is None:
-        pytest.skip("Rust binary not found (set IMLOVE_BIN or build target/release/imlove); "
-                    "no synthetic triplets to train on")
-    root = tmp_path_factory.mktemp("synth")
-    seq, out = root / "seq", root / "triplets"
-    subprocess.run([b, "-q", "synth", "--out", str(seq), "--seed", "3", "--frames", "30", "--width", "160",
-                    "--height", "120", "--deg-per-frame", "1.0"], check=True, capture_output=True)
-    subprocess.run([b, "-q", "make-triplets", "--root", str(seq), "--out", str(out), "--gap", "10", "--stride", "5",
-                    "--jobs", "1"], check=True, capture_output=True)
-    assert json.load(open(out / "manifest.json"))["format"] == "imlove-triplets"
-    return str(out)
 
 
 def test_loss_falls_on_synthetic_triplets(triplets):

@@ -1,0 +1,68 @@
+#!/usr/bin/env bash
+# Training on a lent CUDA machine for a fixed budget (issue 12), in three steps. Nothing here is needed
+# for the tests or the shipped models; without a GPU the same recipe runs on the CPU, only slower.
+#
+# 1. Here:  scripts/gpu_train.sh pack
+#    Packs the training and validation triplets (python -m imlove.pack: at most 1024 points a cloud, the
+#    image at the model's input size) and the efficientnet-lite-pytorch wheel (the backbone's code; its
+#    weights come from the checkpoint) into gpu/ (git-ignored), sized so that it travels with the
+#    repo (the device tool takes 64 MiB in all; the repo's own files are about 45): PACK_MB (default 18)
+#    MiB, the validation split whole and the training sets thinned evenly to fit.
+# 2. There: scripts/gpu_train.sh train MINUTES        (the device tool: carry ["gpu"], timeout_s > MINUTES)
+#    Recovers the starting checkpoint from INIT_MODEL's graphs (default models/imlove-kitchen-i6,
+#    python -m imlove.recover), fine-tunes it with CONFIG (default cpu-rgb-i6) on --device DEVICE
+#    (default cuda) for MINUTES of wall clock, validating on the packed low-overlap validation split
+#    every 100 steps, and writes to OUT_DIR (default $OUT, the folder that comes back): best_heads.pt
+#    and best.pt (weights of the best validation by the heads' AP and by soft-SVD recall), final.pt
+#    (the last weights), metrics.json and train.log.
+# 3. Here:  the checkpoints as any run's: python -m imlove.export --checkpoint X.pt --out DIR, then
+#    imlove eval on the low-overlap validation split (the one-pair rule) before anything is shipped.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PY=${PY:-python3}
+case "${1:-}" in
+pack)
+  PY=${PY_HERE:-.venv/bin/python}
+  DATA=()
+  for d in data/redkitchen-train data/redkitchen-train-gaps data/redkitchen-train-i6 data/redkitchen-train-i6b; do DATA+=(--data "$d"); done
+  rm -rf gpu && mkdir -p gpu/wheels
+  "$PY" -m pip download -q --no-deps --only-binary=:all: -d gpu/wheels efficientnet-lite-pytorch==0.1.0
+  PYTHONPATH=python "$PY" -m imlove.pack --whole data/redkitchen-low-val "${DATA[@]}" --max-mb "${PACK_MB:-18}" --out gpu/pack
+  tree=$(git ls-files -z | xargs -0 du -cb 2>/dev/null | tail -1 | cut -f1)
+  have=$(du -sb gpu | cut -f1)
+  echo "gpu/: $(( have / 1048576 )) MiB; with the repo's files $(( (tree + have) / 1048576 )) MiB of the 64 that travel" >&2
+  ;;
+train)
+  MIN=${2:?usage: scripts/gpu_train.sh train MINUTES}
+  DEST=${OUT_DIR:-${OUT:?set OUT_DIR (or run it through the device tool, which sets OUT)}}
+  [ -d gpu/pack ] || { echo "gpu_train.sh: gpu/pack not found (scripts/gpu_train.sh pack here, then carry gpu)" >&2; exit 1; }
+  if ! "$PY" -c "import efficientnet_lite_pytorch" 2>/dev/null; then
+    "$PY" -m pip install -q --no-index --no-deps --no-compile --target /tmp/site gpu/wheels/*.whl
+    export PYTHONPATH=/tmp/site
+  fi
+  export PYTHONPATH=python${PYTHONPATH:+:$PYTHONPATH} PYTHONUNBUFFERED=1
+  RUN=${RUN_DIR:-/tmp/gpu-run}
+  mkdir -p "$RUN" "$DEST"
+  INIT="$RUN/init.pt"
+  [ -f "$INIT" ] || "$PY" -m imlove.recover --model "${INIT_MODEL:-models/imlove-kitchen-i6}" --out "$INIT"
+  DATA=()
+  for d in gpu/pack/*/; do
+    case "$d" in *low-val*) ;; *) DATA+=(--data "${d%/}") ;; esac
+  done
+  set +e
+  "$PY" -m imlove.train --config "${CONFIG:-cpu-rgb-i6}" "${DATA[@]}" --val gpu/pack/redkitchen-low-val \
+    --out "$RUN" --init "$INIT" --resume --device "${DEVICE:-cuda}" --threads "${THREADS:-8}" --minutes "$MIN" \
+    --steps-per-epoch "${STEPS:-100}" --epochs 100000 --quiet 2>&1 | tee "$DEST/train.log"
+  rc=${PIPESTATUS[0]}
+  set -e
+  cp "$RUN/metrics.json" "$DEST/" 2>/dev/null || true
+  for f in best_heads.pt best.pt; do [ -f "$RUN/$f" ] && cp "$RUN/$f" "$DEST/"; done
+  [ -f "$RUN/last.pt" ] && "$PY" -c "import sys, torch; ck = torch.load(sys.argv[1], weights_only=False); ck.pop('optim'); torch.save(ck, sys.argv[2])" "$RUN/last.pt" "$DEST/final.pt"
+  ls -la "$DEST" >&2
+  exit "$rc"
+  ;;
+*)
+  echo "usage: scripts/gpu_train.sh pack | train MINUTES" >&2
+  exit 2
+  ;;
+esac
