@@ -52,7 +52,7 @@ train)
   set +e
   "$PY" -m imlove.train --config "${CONFIG:-cpu-rgb-i6}" "${DATA[@]}" --val gpu/pack/redkitchen-low-val \
     --out "$RUN" --init "$INIT" --resume --device "${DEVICE:-cuda}" --threads "${THREADS:-8}" --minutes "$MIN" \
-    --steps-per-epoch "${STEPS:-100}" --epochs 100000 --quiet 2>&1 | tee "$DEST/train.log"
+    --steps-per-epoch "${STEPS:-100}" --epochs 100000 --workers "${WORKERS:-14}" --quiet 2>&1 | tee "$DEST/train.log"
   rc=${PIPESTATUS[0]}
   set -e
   cp "$RUN/metrics.json" "$DEST/" 2>/dev/null || true

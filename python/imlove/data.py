@@ -173,6 +173,30 @@ def _cached_draw(t: Triplet, cfg: Config, rng: np.random.Generator) -> Dict:
     return cache[rng.integers(len(cache))]
 
 
+def _draws_of(job):
+    """A worker's part of `prefill_draws`: the draws of one triplet from its own seeded generator."""
+    t, cfg, seed = job
+    rng = np.random.default_rng(seed)
+    return [_draw(t, cfg, rng, True) for _ in range(cfg.augment.train_cached_draws)]
+
+
+def prefill_draws(triplets: List[Triplet], cfg: Config, workers: int, seed: int) -> None:
+    """Fills every triplet's draw cache (cfg.augment.train_cached_draws draws) up front in `workers`
+    processes, so that training starts with its data preparation done (on a GPU machine the first
+    epochs would otherwise wait for it). Triplet i draws from the generator seeded (seed, i)."""
+    import concurrent.futures
+    import multiprocessing
+
+    k = cfg.augment.train_cached_draws
+    todo = [i for i, t in enumerate(triplets) if len(t.draws) < k]
+    if k <= 0 or not todo:
+        return
+    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as ex:
+        jobs = [(triplets[i], cfg, (seed, i)) for i in todo]
+        for i, draws in zip(todo, ex.map(_draws_of, jobs, chunksize=8)):
+            triplets[i].draws = draws
+
+
 def make_sample(t: Triplet, cfg: Config, rng: Optional[np.random.Generator], train: bool) -> Dict:
     """One training / validation sample: P, Q, P_I sampled to N with all encoder inputs; in
     training augmented by a rotation of P or Q (normals rotated with it), jitter, colour jitter

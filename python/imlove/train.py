@@ -23,7 +23,7 @@ import numpy as np
 import torch
 
 from .config import Config, load_config
-from .data import Triplet, list_triplets, make_sample
+from .data import Triplet, list_triplets, make_sample, prefill_draws
 from .losses import aligned_only_loss, forward_loss
 from .model import ImLoveNet
 from .validation import average_precision, evaluate, fmt, identity_metrics  # noqa: F401 (average_precision: old import path)
@@ -64,6 +64,9 @@ def parse_args(argv=None):
     ap.add_argument("--device", default="cpu",
                     help="torch device of the network and the loss (cpu, cuda, cuda:1, or auto: cuda when there "
                          "is one); data preparation and the inference-rule selections stay on the CPU")
+    ap.add_argument("--workers", type=int, default=0,
+                    help="prepare every triplet's cached point draws up front in this many processes (0: as "
+                         "training goes, in the main process)")
     ap.add_argument("--val-every", type=int, default=1, help="validate every K epochs")
     ap.add_argument("--steps-per-epoch", type=int, default=None,
                     help="steps per epoch (default: one pass over the training triplets)")
@@ -155,6 +158,11 @@ def load(ap, args, argv=None) -> Run:
     val_samples = [make_sample(t, cfg, None, train=False) for t in val_set]
     print(f"loaded {len(train_set)} training / {len(val_set)} validation triplets in {time.time() - t0:.1f}s",
           flush=True)
+    if args.workers > 0 and cfg.augment.train_cached_draws > 0:
+        t0 = time.time()
+        prefill_draws(train_set, cfg, args.workers, cfg.optim.seed)
+        print(f"prepared {cfg.augment.train_cached_draws} draws of each training triplet in {time.time() - t0:.1f}s "
+              f"({args.workers} processes)", flush=True)
 
     last_path = os.path.join(args.out, "last.pt")
     resuming = args.resume and os.path.exists(last_path)

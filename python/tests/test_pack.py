@@ -93,3 +93,18 @@ def test_asking_for_a_missing_accelerator_fails_clearly(packed, tmp_path):
     with pytest.raises(SystemExit, match="--device cuda: PyTorch sees no CUDA device"):
         train.main(["--config", "tiny", "--data", packed, "--val", packed, "--out", str(tmp_path / "r"),
                     "--max-steps", "1", "--device", "cuda", "--quiet"])
+
+
+def test_draws_prepared_in_processes_are_the_sequential_ones(packed):
+    from imlove.data import Triplet, _draws_of, list_triplets, prefill_draws
+
+    cfg = PRESETS["tiny"].replace(train_cached_draws=2, train_sampling="fps")
+    ts = [Triplet(f, cfg) for f in list_triplets(packed)]
+    prefill_draws(ts, cfg, 2, seed=7)
+    for i, t in enumerate(ts):
+        assert len(t.draws) == 2
+        want = _draws_of((Triplet(t.folder, cfg), cfg, (7, i)))
+        for got, ref in zip(t.draws, want):
+            np.testing.assert_array_equal(got["ip"], ref["ip"])
+            np.testing.assert_array_equal(got["idx_Q"]["normals"], ref["idx_Q"]["normals"])
+    assert not np.array_equal(ts[0].draws[0]["ip"], ts[0].draws[1]["ip"])   # two draws, not one twice
