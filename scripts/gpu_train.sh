@@ -10,7 +10,7 @@
 #    MiB, the validation split whole and the training sets thinned evenly to fit.
 # 2. There: scripts/gpu_train.sh train MINUTES        (the device tool: carry ["gpu"], timeout_s > MINUTES)
 #    Recovers the starting checkpoint from INIT_MODEL's graphs (default models/imlove-kitchen-i6,
-#    python -m imlove.recover), fine-tunes it with CONFIG (default cpu-rgb-i6) on --device DEVICE
+#    python -m imlove.recover; or takes INIT_CKPT, e.g. one carried in gpu/), fine-tunes it with CONFIG (default cpu-rgb-i6) on --device DEVICE
 #    (default cuda) for MINUTES of wall clock, validating on the packed low-overlap validation split
 #    every 100 steps, and writes to OUT_DIR (default $OUT, the folder that comes back): best_heads.pt
 #    and best.pt (weights of the best validation by the heads' AP and by soft-SVD recall), final.pt
@@ -43,7 +43,7 @@ train)
   export PYTHONPATH=python${PYTHONPATH:+:$PYTHONPATH} PYTHONUNBUFFERED=1
   RUN=${RUN_DIR:-/tmp/gpu-run}
   mkdir -p "$RUN" "$DEST"
-  INIT="$RUN/init.pt"
+  INIT=${INIT_CKPT:-$RUN/init.pt}
   [ -f "$INIT" ] || "$PY" -m imlove.recover --model "${INIT_MODEL:-models/imlove-kitchen-i6}" --out "$INIT"
   DATA=()
   for d in gpu/pack/*/; do
