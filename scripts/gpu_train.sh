@@ -15,8 +15,12 @@
 #    every 100 steps, and writes to OUT_DIR (default $OUT, the folder that comes back): best_heads.pt
 #    and best.pt (weights of the best validation by the heads' AP and by soft-SVD recall), final.pt
 #    (the last weights), metrics.json and train.log.
-# 3. Here:  the checkpoints as any run's: python -m imlove.export --checkpoint X.pt --out DIR, then
-#    imlove eval on the low-overlap validation split (the one-pair rule) before anything is shipped.
+# 3. Here:  scripts/gpu_train.sh select FILES RUN
+#    Puts the checkpoints brought back in FILES into the run folder RUN as ep1.pt (best_heads.pt), ep2.pt
+#    (best.pt) and ep3.pt (final.pt), with metrics.json and RUN/gpu_candidates.json saying which is which,
+#    and chooses among them with scripts/select_checkpoint.sh on the low-overlap validation folders (the
+#    CLI's recall, as for every shipped model). Then as usual: the after-registration head on
+#    RUN/selected.pt (train --train-only aligned_overlap, into RUN-aligned) and scripts/ship_rgb.sh RUN NAME.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-python3}
@@ -61,8 +65,21 @@ train)
   ls -la "$DEST" >&2
   exit "$rc"
   ;;
+select)
+  FILES=${2:?usage: scripts/gpu_train.sh select FILES RUN}; RUN=${3:?usage: scripts/gpu_train.sh select FILES RUN}
+  mkdir -p "$RUN"
+  cp "$FILES/metrics.json" "$RUN/"
+  n=0; map="{"
+  for f in best_heads best final; do
+    [ -f "$FILES/$f.pt" ] || continue
+    n=$((n + 1)); cp "$FILES/$f.pt" "$RUN/ep$n.pt"; map="$map\"$n\": \"$f.pt\", "
+  done
+  echo "${map%, }}" > "$RUN/gpu_candidates.json"
+  bash scripts/select_checkpoint.sh "$RUN" data/redkitchen-low-val
+  echo "candidates: $(cat "$RUN/gpu_candidates.json")" >&2
+  ;;
 *)
-  echo "usage: scripts/gpu_train.sh pack | train MINUTES" >&2
+  echo "usage: scripts/gpu_train.sh pack | train MINUTES | select FILES RUN" >&2
   exit 2
   ;;
 esac
