@@ -60,8 +60,13 @@ train)
   rc=${PIPESTATUS[0]}
   set -e
   cp "$RUN/metrics.json" "$DEST/" 2>/dev/null || true
-  for f in best_heads.pt best.pt; do [ -f "$RUN/$f" ] && cp "$RUN/$f" "$DEST/"; done
-  [ -f "$RUN/last.pt" ] && "$PY" -c "import sys, torch; ck = torch.load(sys.argv[1], weights_only=False); ck.pop('optim'); torch.save(ck, sys.argv[2])" "$RUN/last.pt" "$DEST/final.pt"
+  for f in best_heads.pt best.pt; do
+    if [ -f "$RUN/$f" ]; then cp "$RUN/$f" "$DEST/"; fi
+  done
+  if [ -f "$RUN/last.pt" ]; then  # the weights alone (with the optimiser's state it is over 16 MiB)
+    "$PY" -c "import sys, torch; ck = torch.load(sys.argv[1], weights_only=False); ck.pop('optim'); torch.save(ck, sys.argv[2])" \
+      "$RUN/last.pt" "$DEST/final.pt"
+  fi
   ls -la "$DEST" >&2
   exit "$rc"
   ;;

@@ -3,7 +3,7 @@
 Triplet folders (`imlove make-triplets`) as a compact copy that the training loader reads like the
 folders: one `.npz` a triplet and a `manifest.json` a set, under PACK/<set name>/. It is what
 travels to a machine that has no copy of the data (scripts/gpu_train.sh): a folder of triplets is
-about 1 MB, a packed triplet about 40 KB.
+about 1 MB, a packed triplet about 50 KB.
 
 What a packed triplet keeps, and what it changes:
 - P, Q and P_I reduced to at most M points each (a seeded random subset; their labels, colours and
