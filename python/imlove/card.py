@@ -214,11 +214,10 @@ def main(argv=None):
     L += [f"- validation: {s}" for s in _split(m.get("val_data"))]
     L += ["", f"- time: {m['elapsed_s'] / 60:.1f} min wall clock, {m['epochs']} epochs, {m['steps']} steps of "
               f"batch {m['config']['batch_size']} (finished {m['finished_utc']})",
-          (f"- machine: {mach.get('cpu_count')}-core CPU ({mach.get('platform')}), trained on {mach['gpu']} "
-           f"(--device {mach.get('device')}), {mach.get('torch_threads')} torch thread(s) for the CPU work"
-           if mach.get("gpu") and str(mach.get("device", "cpu")) != "cpu" else
-           f"- machine: {mach.get('cpu_count')}-core CPU ({mach.get('platform')}), no GPU (cuda available: "
-           f"{mach.get('cuda')}), {mach.get('torch_threads')} torch thread(s)"),
+          f"- machine: {mach.get('cpu_count')}-core CPU ({mach.get('platform')}), "
+          + (f"trained on {mach['gpu']} (--device {mach.get('device')})" if mach.get("gpu") else
+             f"no GPU (cuda available: {mach.get('cuda')})")
+          + f", {mach.get('torch_threads')} torch thread(s)",
           (f"- exported checkpoint: epoch {best.get('epoch')} of {m['epochs']}, chosen by "
            f"`scripts/select_checkpoint.sh`: the highest registration recall of `imlove eval` (the Rust CLI, robust "
            f"estimator) on the validation split among the per-epoch checkpoints"

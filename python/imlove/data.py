@@ -1,7 +1,9 @@
 """Triplet dataset (format written by `imlove make-triplets`), augmentation, sampling."""
 from __future__ import annotations
 
+import concurrent.futures
 import json
+import multiprocessing
 import os
 from typing import Dict, List, Optional
 
@@ -18,7 +20,8 @@ from .ply import read_ply
 
 
 def load_image(path, width, height):
-    """RGB uint8 [height,width,3]: PIL bilinear (triangle filter) resize to exactly width x height."""
+    """RGB uint8 [height,width,3] of an image file (a path or a file object) and its own (width, height):
+    PIL bilinear (triangle filter) resize to exactly width x height."""
     im = Image.open(path).convert("RGB")
     full = im.size
     if im.size != (width, height):
@@ -79,11 +82,7 @@ class Triplet:
                   "PI_pixels", "full_size", "meta"):
             setattr(self, k, d[k])
         self.PI_rgb = d["PI_rgb"] if cfg.model.point_colors else None
-        im = d["image"]
-        if im.shape[:2] != (cfg.model.image_height, cfg.model.image_width):
-            im = np.asarray(Image.fromarray(im).resize((cfg.model.image_width, cfg.model.image_height),
-                                                       Image.BILINEAR), np.uint8)
-        self.image = im
+        self.image, _ = load_image(d["image_file"], cfg.model.image_width, cfg.model.image_height)
 
 
 def list_triplets(root: str) -> List[str]:
@@ -184,9 +183,6 @@ def prefill_draws(triplets: List[Triplet], cfg: Config, workers: int, seed: int)
     """Fills every triplet's draw cache (cfg.augment.train_cached_draws draws) up front in `workers`
     processes, so that training starts with its data preparation done (on a GPU machine the first
     epochs would otherwise wait for it). Triplet i draws from the generator seeded (seed, i)."""
-    import concurrent.futures
-    import multiprocessing
-
     k = cfg.augment.train_cached_draws
     todo = [i for i, t in enumerate(triplets) if len(t.draws) < k]
     if k <= 0 or not todo:

@@ -27,6 +27,7 @@ import torch
 from .config import Config
 from .geometry import inv_T, kabsch_np, make_T, nearest_distances, prob1_np, select, transform_np
 from .indices import encoder_input_names, moved_inputs
+from .model import device_of, tensor_on
 from .stages import (
     CloudFeatures,
     DirectionResult,
@@ -40,8 +41,8 @@ from .stages import (
 )
 
 
-def _t(x, dtype=torch.float32, device=None):
-    return torch.from_numpy(np.ascontiguousarray(x)).to(device=device, dtype=dtype)
+def _t(x, device, dtype=torch.float32):
+    return tensor_on(x, device).to(dtype)
 
 
 class TorchRunner:
@@ -51,21 +52,20 @@ class TorchRunner:
     def __init__(self, net):
         self.net = net
         self.cfg: Config = net.cfg
-        self.device = net.mimic_bn.running_mean.device
+        self.device = device_of(net)
 
     @torch.no_grad()
     def image(self, image):
         if not self.cfg.model.use_image or image is None:
             return None, None
-        f2d, f3d = self.net.image_encoder(_t(image, device=self.device))
+        f2d, f3d = self.net.image_encoder(_t(image, self.device))
         return f2d, f3d
 
     @torch.no_grad()
     def encode(self, pts, idx):
         names = encoder_input_names(self.cfg)
-        return self.net.point_encoder(_t(pts, device=self.device)[None],
-                                      *[torch.from_numpy(np.ascontiguousarray(idx[n])).to(self.device)[None]
-                                        for n in names])
+        idx = [tensor_on(idx[n], self.device)[None] for n in names]
+        return self.net.point_encoder(_t(pts, self.device)[None], *idx)
 
     @torch.no_grad()
     def fuse(self, feats, f2d, f3d):
@@ -74,14 +74,14 @@ class TorchRunner:
 
     @torch.no_grad()
     def overlap(self, fp, fq):
-        lp, lq, dp, dq = self.net.overlap(_t(fp, device=self.device), _t(fq, device=self.device))
+        lp, lq, dp, dq = self.net.overlap(_t(fp, self.device), _t(fq, self.device))
         return lp[0].cpu().numpy(), lq[0].cpu().numpy(), dp[0].cpu().numpy(), dq[0].cpu().numpy()
 
     @torch.no_grad()
     def aligned(self, fp, fq, near_p, near_q):
         d = self.device
-        near_p, near_q = _t(near_p, device=d)[None, :, None], _t(near_q, device=d)[None, :, None]
-        lp, lq = self.net.overlap.aligned_logits(_t(fp, device=d), _t(fq, device=d), near_p, near_q)
+        near_p, near_q = _t(near_p, d)[None, :, None], _t(near_q, d)[None, :, None]
+        lp, lq = self.net.overlap.aligned_logits(_t(fp, d), _t(fq, d), near_p, near_q)
         return lp[0].cpu().numpy(), lq[0].cpu().numpy()
 
 

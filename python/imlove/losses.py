@@ -17,16 +17,12 @@ import torch.nn.functional as F
 
 from .geometry import inv_T, nearest_distances, select, simulated_estimate
 from .indices import encoder_input_names, moved_inputs
+from .model import device_of, tensor_on
 from .stages import CloudFeatures, DirectionStep, FrustumSelection
 
 
-def _on(x, like: torch.Tensor) -> torch.Tensor:
-    """A numpy array (labels, indices, points) as a tensor on `like`'s device (a no-op copy on the CPU)."""
-    return torch.from_numpy(np.ascontiguousarray(x)).to(like.device)
-
-
 def _stack_idx(samples, key, names, like):
-    return [_on(np.stack([s[key][n] for s in samples]), like) for n in names]
+    return [tensor_on(np.stack([s[key][n] for s in samples]), like) for n in names]
 
 
 def _cat_idx(groups):
@@ -80,9 +76,9 @@ class ClassificationLoss(nn.Module):
 
     def forward(self, frustum_logits_src: torch.Tensor, frustum_labels_src: np.ndarray, d: DirectionStep,
                 overlap_labels_src: np.ndarray, overlap_labels_tgt: np.ndarray):
-        ce_frustum = F.cross_entropy(frustum_logits_src, _on(frustum_labels_src, frustum_logits_src))
-        ov_s = _on(overlap_labels_src[d.stage1.src], frustum_logits_src)
-        ov_t = _on(overlap_labels_tgt[d.stage1.tgt], frustum_logits_src)
+        ce_frustum = F.cross_entropy(frustum_logits_src, tensor_on(frustum_labels_src, frustum_logits_src))
+        ov_s = tensor_on(overlap_labels_src[d.stage1.src], frustum_logits_src)
+        ov_t = tensor_on(overlap_labels_tgt[d.stage1.tgt], frustum_logits_src)
         ce_overlap = F.cross_entropy(d.overlap.logits_src, ov_s) + F.cross_entropy(d.overlap.logits_tgt, ov_t)
         return ce_frustum, ce_overlap
 
@@ -92,7 +88,7 @@ class PoseLoss(nn.Module):
     the estimate and by the ground truth (float64)."""
 
     def forward(self, T_est: torch.Tensor, T_gt: torch.Tensor, src: torch.Tensor, overlap_labels_src: np.ndarray):
-        m = _on(overlap_labels_src, src).bool()
+        m = tensor_on(overlap_labels_src, src).bool()
         if m.sum() < 3:
             m = torch.ones_like(m)
         x = src[m].double()
@@ -112,8 +108,8 @@ class MatchingLoss(nn.Module):
 
     def forward(self, d: DirectionStep, src: torch.Tensor, tgt: torch.Tensor, T_gt: torch.Tensor) -> torch.Tensor:
         with torch.no_grad():
-            gt_pos = _apply(T_gt, src[_on(d.stage1.src, src)].double())
-            dist = torch.cdist(gt_pos, tgt[_on(d.stage1.tgt, tgt)].double())
+            gt_pos = _apply(T_gt, src[tensor_on(d.stage1.src, src)].double())
+            dist = torch.cdist(gt_pos, tgt[tensor_on(d.stage1.tgt, tgt)].double())
             dmin, jmin = dist.min(dim=1)
             valid = dmin < self.radius
         if not valid.any():
@@ -133,10 +129,10 @@ class AlignedOverlapLoss(nn.Module):
             dp, dq = nearest_distances(s["P"], s["Q"], T_est)
             near_p.append(dp)
             near_q.append(dq)
-        lp, lq = net.overlap.aligned_logits(fused_p, fused_q, _on(np.stack(near_p), fused_p)[..., None],
-                                            _on(np.stack(near_q), fused_p)[..., None])
-        yp = _on(np.stack([s["P_overlap"] for s in samples]), fused_p)
-        yq = _on(np.stack([s["Q_overlap"] for s in samples]), fused_p)
+        lp, lq = net.overlap.aligned_logits(fused_p, fused_q, tensor_on(np.stack(near_p), fused_p)[..., None],
+                                            tensor_on(np.stack(near_q), fused_p)[..., None])
+        yp = tensor_on(np.stack([s["P_overlap"] for s in samples]), fused_p)
+        yq = tensor_on(np.stack([s["Q_overlap"] for s in samples]), fused_p)
         return F.cross_entropy(lp.reshape(-1, 2), yp.reshape(-1)) + F.cross_entropy(lq.reshape(-1, 2), yq.reshape(-1))
 
 
@@ -186,17 +182,17 @@ def encode_and_fuse(net, samples: List[Dict], with_pi: bool) -> EncodedBatch:
     through the image encoder, and P's and Q's features through the fusion."""
     names = encoder_input_names(net.cfg)
     B = len(samples)
-    dev = net.mimic_bn.running_mean           # any tensor of the network: its device
-    P = _on(np.stack([s["P"] for s in samples]), dev)
-    Q = _on(np.stack([s["Q"] for s in samples]), dev)
+    dev = device_of(net)
+    P = tensor_on(np.stack([s["P"] for s in samples]), dev)
+    Q = tensor_on(np.stack([s["Q"] for s in samples]), dev)
     clouds = [P, Q]
     idxs = [_stack_idx(samples, "idx_P", names, dev), _stack_idx(samples, "idx_Q", names, dev)]
     if with_pi:
-        clouds.append(_on(np.stack([s["PI"] for s in samples]), dev))
+        clouds.append(tensor_on(np.stack([s["PI"] for s in samples]), dev))
         idxs.append(_stack_idx(samples, "idx_PI", names, dev))
     feats = net.point_encoder(torch.cat(clouds, 0), *_cat_idx(idxs))
     if net.cfg.model.use_image:
-        f2d, f3d = net.image_encoder(_on(np.stack([s["image"] for s in samples]), dev))
+        f2d, f3d = net.image_encoder(tensor_on(np.stack([s["image"] for s in samples]), dev))
         fused, flog = net.fusion(feats[:2 * B], torch.cat([f2d, f2d]), torch.cat([f3d, f3d]))
     else:
         f2d = f3d = None
@@ -234,9 +230,9 @@ def _directions(samples, enc: EncodedBatch) -> List[_Direction]:
     dirs = []
     for b, s in enumerate(samples):
         fp, fq = feats[b], feats[B + b]
-        dirs.append(_Direction(b, "idx_P", enc.P[b], enc.Q[b], _on(s["T"], enc.P), fp, fq,
+        dirs.append(_Direction(b, "idx_P", enc.P[b], enc.Q[b], tensor_on(s["T"], enc.P), fp, fq,
                                s["P_frustum"], s["Q_frustum"], s["P_overlap"], s["Q_overlap"]))
-        dirs.append(_Direction(b, "idx_Q", enc.Q[b], enc.P[b], _on(inv_T(s["T"]), enc.P), fq, fp,
+        dirs.append(_Direction(b, "idx_Q", enc.Q[b], enc.P[b], tensor_on(inv_T(s["T"]), enc.P), fq, fp,
                                s["Q_frustum"], s["P_frustum"], s["Q_overlap"], s["P_overlap"]))
     return dirs
 
@@ -247,7 +243,7 @@ def _reencode(net, samples, dirs: List[_Direction], enc: EncodedBatch) -> None:
     names = encoder_input_names(net.cfg)
     pts = torch.stack([d.current for d in dirs])
     moved = [moved_inputs(samples[d.sample][d.idx_key], d.T[:3, :3].cpu().numpy()) for d in dirs]
-    idx = [_on(np.stack([m[n] for m in moved]), pts) for n in names]
+    idx = [tensor_on(np.stack([m[n] for m in moved]), pts) for n in names]
     fe = net.point_encoder(pts, *idx)
     if net.cfg.model.use_image:
         sel = torch.tensor([d.sample for d in dirs], device=pts.device)
@@ -271,7 +267,7 @@ def forward_loss(net, samples: List[Dict], rng=None, beta_scale: float = 1.0) ->
     enc = encode_and_fuse(net, samples, with_pi=has_pi)
     L_F = torch.zeros((), device=enc.P.device)
     if has_pi:
-        cells = _on(np.stack([s["PI_cells"] for s in samples]), enc.P)
+        cells = tensor_on(np.stack([s["PI_cells"] for s in samples]), enc.P)
         L_F = total.mimic(enc.f3d_mimic, cells, enc.point_features[2 * B:], net.mimic_bn)
 
     dirs = _directions(samples, enc)
@@ -283,7 +279,7 @@ def forward_loss(net, samples: List[Dict], rng=None, beta_scale: float = 1.0) ->
         d.current = d.src
         d.T = torch.eye(4, dtype=torch.float64, device=enc.P.device)
         logits_t = d.tgt_features.frustum_logits
-        d.ce_frustum_tgt = F.cross_entropy(logits_t, _on(d.frustum_tgt, logits_t))
+        d.ce_frustum_tgt = F.cross_entropy(logits_t, tensor_on(d.frustum_tgt, logits_t))
         d.stage1_tgt = _cap(_stage1_set(logits_t, d.frustum_tgt, cfg, rng, gt), cfg.loss.train_max_stage1, rng)
     for it in range(max(1, cfg.loss.train_iterations)):
         if it > 0:

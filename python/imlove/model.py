@@ -7,6 +7,7 @@ on given stage-1 sets, as training does (imlove.losses); its outputs are imlove.
 """
 from __future__ import annotations
 
+import itertools
 import math
 from typing import List
 
@@ -21,6 +22,18 @@ from .stages import CloudFeatures, DirectionStep, FrustumSelection, KabschStep, 
 
 IMAGENET_MEAN = [0.485, 0.456, 0.406]
 IMAGENET_STD = [0.229, 0.224, 0.225]
+
+
+def device_of(net: nn.Module) -> torch.device:
+    """The device a network's tensors are on (training moves them all together)."""
+    return next(itertools.chain(net.parameters(), net.buffers())).device
+
+
+def tensor_on(x, where) -> torch.Tensor:
+    """A numpy array as a tensor on `where` (a device, or a tensor whose device it takes); on the CPU
+    it shares the array's memory."""
+    device = where.device if torch.is_tensor(where) else where
+    return torch.from_numpy(np.ascontiguousarray(x)).to(device)
 
 
 def gather(x: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
@@ -443,8 +456,7 @@ class ImLoveNet(nn.Module):
         similarities / temperature) and the weighted Kabsch step is solved with the sources' overlap
         probabilities as weights (detached with `detach_weights`)."""
         cfg = self.cfg
-        dev = src.fused.device
-        S_s, S_t = torch.from_numpy(stage1.src).to(dev), torch.from_numpy(stage1.tgt).to(dev)
+        S_s, S_t = tensor_on(stage1.src, src.fused), tensor_on(stage1.tgt, src.fused)
         ols, olt, ds, dt = self.overlap(src.fused[S_s][None], tgt.fused[S_t][None])
         ols, olt, ds, dt = ols[0], olt[0], ds[0], dt[0]
         ps = torch.softmax(ols, -1)[:, 1]
@@ -452,7 +464,7 @@ class ImLoveNet(nn.Module):
         rule = (cfg.inference.overlap_threshold, cfg.inference.min_points_overlap)
         ls_np = select(ps.detach().cpu().numpy(), *rule)
         lt_np = select(pt.detach().cpu().numpy(), *rule)
-        ls, lt = torch.from_numpy(ls_np).to(dev), torch.from_numpy(lt_np).to(dev)
+        ls, lt = tensor_on(ls_np, src.fused), tensor_on(lt_np, src.fused)
         stage2 = OverlapStage(ols, olt, ds, dt, ps, pt, ls_np, lt_np)
         tgt_pts = tgt_points[S_t[lt]].double()
         loga = torch.log_softmax((ds[ls] @ dt[lt].T) / cfg.inference.temperature, dim=1)

@@ -20,7 +20,6 @@ import argparse
 import io
 import json
 import os
-import shutil
 import sys
 from typing import Dict
 
@@ -74,12 +73,20 @@ def pack_arrays(t, points: int, rng: np.random.Generator) -> Dict[str, np.ndarra
     return out
 
 
+def packed_bytes(arrays: Dict[str, np.ndarray]) -> bytes:
+    """The `.npz` file of a packed triplet's arrays."""
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays)
+    return buf.getvalue()
+
+
 def read_pack(path: str) -> Dict:
-    """A packed triplet's arrays as the loader keeps them: points float32, labels int64, the image
-    uint8 [h,w,3], full_size (w, h), colours None where the pack has none."""
+    """A packed triplet's arrays as the loader keeps them: points float32, labels int64, the image as a
+    JPEG file object (`image_file`), full_size (w, h) of the original image, colours None where the
+    pack has none."""
     z = np.load(path)
     d = {"T": z["T"], "full_size": tuple(int(v) for v in z["full_size"]),
-         "image": np.asarray(Image.open(io.BytesIO(z["image_jpeg"].tobytes())).convert("RGB"), np.uint8),
+         "image_file": io.BytesIO(z["image_jpeg"].tobytes()),
          "meta": json.loads(z["meta"].tobytes().decode()),
          "PI": _dequantise(z["PI"], z["PI_box"]), "PI_pixels": z["PI_pixels"],
          "PI_rgb": z["PI_rgb"] if "PI_rgb" in z else None}
@@ -105,7 +112,8 @@ def _pack_set(d: str, out_root: str, cfg, points: int, limit, rng) -> int:
     for f in folders:
         t = Triplet(f, cfg)
         fn = t.name + SUFFIX
-        np.savez_compressed(os.path.join(out, fn), **pack_arrays(t, points, rng))
+        with open(os.path.join(out, fn), "wb") as fh:
+            fh.write(packed_bytes(pack_arrays(t, points, rng)))
         names.append(fn)
     with open(os.path.join(out, "manifest.json"), "w") as fh:
         json.dump({"triplets": names, "packed_from": d, "points": points,
@@ -127,7 +135,7 @@ def main(argv=None):
     ap.add_argument("--max-mb", type=float, default=None, help="the whole pack in at most this many MiB")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
-    from .data import list_triplets
+    from .data import Triplet, list_triplets
 
     cfg = load_config(args.config)
     cfg.model.point_colors = True  # read P_I's colours from the full image whatever the config
@@ -136,11 +144,10 @@ def main(argv=None):
     counts = [len(list_triplets(d)) for d in args.data]
     frac = 1.0
     if args.max_mb is not None and args.data:
-        # the size of a packed triplet from a first one of each set, then the share of every set that fits
-        probe = sum(_pack_set(d, os.path.join(args.out, ".probe"), cfg, args.points, 1, np.random.default_rng(0))
-                    for d in args.data) / len(args.data)
+        # the size of a packed triplet from the first one of each set, then the share of every set that fits
+        probe = np.mean([len(packed_bytes(pack_arrays(Triplet(list_triplets(d)[0], cfg), args.points,
+                                                      np.random.default_rng(0)))) for d in args.data])
         frac = min(1.0, max(0.0, args.max_mb * 2**20 - total) / (1.03 * probe * sum(counts)))
-        shutil.rmtree(os.path.join(args.out, ".probe"))
     for d, n in zip(args.data, counts):
         limit = max(1, int(frac * n))
         total += _pack_set(d, args.out, cfg, args.points, min(limit, args.limit or limit), rng)

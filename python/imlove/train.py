@@ -25,7 +25,7 @@ import torch
 from .config import Config, load_config
 from .data import Triplet, list_triplets, make_sample, prefill_draws
 from .losses import aligned_only_loss, forward_loss
-from .model import ImLoveNet
+from .model import ImLoveNet, device_of
 from .validation import average_precision, evaluate, fmt, identity_metrics  # noqa: F401 (average_precision: old import path)
 
 
@@ -120,6 +120,12 @@ def _cpu(tensors):
     if isinstance(tensors, (list, tuple)):
         return type(tensors)(_cpu(v) for v in tensors)
     return tensors
+
+
+def _gpu_name(net) -> Optional[str]:
+    """The accelerator the network trains on, None on the CPU."""
+    dev = device_of(net)
+    return torch.cuda.get_device_name(dev) if dev.type == "cuda" else None
 
 
 def resolve_device(name: str) -> torch.device:
@@ -313,8 +319,7 @@ def save(run: Run, tag_best: bool = False, final: bool = False, val: Optional[Di
         "train_triplets": len(run.train_set), "val_triplets": len(run.val_set),
         "machine": {"platform": platform.platform(), "processor": platform.processor(),
                     "torch_threads": args.threads, "cpu_count": os.cpu_count(),
-                    "cuda": torch.cuda.is_available(), "device": args.device,
-                    "gpu": torch.cuda.get_device_name() if torch.cuda.is_available() else None},
+                    "cuda": torch.cuda.is_available(), "device": args.device, "gpu": _gpu_name(run.net)},
         "finished_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "elapsed_s": state["elapsed_s"], "epochs": state["epoch"], "steps": state["step"],
         "identity": run.identity, "best": state["best"], "best_heads": state.get("best_heads"), "last": val,
