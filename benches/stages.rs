@@ -11,10 +11,10 @@ use imlove::geometry::kabsch::weighted_kabsch;
 use imlove::geometry::neighbours::NeighbourIndex;
 use imlove::geometry::sampling::{farthest_point_sampling, voxel_downsample};
 use imlove::geometry::se3::{axis_angle, rigid, transform_point, Rigid};
-use imlove::pipeline::checkers::EdgeLength;
-use imlove::pipeline::correspondences::Correspondences;
-use imlove::pipeline::fpfh_registration::{fpfh_cloud, fpfh_matches, FpfhOptions};
-use imlove::pipeline::ransac::{ransac, Ransac, RansacCriteria, Sampling};
+use imlove::registration::checkers::EdgeLength;
+use imlove::registration::correspondences::Correspondences;
+use imlove::registration::fpfh::{fpfh_cloud, fpfh_matches, FpfhOptions};
+use imlove::registration::ransac::{ransac, Ransac, RansacCriteria, Sampling};
 use imlove::rng::Rng;
 use nalgebra::Vector3;
 

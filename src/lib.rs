@@ -15,14 +15,15 @@
 //! - `error`: the library's error type (one line each)
 //! - `rng`: the small deterministic generator every seeded choice uses
 
-pub mod cli;
 pub mod data;
 pub mod error;
 pub mod eval;
 pub mod geometry;
 pub mod io;
 pub mod model;
+pub mod network;
 pub mod pipeline;
+pub mod registration;
 pub mod render;
 pub mod rng;
 

@@ -2,6 +2,8 @@
 
 use clap::Parser;
 
+mod cli;
+
 fn main() {
     // A closed stdout (e.g. `imlove eval --compare ... | head`) ends the process quietly, as it
     // does for other command-line tools, instead of a panic on the next print.
@@ -11,8 +13,8 @@ fn main() {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
     keep_freed_memory();
-    let cli = imlove::cli::Cli::parse();
-    if let Err(e) = imlove::cli::run(cli) {
+    let cli = cli::Cli::parse();
+    if let Err(e) = cli::run(cli) {
         // Context first, then causes; a cause already quoted by its parent is not repeated.
         let mut msg = String::new();
         for cause in e.chain().map(|c| c.to_string()) {

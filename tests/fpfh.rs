@@ -54,7 +54,7 @@ fn fpfh_matches_open3d_on_the_fixture() {
 mod registration {
     use imlove::geometry::cloud::PointCloud;
     use imlove::geometry::se3::{axis_angle, isotropic_errors, rigid, RigidExt};
-    use imlove::pipeline::fpfh_registration::{register_fpfh, FpfhOptions, FpfhRansac};
+    use imlove::registration::fpfh::{register_fpfh, FpfhOptions, FpfhRansac};
     use imlove::rng::Rng;
     use nalgebra::Vector3;
 
@@ -152,7 +152,7 @@ mod registration {
 #[ignore]
 fn time_feature_matching() {
     use imlove::io::ply::read_ply;
-    use imlove::pipeline::fpfh_registration::{fpfh_cloud, fpfh_matches, FpfhOptions};
+    use imlove::registration::fpfh::{fpfh_cloud, fpfh_matches, FpfhOptions};
     use std::time::Instant;
     let Some(dir) = std::env::var_os("IMLOVE_FPFH_PAIR") else { return eprintln!("set IMLOVE_FPFH_PAIR") };
     let dir = Path::new(&dir);

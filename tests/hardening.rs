@@ -152,7 +152,7 @@ fn clouds_too_small_after_voxelising_are_refused_and_small_ones_work() {
 }
 
 fn copy_model(to: &Path) -> PathBuf {
-    let src = imlove::cli::flags::default_model_dir();
+    let src = imlove::model::default_model_dir();
     std::fs::create_dir_all(to).unwrap();
     for e in std::fs::read_dir(&src).unwrap() {
         let e = e.unwrap();

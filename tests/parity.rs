@@ -11,17 +11,17 @@ use imlove::geometry::se3::isotropic_errors;
 use imlove::io::npy;
 use imlove::io::ply::read_ply;
 use imlove::model::Graphs;
-use imlove::pipeline::aligned::nearest_distances;
-use imlove::pipeline::indices::{pointnet_indices, EncoderInputs, IndexTensor};
-use imlove::pipeline::matches::mutual_nearest;
-use imlove::pipeline::prepare::{image_tensor, resize_image, sample_cloud};
-use imlove::pipeline::register::{register, Direction};
+use imlove::network::aligned_overlap::nearest_distances;
+use imlove::network::indices::{pointnet_indices, EncoderInputs, IndexTensor};
+use imlove::network::learned_matches::mutual_nearest;
+use imlove::network::prepare::{image_tensor, resize_image, sample_cloud};
+use imlove::network::register::{register, Direction};
 use nalgebra::Matrix4;
 
 fn model_dir() -> PathBuf {
     std::env::var_os("IMLOVE_PARITY_MODEL")
         .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("models").join(imlove::cli::flags::DEFAULT_MODEL))
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("models").join(imlove::model::DEFAULT_MODEL))
 }
 
 fn fixture() -> PathBuf {
@@ -212,7 +212,7 @@ fn full_registration_matches_pytorch_within_1e3() {
     let r = register(&mut graphs, &points("P.npy"), &points("Q.npy"), (None, None), image.as_deref(), idx, Vec::new).unwrap();
     // The default model's fixture is well conditioned and keeps the plain bounds; another model's may
     // loosen them to what its Kabsch inputs' measured differences allow.
-    let loosen = graphs.manifest.model != imlove::cli::flags::DEFAULT_MODEL;
+    let loosen = graphs.manifest.model != imlove::model::DEFAULT_MODEL;
     let mut loosest = 1e-3f64;
     for d in &r.directions {
         let dname = match d.direction {

@@ -1,10 +1,10 @@
 //! The points' colours follow the network's sampling: the sampled points of `sample_cloud` and
 //! the further match samples of `further_samples` carry the colours of the voxelised cloud's
-//! points they are (what a model with point colours is fed, see `pipeline::point_colors`).
+//! points they are (what a model with point colours is fed, see `network::point_colors`).
 
 use imlove::geometry::PointCloud;
-use imlove::pipeline::matches::further_samples;
-use imlove::pipeline::prepare::sample_cloud;
+use imlove::network::learned_matches::further_samples;
+use imlove::network::prepare::sample_cloud;
 
 fn cloud(n: usize, seed: u64) -> PointCloud {
     let mut rng = imlove::rng::Rng::new(seed);

@@ -11,7 +11,7 @@ use imlove::render::{coverage, image_size, render_pair, PairScene, RenderOptions
 
 fn example_scene_points() -> (Vec<[f32; 3]>, Vec<[f32; 3]>, Rigid) {
     let read = |n: &str| imlove::io::ply::read_ply(&example().join(n)).unwrap();
-    let sample = |n: &str| imlove::pipeline::prepare::sample_cloud(&read(n), 0.025, 4096).points;
+    let sample = |n: &str| imlove::network::prepare::sample_cloud(&read(n), 0.025, 4096).points;
     let gt = imlove::io::matrix::read_rigid(&example().join("gt.txt"), 1e-4).unwrap();
     (sample("P.ply"), sample("Q.ply"), gt)
 }

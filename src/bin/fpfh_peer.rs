@@ -16,7 +16,7 @@ use anyhow::Context;
 use clap::Parser;
 use imlove::geometry::se3::RigidExt;
 use imlove::io::ply::read_ply;
-use imlove::pipeline::fpfh_registration::{fpfh_cloud, fpfh_matches, ransac_on_matches, FpfhOptions, FpfhRansac};
+use imlove::registration::fpfh::{fpfh_cloud, fpfh_matches, ransac_on_matches, FpfhOptions, FpfhRansac};
 
 #[derive(Parser, Debug)]
 struct Args {

@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use super::flags::ModelArgs;
-use crate::model::runtime::{build_info, find_library, runtime};
+use imlove::model::runtime::{build_info, find_library, runtime};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -49,7 +49,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
 
 /// Is `dir` a loadable model? Its name, version and sizes, or why not.
 pub fn describe_model(dir: &Path) -> String {
-    match crate::model::Manifest::read(dir) {
+    match imlove::model::Manifest::read(dir) {
         Ok(m) => format!(
             "{} v{} ({}): N {}, C {}, point input {}, image {}, {} iterations",
             m.model,

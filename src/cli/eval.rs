@@ -9,18 +9,18 @@ use anyhow::{bail, Context};
 use serde_json::json;
 
 use super::flags::{parse_range, resolve_intrinsics, DatasetArg, EstimatorArg, ImageArg, ModelArgs, PipelineArgs, RefineArg, SplitArg};
-use super::Log;
-use crate::data::triplets::Protocol;
-use crate::eval::datasets::{reduce_overlap, sample_overlap_labels, Dataset, DatasetKind, ImagePosition, ImageSource};
-use crate::eval::metrics::{pair_errors, MaskCounts, Recall};
-use crate::eval::records::{
+use super::log::Log;
+use imlove::data::triplets::Protocol;
+use imlove::eval::datasets::{reduce_overlap, sample_overlap_labels, Dataset, DatasetKind, ImagePosition, ImageSource};
+use imlove::eval::metrics::{pair_errors, MaskCounts, Recall};
+use imlove::eval::records::{
     done_names, overlap_mask_totals, read_records, recall_by_overlap_table, summarise_by_overlap, summarise_records, table, PairRecord,
     RecordFile,
 };
-use crate::geometry::se3::RigidExt;
-use crate::geometry::Rigid;
-use crate::model::Graphs;
-use crate::pipeline::{register_pair, PipelineOptions};
+use imlove::geometry::se3::RigidExt;
+use imlove::geometry::Rigid;
+use imlove::model::Graphs;
+use imlove::pipeline::{register_pair, PipelineOptions};
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Method {
@@ -293,7 +293,7 @@ impl MethodRun {
                     rec.confidence = Some(c);
                 }
             }
-            Err(e) => rec.error = Some(crate::error::one_line(format!("{e:#}"))),
+            Err(e) => rec.error = Some(imlove::error::one_line(format!("{e:#}"))),
         }
         rec
     }
@@ -378,7 +378,7 @@ fn summarise(
                 }),
                 "by_overlap": bins.iter().map(|((lo, hi), s)| json!({"overlap": [lo, hi], "summary": s})).collect::<Vec<_>>(),
             });
-            crate::io::write_atomic(&dir.join("summary.json"), serde_json::to_string_pretty(&j)?.as_bytes())?;
+            imlove::io::write_atomic(&dir.join("summary.json"), serde_json::to_string_pretty(&j)?.as_bytes())?;
         }
         None => eprint!("{text}"),
     }
@@ -400,7 +400,7 @@ fn compare(a: &Args, recall: &Recall) -> anyhow::Result<()> {
         all.iter().map(|(_, r)| done_names(r)).reduce(|x, y| x.intersection(&y).cloned().collect()).unwrap_or_default();
     // Runs over different pairs (e.g. the image-position study, whose pair names carry the image
     // frame) share none: then each row keeps its own pairs.
-    let rows_common: Vec<(String, crate::eval::metrics::Summary)> = if common.is_empty() {
+    let rows_common: Vec<(String, imlove::eval::metrics::Summary)> = if common.is_empty() {
         eprintln!("(no pair is in every run: each row uses its own pairs)");
         rows.clone()
     } else {
@@ -423,7 +423,7 @@ fn compare(a: &Args, recall: &Recall) -> anyhow::Result<()> {
     if let Some(dir) = &a.output {
         std::fs::create_dir_all(dir)?;
         let j: Vec<_> = rows_common.iter().map(|(l, s)| json!({"method": l, "summary": s})).collect();
-        crate::io::write_atomic(&dir.join("compare.json"), serde_json::to_string_pretty(&j)?.as_bytes())?;
+        imlove::io::write_atomic(&dir.join("compare.json"), serde_json::to_string_pretty(&j)?.as_bytes())?;
     }
     Ok(())
 }
@@ -444,7 +444,7 @@ fn read_estimates(path: &Path) -> anyhow::Result<HashMap<String, (Rigid, f64)>> 
         let e: Line = serde_json::from_str(l).with_context(|| format!("{}: line {}", path.display(), i + 1))?;
         let m = nalgebra::Matrix4::from_row_slice(&e.t.concat());
         let t =
-            crate::geometry::se3::rigid_from_matrix(&m, 1e-3).map_err(|d| anyhow::anyhow!("{}: line {}: {d}", path.display(), i + 1))?;
+            imlove::geometry::se3::rigid_from_matrix(&m, 1e-3).map_err(|d| anyhow::anyhow!("{}: line {}: {d}", path.display(), i + 1))?;
         out.insert(e.name, (t, e.seconds));
     }
     Ok(out)

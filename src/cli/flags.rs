@@ -5,14 +5,11 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 
-use crate::eval::datasets::{DatasetKind, ImageSource, Split};
-use crate::geometry::Intrinsics;
-use crate::io::sequence::{parse_intrinsics, Layout};
-use crate::model::Graphs;
-use crate::pipeline::estimate::{Estimator, Features, PipelineOptions, Refine};
-
-/// The model used when `--model` is not given.
-pub const DEFAULT_MODEL: &str = "imlove-kitchen-i6";
+use imlove::eval::datasets::{DatasetKind, ImageSource, Split};
+use imlove::geometry::Intrinsics;
+use imlove::io::sequence::{parse_intrinsics, Layout};
+use imlove::model::{default_model_dir, Graphs};
+use imlove::pipeline::estimate::{Estimator, Features, PipelineOptions, Refine};
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RefineArg {
@@ -119,7 +116,7 @@ impl From<&PipelineArgs> for PipelineOptions {
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct ModelArgs {
-    /// Model folder (default: $IMLOVE_MODEL, else the repo's models/ folder of DEFAULT_MODEL).
+    /// Model folder (default: $IMLOVE_MODEL, else the shipped default model).
     #[arg(long)]
     pub model: Option<PathBuf>,
     /// ONNX Runtime intra-op threads.
@@ -135,23 +132,6 @@ impl ModelArgs {
     pub fn load(&self) -> anyhow::Result<Graphs> {
         Ok(Graphs::load(&self.dir(), self.threads)?)
     }
-}
-
-/// `$IMLOVE_MODEL`, else `models/<DEFAULT_MODEL>` beside the binary's repo, else in the working
-/// directory.
-pub fn default_model_dir() -> PathBuf {
-    if let Some(p) = std::env::var_os("IMLOVE_MODEL") {
-        return PathBuf::from(p);
-    }
-    if let Ok(exe) = std::env::current_exe() {
-        for a in exe.ancestors().skip(1).take(4) {
-            let m = a.join("models").join(DEFAULT_MODEL);
-            if m.join("manifest.json").is_file() {
-                return m;
-            }
-        }
-    }
-    PathBuf::from("models").join(DEFAULT_MODEL)
 }
 
 /// `eval --dataset`.

@@ -4,10 +4,10 @@ use std::path::Path;
 
 use anyhow::bail;
 
-use super::Log;
-use crate::geometry::sampling::voxel_downsample;
-use crate::geometry::PointCloud;
-use crate::io::ply::read_ply;
+use super::log::Log;
+use imlove::geometry::sampling::voxel_downsample;
+use imlove::geometry::PointCloud;
+use imlove::io::ply::read_ply;
 
 /// Fewer points than this cannot be registered (as read, and after voxel averaging).
 pub const MIN_POINTS: usize = 32;

@@ -10,9 +10,9 @@ use clap::ValueEnum;
 use rayon::prelude::*;
 
 use super::flags::{parse_overlap_range, parse_range, resolve_intrinsics, LayoutArg};
-use super::Log;
-use crate::data::triplets::{build, plan, with_random_images, DatasetManifest, Protocol, Skipped, TripletFrames, FORMAT, FORMAT_VERSION};
-use crate::io::sequence::{OpenOptions, Sequence};
+use super::log::Log;
+use imlove::data::triplets::{build, plan, with_random_images, DatasetManifest, Protocol, Skipped, TripletFrames, FORMAT, FORMAT_VERSION};
+use imlove::io::sequence::{OpenOptions, Sequence};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -133,7 +133,7 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
                     Err(e) => Err(e),
                 }
             })
-            .collect::<crate::Result<Vec<_>>>()
+            .collect::<imlove::Result<Vec<_>>>()
     })?;
     bar.finish_and_clear();
     let mut skipped = skipped.into_inner().unwrap();

@@ -3,15 +3,17 @@
 
 mod doctor;
 mod eval;
-pub mod flags;
-pub mod inputs;
+mod flags;
+mod inputs;
+mod log;
 mod make_triplets;
 mod picture;
-pub mod register;
+mod register;
 mod synth;
 
 use clap::{Parser, Subcommand};
-use indicatif::{ProgressBar, ProgressStyle};
+
+use self::log::Log;
 
 /// Register low-overlap point clouds with the help of a misaligned image (ImLoveNet).
 #[derive(Parser, Debug)]
@@ -47,32 +49,5 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Eval(a) => eval::run(a, &log),
         Command::Synth(a) => synth::run(a, &log),
         Command::Doctor(a) => doctor::run(a),
-    }
-}
-
-/// Logging and progress on stderr, silenced by `--quiet`.
-pub struct Log {
-    pub quiet: bool,
-}
-
-impl Log {
-    pub fn info(&self, msg: impl AsRef<str>) {
-        if !self.quiet {
-            eprintln!("{}", msg.as_ref());
-        }
-    }
-
-    pub fn progress(&self, len: u64, what: &str) -> ProgressBar {
-        if self.quiet {
-            return ProgressBar::hidden();
-        }
-        let bar = ProgressBar::new(len);
-        bar.set_style(
-            ProgressStyle::with_template("{msg:>12} [{bar:30}] {pos}/{len} ({elapsed}, eta {eta})")
-                .expect("valid template")
-                .progress_chars("=> "),
-        );
-        bar.set_message(what.to_string());
-        bar
     }
 }

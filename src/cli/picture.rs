@@ -1,17 +1,17 @@
 //! `register --render` and `eval --render-dir`: the two-panel picture of a registered pair
-//! (drawn by [`crate::render`]), saved as a PNG.
+//! (drawn by [`imlove::render`]), saved as a PNG.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use image::RgbImage;
 
-use crate::eval::metrics::pair_errors;
-use crate::geometry::sampling::voxel_downsample;
-use crate::geometry::{PointCloud, Rigid};
-use crate::io::image::write_rgb_png;
-use crate::pipeline::PairResult;
-use crate::render::{nearest_values, render_pair, PairScene, RenderOptions};
+use imlove::eval::metrics::pair_errors;
+use imlove::geometry::sampling::voxel_downsample;
+use imlove::geometry::{PointCloud, Rigid};
+use imlove::io::image::write_rgb_png;
+use imlove::pipeline::PairResult;
+use imlove::render::{nearest_values, render_pair, PairScene, RenderOptions};
 
 /// Clouds are drawn voxel-averaged on this grid (metres), at most [`MAX_DRAWN`] points each.
 const DRAWN_VOXEL: f32 = 0.02;

@@ -7,13 +7,13 @@ use serde_json::json;
 
 use super::flags::{ModelArgs, PipelineArgs};
 use super::inputs::load_cloud;
-use super::Log;
-use crate::geometry::se3::RigidExt;
-use crate::geometry::PointCloud;
-use crate::io::image::read_rgb;
-use crate::io::matrix::format_rigid_short;
-use crate::io::ply::write_ply_with_scalars;
-use crate::pipeline::{register_pair, PairResult, PipelineOptions};
+use super::log::Log;
+use imlove::geometry::se3::RigidExt;
+use imlove::geometry::PointCloud;
+use imlove::io::image::read_rgb;
+use imlove::io::matrix::format_rigid_short;
+use imlove::io::ply::write_ply_with_scalars;
+use imlove::pipeline::{register_pair, PairResult, PipelineOptions};
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {

@@ -4,8 +4,8 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 
-use super::Log;
-use crate::data::synthetic::{generate, PathKind, SynthConfig};
+use super::log::Log;
+use imlove::data::synthetic::{generate, PathKind, SynthConfig};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -25,8 +25,8 @@ pub struct Args {
     pub deg_per_frame: f64,
     /// Camera path: a hand-held walk-through, or a steady orbit turning exactly
     /// --deg-per-frame per frame.
-    #[arg(long, value_enum, default_value_t = PathKind::Walk)]
-    pub path: PathKind,
+    #[arg(long, value_enum, default_value_t = PathArg::Walk)]
+    pub path: PathArg,
     /// Write the true depth (to the millimetre) instead of the simulated sensor's (noise
     /// growing with distance, holes at grazing angles, on dark surfaces and at edges, 4.5 m range).
     #[arg(long)]
@@ -37,6 +37,24 @@ pub struct Args {
     pub walk_overlap: f64,
 }
 
+/// `synth --path`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PathArg {
+    /// A hand-held walk-through (pauses, turns, varying height, pitch and roll).
+    Walk,
+    /// A steady circle turning exactly --deg-per-frame per frame.
+    Orbit,
+}
+
+impl From<PathArg> for PathKind {
+    fn from(a: PathArg) -> PathKind {
+        match a {
+            PathArg::Walk => PathKind::Walk,
+            PathArg::Orbit => PathKind::Orbit,
+        }
+    }
+}
+
 pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     let cfg = SynthConfig {
         seed: a.seed,
@@ -44,7 +62,7 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
         width: a.width,
         height: a.height,
         deg_per_frame: a.deg_per_frame,
-        path: a.path,
+        path: a.path.into(),
         ideal_depth: a.ideal_depth,
         walk_overlap: a.walk_overlap,
     };

@@ -1,7 +1,5 @@
 //! The point cloud type: positions (metres, f32) with optional 8-bit colours.
 
-use crate::geometry::se3::{Rigid, RigidExt};
-
 /// A point cloud. `colors`, when present, has one entry per point.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct PointCloud {
@@ -48,25 +46,5 @@ impl PointCloud {
             points: indices.iter().map(|&i| self.points[i]).collect(),
             colors: self.colors.as_ref().map(|c| indices.iter().map(|&i| c[i]).collect()),
         }
-    }
-
-    /// A copy with every point moved by `t`.
-    pub fn transformed(&self, t: &Rigid) -> PointCloud {
-        PointCloud { points: t.apply_all(&self.points), colors: self.colors.clone() }
-    }
-
-    /// Mean position, or `None` for an empty cloud.
-    pub fn centroid(&self) -> Option<[f64; 3]> {
-        if self.points.is_empty() {
-            return None;
-        }
-        let mut s = [0f64; 3];
-        for p in &self.points {
-            for k in 0..3 {
-                s[k] += p[k] as f64;
-            }
-        }
-        let n = self.points.len() as f64;
-        Some([s[0] / n, s[1] / n, s[2] / n])
     }
 }

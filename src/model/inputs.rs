@@ -1,7 +1,7 @@
 //! What the point encoder takes besides the points: the PointNet++ index tensors and, for
 //! point-pair-feature models, the normals; for models with point colours, the colour features.
-//! Computed by `pipeline::indices` (`EncoderInputs::new`); defined here so that the graphs need
-//! nothing from the pipeline.
+//! Computed by `network::indices` (`EncoderInputs::new`); defined here so that the graphs need
+//! nothing from the network.
 
 use nalgebra::Rotation3;
 
@@ -15,7 +15,7 @@ pub struct EncoderInputs {
     pub indices: Vec<IndexTensor>,
     pub normals: Option<Vec<[f32; 3]>>,
     /// Per point (r, g, b) / 255 − 0.5 and a has-colour flag; all zeros for a cloud without
-    /// colours (see `pipeline::point_colors`).
+    /// colours (see `network::point_colors`).
     pub colors: Option<Vec<[f32; 4]>>,
 }
 

@@ -67,7 +67,7 @@ pub struct PointSpec {
     /// Neighbours per normal; 0 = the encoder takes no normals.
     #[serde(default)]
     pub normal_k: usize,
-    /// Whether the encoder takes the points' colours (`colors`, see `pipeline::point_colors`);
+    /// Whether the encoder takes the points' colours (`colors`, see `network::point_colors`);
     /// manifests written before the key existed are of models without them.
     #[serde(default)]
     pub point_colors: bool,

@@ -1,14 +1,16 @@
 //! The exported network: locating and loading ONNX Runtime, reading and checking a model's
 //! manifest against the model contract (every graph's tensor names), the point encoder's inputs,
 //! and running the graphs (image encoder, point encoder, fusion, overlap, after-registration
-//! overlap).
+//! overlap), and which model is the default.
 
 pub mod contract;
+pub mod default;
 pub mod graphs;
 pub mod inputs;
 pub mod manifest;
 pub mod runtime;
 
+pub use default::{default_model_dir, DEFAULT_MODEL};
 pub use graphs::Graphs;
 pub use manifest::Manifest;
 

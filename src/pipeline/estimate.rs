@@ -12,15 +12,15 @@ use crate::geometry::icp::{point_to_plane, IcpOptions, IcpResult};
 use crate::geometry::sampling::voxel_downsample;
 use crate::geometry::{PointCloud, Rigid};
 use crate::model::{Graphs, ModelError};
-use crate::pipeline::aligned::{aligned_overlap, AlignedOverlap};
-use crate::pipeline::checkers::{EdgeLength, MaxRotation};
-use crate::pipeline::correspondences::{Correspondences, RegistrationResult};
-use crate::pipeline::dense::interpolate;
-use crate::pipeline::fpfh_registration::{fpfh_cloud, fpfh_matches, FpfhCloud, FpfhOptions};
-use crate::pipeline::matches::further_samples;
-use crate::pipeline::prepare::{image_tensor, resize_image, sample_cloud};
-use crate::pipeline::ransac::{ransac, Ransac, RansacCriteria, Sampling};
-use crate::pipeline::register::{register, Direction, Registration, INLIER_DISTANCE};
+use crate::network::aligned_overlap::{aligned_overlap, AlignedOverlap};
+use crate::network::learned_matches::further_samples;
+use crate::network::prepare::{image_tensor, resize_image, sample_cloud};
+use crate::network::register::{register, Direction, Registration, INLIER_DISTANCE};
+use crate::registration::checkers::{EdgeLength, MaxRotation};
+use crate::registration::correspondences::{Correspondences, RegistrationResult};
+use crate::registration::dense::interpolate;
+use crate::registration::fpfh::{fpfh_cloud, fpfh_matches, FpfhCloud, FpfhOptions};
+use crate::registration::ransac::{ransac, Ransac, RansacCriteria, Sampling};
 
 /// How the final transform is estimated from the network's correspondences.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

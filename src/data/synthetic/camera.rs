@@ -16,7 +16,7 @@ use crate::geometry::{Intrinsics, Rigid};
 use crate::rng::Rng;
 
 /// Which path the camera follows.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 pub enum PathKind {
     /// A hand-held walk-through (pauses, turns, varying height, pitch and roll).
     #[default]

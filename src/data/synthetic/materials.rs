@@ -188,11 +188,6 @@ impl Material {
         Material::new(Pattern::Photo, pick(rng, BRIGHT), pick(rng, FABRICS), rng.range(0.08, 0.25), 0.05, rng)
     }
 
-    pub fn stone(rng: &mut Rng) -> Material {
-        let a = pick(rng, &[[0.90, 0.89, 0.86], [0.30, 0.30, 0.32], [0.70, 0.65, 0.58]]);
-        Material::new(Pattern::Stone, a, a.map(|v| v * 0.6), rng.range(0.1, 0.3), 0.5, rng)
-    }
-
     /// A dark surface (screens, black plastic): the depth sensor often returns nothing on it.
     pub fn dark(rng: &mut Rng) -> Material {
         let v = rng.range(0.02, 0.05);

@@ -4,7 +4,7 @@
 
 use crate::model::graphs::OverlapOutput;
 use crate::model::manifest::StageSpec;
-use crate::pipeline::selection::{probability, select};
+use crate::network::selection::{probability, select};
 
 /// Stage 2 of one overlap call: per stage-1 row, the overlap probabilities, and the rows kept.
 #[derive(Debug, Clone)]

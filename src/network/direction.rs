@@ -2,17 +2,8 @@
 //! lower weighted residual gives T (inverted for Q→P), the per-point overlap probabilities and the
 //! estimated overlap.
 
-use serde::Serialize;
-
 use crate::geometry::Rigid;
-use crate::pipeline::soft_correspondences::DirectionResult;
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Direction {
-    PToQ,
-    QToP,
-}
+use crate::network::soft_correspondences::{Direction, DirectionResult};
 
 /// What the chosen direction gives, in P and Q terms.
 #[derive(Debug, Clone)]

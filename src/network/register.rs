@@ -5,18 +5,18 @@ use crate::geometry::se3::Rigid;
 use crate::model::graphs::{Features, Graphs};
 use crate::model::inputs::EncoderInputs;
 use crate::model::ModelError;
-use crate::pipeline::correspondences::Correspondences;
-pub use crate::pipeline::direction::Direction;
-use crate::pipeline::direction::{choose_direction, Chosen};
-use crate::pipeline::encode::{encode_and_fuse, image_features, EncodedCloud};
-use crate::pipeline::frustum::in_frustum;
-use crate::pipeline::matches::{point_matches, sample_matches, SamplePair};
-use crate::pipeline::point_colors::PointColors;
-use crate::pipeline::selection::probability;
-use crate::pipeline::soft_correspondences::register_direction;
-pub use crate::pipeline::soft_correspondences::{DirectionResult, Iteration, INLIER_DISTANCE};
-use crate::pipeline::timings::timed;
-pub use crate::pipeline::timings::Timings;
+use crate::network::direction::{choose_direction, Chosen};
+use crate::network::encode::{encode_and_fuse, image_features, EncodedCloud};
+use crate::network::frustum::in_frustum;
+use crate::network::learned_matches::{point_matches, sample_matches, SamplePair};
+use crate::network::point_colors::PointColors;
+use crate::network::selection::probability;
+use crate::network::soft_correspondences::register_direction;
+pub use crate::network::soft_correspondences::Direction;
+pub use crate::network::soft_correspondences::{DirectionResult, Iteration, INLIER_DISTANCE};
+use crate::network::timings::timed;
+pub use crate::network::timings::Timings;
+use crate::registration::correspondences::Correspondences;
 
 /// The result: T with T·P ≈ Q, and what led to it.
 #[derive(Debug, Clone)]

@@ -7,8 +7,8 @@ use crate::geometry::sampling::dist_sq64;
 use crate::geometry::se3::transform_point;
 use crate::geometry::Rigid;
 use crate::model::{Graphs, ModelError};
-use crate::pipeline::register::Registration;
-use crate::pipeline::selection::probability;
+use crate::network::register::Registration;
+use crate::network::selection::probability;
 
 /// Under `t` (t·src ≈ tgt): for each source point, the distance from t·src_i to its nearest
 /// target point; for each target point, the distance to its nearest moved source point (metres;

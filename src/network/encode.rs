@@ -5,8 +5,8 @@
 use crate::model::graphs::{Features, Graphs, ImageFeatures};
 use crate::model::inputs::EncoderInputs;
 use crate::model::{contract, ModelError};
-use crate::pipeline::frustum::frustum_probabilities;
-use crate::pipeline::timings::{timed, Timings};
+use crate::network::frustum::frustum_probabilities;
+use crate::network::timings::{timed, Timings};
 
 /// One cloud after encoding and fusion, with its stage-1 selection.
 pub struct EncodedCloud<'a> {

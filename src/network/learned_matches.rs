@@ -8,10 +8,10 @@ use crate::geometry::PointCloud;
 use crate::model::graphs::{Features, Graphs, ImageFeatures, NearestDescriptors};
 use crate::model::inputs::EncoderInputs;
 use crate::model::ModelError;
-use crate::pipeline::encode::encode_and_fuse;
-use crate::pipeline::nearest::{nearest_both_ways, Metric};
-use crate::pipeline::prepare::Sampled;
-use crate::pipeline::timings::{timed, Timings};
+use crate::network::encode::encode_and_fuse;
+use crate::network::prepare::Sampled;
+use crate::network::timings::{timed, Timings};
+use crate::registration::nearest::{nearest_both_ways, Metric};
 
 /// A further sample of each cloud `(P', Q')`, with the colours of its points when the cloud has them.
 pub type SamplePair = (PointCloud, PointCloud);

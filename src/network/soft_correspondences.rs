@@ -11,16 +11,23 @@ use crate::geometry::se3::{transform_point, Rigid, RigidExt};
 use crate::model::graphs::{Features, Graphs, ImageFeatures, OverlapOutput};
 use crate::model::manifest::InferenceSpec;
 use crate::model::ModelError;
-use crate::pipeline::correspondences::Correspondences;
-use crate::pipeline::direction::Direction;
-use crate::pipeline::encode::{encode_and_fuse, EncodedCloud};
-use crate::pipeline::frustum::in_frustum;
-use crate::pipeline::overlap::{in_overlap, Stage2};
-use crate::pipeline::timings::{timed, Timings};
+use crate::network::encode::{encode_and_fuse, EncodedCloud};
+use crate::network::frustum::in_frustum;
+use crate::network::overlap::{in_overlap, Stage2};
+use crate::network::timings::{timed, Timings};
+use crate::registration::correspondences::Correspondences;
 
 /// Correspondences closer than this after the estimate count as inliers (confidence, RANSAC,
 /// the choice among estimates).
 pub const INLIER_DISTANCE: f64 = 0.1;
+
+/// Which cloud is moved onto which: P onto Q, or Q onto P.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Direction {
+    PToQ,
+    QToP,
+}
 
 /// One iteration of one direction.
 #[derive(Debug, Clone, Serialize)]

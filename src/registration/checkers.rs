@@ -3,7 +3,7 @@
 
 use crate::geometry::sampling::dist_sq64;
 use crate::geometry::Rigid;
-use crate::pipeline::correspondences::Correspondences;
+use crate::registration::correspondences::Correspondences;
 
 /// Edge length: a rigid motion keeps lengths, so correspondences `i` and `j` may be sampled
 /// together when their source points are more than `tolerance` apart and that length differs
@@ -33,6 +33,27 @@ impl EdgeLength {
             }
         }
         g
+    }
+}
+
+/// Open3D's edge-length checker (`CorrespondenceCheckerBasedOnEdgeLength`): three
+/// correspondences may be fitted together when, for each pair of them, the source edge and the
+/// target edge each exceed `ratio` times the other.
+#[derive(Debug, Clone, Copy)]
+pub struct EdgeLengthRatio {
+    /// In (0, 1]; Open3D's pipeline uses 0.9.
+    pub ratio: f64,
+}
+
+impl EdgeLengthRatio {
+    /// Whether the triangles of `idx` in the source and in the target agree.
+    pub fn agrees(&self, c: &Correspondences, idx: [usize; 3]) -> bool {
+        [(0, 1), (0, 2), (1, 2)].iter().all(|&(a, b)| {
+            let (i, j) = (idx[a], idx[b]);
+            let ls = dist_sq64(&c.src[i], &c.src[j]).sqrt();
+            let lt = dist_sq64(&c.dst[i], &c.dst[j]).sqrt();
+            ls >= lt * self.ratio && lt >= ls * self.ratio
+        })
     }
 }
 
@@ -77,5 +98,14 @@ mod tests {
         let t = rigid(axis_angle([0.0, 1.0, 0.0], 30f64.to_radians()), Vector3::zeros());
         assert!(MaxRotation { degrees: 30.0 + 1e-9 }.allows(&t));
         assert!(!MaxRotation { degrees: 29.0 }.allows(&t));
+    }
+
+    #[test]
+    fn edge_length_ratio_checks_every_edge_of_the_triangle() {
+        let a = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+        let c = Correspondences::new(a.clone(), vec![[5.0, 0.0, 0.0], [5.0, 1.0, 0.0], [4.0, 0.0, 0.0]], vec![1.0; 3]);
+        assert!(EdgeLengthRatio { ratio: 0.9 }.agrees(&c, [0, 1, 2]));
+        let stretched = Correspondences::new(a, vec![[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 1.0, 0.0]], vec![1.0; 3]);
+        assert!(!EdgeLengthRatio { ratio: 0.9 }.agrees(&stretched, [0, 1, 2]));
     }
 }

@@ -11,7 +11,7 @@ use crate::geometry::sampling::farthest_point_sampling;
 use crate::model::contract::point_encoder;
 pub use crate::model::inputs::{EncoderInputs, IndexTensor};
 use crate::model::manifest::PointSpec;
-use crate::pipeline::point_colors::{color_features, PointColors};
+use crate::network::point_colors::{color_features, PointColors};
 
 impl EncoderInputs {
     /// Computes them for `points` (with their 8-bit `colors`, one per point, or `None` for a

@@ -2,7 +2,7 @@
 //! are voxelised (5 cm), given hybrid PCA normals facing their sensor (2 voxels, 30
 //! neighbours) and FPFH features (5 voxels, 100 neighbours); the features are matched by mutual
 //! nearest neighbours, and RANSAC estimates T (T·P ≈ Q) from those matches, either the
-//! project's length-consistent sampler ([`crate::pipeline::ransac::ransac`] with [`Sampling::EdgeLength`]) or Open3D's checked one
+//! project's length-consistent sampler ([`crate::registration::ransac::ransac`] with [`Sampling::EdgeLength`]) or Open3D's checked one
 //! ([`checked_ransac`]). The matches are plain point pairs, ready to pool with learned ones.
 
 use crate::geometry::cloud::PointCloud;
@@ -11,11 +11,10 @@ use crate::geometry::hybrid::HybridSearch;
 use crate::geometry::normals::hybrid_sensor_facing_normals;
 use crate::geometry::sampling::voxel_downsample;
 use crate::geometry::Rigid;
-use crate::pipeline::checked_ransac::{checked_ransac, CheckedRansacOptions};
-use crate::pipeline::checkers::EdgeLength;
-use crate::pipeline::correspondences::Correspondences;
-use crate::pipeline::feature_matches::mutual_matches;
-use crate::pipeline::ransac::{Ransac, RansacCriteria, Sampling};
+use crate::registration::checkers::EdgeLength;
+use crate::registration::correspondences::Correspondences;
+use crate::registration::feature_matches::mutual_matches;
+use crate::registration::ransac::{ransac, Ransac, RansacCriteria, Refinement, Sampling};
 
 /// Preprocessing and matching settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -52,7 +51,7 @@ impl Default for FpfhOptions {
 /// Which RANSAC runs on the matches.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FpfhRansac {
-    /// [`crate::pipeline::ransac::ransac`] with [`Sampling::EdgeLength`]: samples among length-consistent matches, then reweighted Kabsch.
+    /// [`crate::registration::ransac::ransac`] with [`Sampling::EdgeLength`]: samples among length-consistent matches, then reweighted Kabsch.
     Compatible,
     /// [`checked_ransac`]: Open3D's uniform samples, edge-length and distance checkers.
     Open3dLike,
@@ -101,23 +100,25 @@ pub fn fpfh_matches(p: &FpfhCloud, q: &FpfhCloud) -> Correspondences {
     )
 }
 
+/// Open3D's FPFH pipeline's `RANSACConvergenceCriteria(100000, 0.999)`.
+fn open3d_criteria(seed: u64) -> RansacCriteria {
+    RansacCriteria { max_iterations: 100_000, confidence: 0.999, seed }
+}
+
 /// RANSAC over `matches` with the chosen sampler and the inlier distance of `opts`; `None` with
 /// fewer than three matches or no hypothesis.
-pub fn ransac_on_matches(matches: &Correspondences, opts: &FpfhOptions, ransac: FpfhRansac, seed: u64) -> Option<(Rigid, f64)> {
+pub fn ransac_on_matches(matches: &Correspondences, opts: &FpfhOptions, kind: FpfhRansac, seed: u64) -> Option<(Rigid, f64)> {
     let distance = opts.inlier_distance();
-    let t = match ransac {
+    let r = match kind {
         FpfhRansac::Compatible => {
             // 10 000 hypotheses (the pipeline's default is 1000, for a few hundred matches).
             let criteria = RansacCriteria { max_iterations: 10_000, confidence: 1.0, seed };
-            let r = Ransac { sampling: Sampling::EdgeLength(EdgeLength { tolerance: distance }), ..Ransac::new(criteria, distance) };
-            crate::pipeline::ransac::ransac(matches, &r)?.transform
+            Ransac { sampling: Sampling::EdgeLength(EdgeLength { tolerance: distance }), ..Ransac::new(criteria, distance) }
         }
-        FpfhRansac::Open3dLike | FpfhRansac::Open3dLikeRefit => {
-            let refit = ransac == FpfhRansac::Open3dLikeRefit;
-            let checked = CheckedRansacOptions { distance, seed, refit, ..CheckedRansacOptions::default() };
-            checked_ransac(&matches.src, &matches.dst, &checked)?.transform
-        }
+        FpfhRansac::Open3dLike => Ransac::open3d(open3d_criteria(seed), distance),
+        FpfhRansac::Open3dLikeRefit => Ransac { refinement: Refinement::InlierRefit, ..Ransac::open3d(open3d_criteria(seed), distance) },
     };
+    let t = ransac(matches, &r)?.transform;
     Some((t, matches.inlier_fraction(&t, distance)))
 }
 

@@ -7,7 +7,7 @@
 //! took 0.077 s for each (`tests/fpfh.rs` `time_feature_matching`, before and after the change).
 
 use crate::geometry::fpfh::{Histogram, FPFH_BINS};
-use crate::pipeline::nearest::{nearest_both_ways, Metric};
+use crate::registration::nearest::{nearest_both_ways, Metric};
 
 /// With fewer mutual matches than this, Open3D falls back to the one-way matches (3 x ransac_n).
 pub const MIN_MUTUAL: usize = 9;

@@ -3,7 +3,7 @@
 //! stage 2.
 
 use crate::model::manifest::StageSpec;
-use crate::pipeline::selection::{probability, select};
+use crate::network::selection::{probability, select};
 
 /// Per point: the probability of being in the frustum, from the fusion's frustum logits.
 pub fn frustum_probabilities(logits: &[[f32; 2]]) -> Vec<f64> {

@@ -2,7 +2,7 @@
 //! iteratively reweighted Kabsch it drives (RANSAC's refinement).
 
 use crate::geometry::Rigid;
-use crate::pipeline::correspondences::Correspondences;
+use crate::registration::correspondences::Correspondences;
 
 /// A Geman-McClure-like kernel: weight (s² / (s² + r²))² for a residual r at scale s.
 #[derive(Debug, Clone, Copy)]

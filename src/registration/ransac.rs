@@ -1,13 +1,24 @@
 //! RANSAC over correspondences (Open3D's `RegistrationRANSACBasedOnCorrespondence`): 3-point
 //! samples, each hypothesis the Kabsch estimate of its sample, rejected by the checkers, scored
-//! by its weighted inlier fraction; the best one refined by reweighted Kabsch under the robust
-//! kernel. Samples are uniform, or drawn among edge-length-compatible correspondences (for hard
-//! matches with few inliers, where uniform samples almost never hit three inliers).
+//! by its weighted inlier fraction, stopped by Open3D's convergence rule; the best one refined.
+//! The sampling is pluggable:
+//!
+//! - [`Sampling::Uniform`]: three correspondences drawn uniformly;
+//! - [`Sampling::EdgeLength`]: drawn among length-consistent correspondences (for hard matches
+//!   with few inliers, where uniform samples almost never hit three inliers), the project's
+//!   default;
+//! - [`Sampling::Open3d`]: uniform samples passed through Open3D's usual checkers (the
+//!   edge-length ratio of `CorrespondenceCheckerBasedOnEdgeLength` before the fit, the distance of
+//!   `CorrespondenceCheckerBasedOnDistance` after it), as `registration_ransac_based_on_feature_matching`
+//!   runs them.
+//!
+//! The refinement is pluggable too ([`Refinement`]): reweighted Kabsch under the robust kernel
+//! (the default), none (Open3D's), or one Kabsch fit on the inliers.
 
 use crate::geometry::Rigid;
-use crate::pipeline::checkers::{EdgeLength, MaxRotation};
-use crate::pipeline::correspondences::{Correspondences, InlierScorer, RegistrationResult};
-use crate::pipeline::robust_kernel::{reweighted_kabsch, GemanMcClure};
+use crate::registration::checkers::{EdgeLength, EdgeLengthRatio, MaxRotation};
+use crate::registration::correspondences::{Correspondences, InlierScorer, RegistrationResult};
+use crate::registration::robust_kernel::{reweighted_kabsch, GemanMcClure};
 use crate::rng::Rng;
 
 /// When RANSAC stops (Open3D's `RANSACConvergenceCriteria`).
@@ -33,6 +44,20 @@ pub enum Sampling {
     /// A random first correspondence, a second compatible with it, a third compatible with both
     /// (uniform when no correspondence has two compatible partners).
     EdgeLength(EdgeLength),
+    /// Uniform samples kept when their triangles' edges agree within the ratio (before the fit)
+    /// and each of the three lands within the inlier distance under the fit (after it).
+    Open3d(EdgeLengthRatio),
+}
+
+/// What is done with the best hypothesis.
+#[derive(Debug, Clone, Copy)]
+pub enum Refinement {
+    /// Rounds of reweighted Kabsch under the kernel, on every correspondence.
+    ReweightedKabsch { kernel: GemanMcClure, iterations: usize },
+    /// Returned as it is (Open3D).
+    None,
+    /// One Kabsch fit on its inliers, kept unless it explains fewer correspondences.
+    InlierRefit,
 }
 
 /// RANSAC settings: criteria, inlier distance, sampling, checkers, refinement.
@@ -43,21 +68,29 @@ pub struct Ransac {
     pub inlier_distance: f64,
     pub sampling: Sampling,
     pub max_rotation: MaxRotation,
-    /// The refinement's kernel and rounds of reweighted Kabsch.
-    pub kernel: GemanMcClure,
-    pub refine_iterations: usize,
+    pub refinement: Refinement,
 }
 
 impl Ransac {
-    /// Uniform sampling, no rotation limit, refinement at the inlier distance's scale.
+    /// Uniform sampling, no rotation limit, five rounds of reweighted Kabsch at the inlier
+    /// distance's scale.
     pub fn new(criteria: RansacCriteria, inlier_distance: f64) -> Ransac {
         Ransac {
             criteria,
             inlier_distance,
             sampling: Sampling::Uniform,
             max_rotation: MaxRotation::default(),
-            kernel: GemanMcClure { scale: inlier_distance },
-            refine_iterations: 5,
+            refinement: Refinement::ReweightedKabsch { kernel: GemanMcClure { scale: inlier_distance }, iterations: 5 },
+        }
+    }
+
+    /// Open3D's RANSAC over feature matches: its checkers (edge-length ratio 0.9, the inlier
+    /// distance) and no refinement.
+    pub fn open3d(criteria: RansacCriteria, inlier_distance: f64) -> Ransac {
+        Ransac {
+            sampling: Sampling::Open3d(EdgeLengthRatio { ratio: 0.9 }),
+            refinement: Refinement::None,
+            ..Ransac::new(criteria, inlier_distance)
         }
     }
 }
@@ -82,14 +115,16 @@ fn needed_iterations(fitness: f64, confidence: f64) -> f64 {
 /// hypothesis is rejected. Scores are [`Correspondences::inlier_fraction`].
 pub fn ransac(c: &Correspondences, r: &Ransac) -> Option<RegistrationResult> {
     let n = c.len();
-    if n < 3 {
+    if n < 3 || r.inlier_distance.is_nan() || r.inlier_distance <= 0.0 {
         return None;
     }
+    let uniform = |rng: &mut Rng| {
+        let (a, b, d) = (rng.index(n), rng.index(n), rng.index(n));
+        (a != b && b != d && a != d).then_some([a, b, d])
+    };
     match r.sampling {
-        Sampling::Uniform => run(c, r, |rng, _| {
-            let (a, b, d) = (rng.index(n), rng.index(n), rng.index(n));
-            (a != b && b != d && a != d).then_some([a, b, d])
-        }),
+        Sampling::Uniform => run(c, r, |rng, _| uniform(rng)),
+        Sampling::Open3d(ratio) => run(c, r, |rng, _| uniform(rng).filter(|&idx| ratio.agrees(c, idx))),
         Sampling::EdgeLength(edge) => {
             let comp = edge.graph(c);
             let partners: Vec<Vec<usize>> = (0..n).map(|i| (0..n).filter(|&j| comp[i * n + j]).collect()).collect();
@@ -108,7 +143,7 @@ pub fn ransac(c: &Correspondences, r: &Ransac) -> Option<RegistrationResult> {
     }
 }
 
-/// The loop shared by both samplers: `sample` proposes three correspondences (or none), given a
+/// The loop shared by the samplers: `sample` proposes three correspondences (or none), given a
 /// generator and a scratch buffer; the best hypothesis (ties: the earliest chunk) is refined.
 fn run(
     c: &Correspondences,
@@ -118,6 +153,9 @@ fn run(
     use rayon::prelude::*;
     let per_chunk = r.criteria.max_iterations.div_ceil(RANSAC_CHUNKS as usize);
     let scorer = InlierScorer::new(c);
+    // Open3D's distance checker: each of the sample's three lands within the inlier distance.
+    let distance_checked = matches!(r.sampling, Sampling::Open3d(_));
+    let max2 = r.inlier_distance * r.inlier_distance;
     let best_of_chunk = |chunk: u64| -> Option<(Rigid, f64)> {
         let mut rng = Rng::new(r.criteria.seed.wrapping_mul(RANSAC_CHUNKS).wrapping_add(chunk));
         let mut scratch = Vec::new();
@@ -129,7 +167,7 @@ fn run(
             }
             let Some(idx) = sample(&mut rng, &mut scratch) else { continue };
             let Ok(t) = c.select(&idx).estimate_with(&[1.0; 3]) else { continue };
-            if !r.max_rotation.allows(&t) {
+            if !r.max_rotation.allows(&t) || (distance_checked && !idx.iter().all(|&i| c.residual_sq(&t, i) < max2)) {
                 continue;
             }
             let score = scorer.fraction(&t, r.inlier_distance);
@@ -145,10 +183,23 @@ fn run(
         Some(a) if a.1 >= b.1 => Some(a),
         _ => Some(b),
     })?;
-    let refined = reweighted_kabsch(t, c, &r.kernel, r.refine_iterations);
+    let refined = match r.refinement {
+        Refinement::None => t,
+        Refinement::ReweightedKabsch { kernel, iterations } => reweighted_kabsch(t, c, &kernel, iterations),
+        Refinement::InlierRefit => inlier_refit(c, t, r.inlier_distance),
+    };
     // The refinement may not leave the allowed rotations either.
     let kept = if r.max_rotation.allows(&refined) { refined } else { t };
     Some(c.evaluate(kept, r.inlier_distance))
+}
+
+/// One Kabsch fit on the inliers of `t`, kept unless it explains fewer correspondences.
+fn inlier_refit(c: &Correspondences, t: Rigid, inlier_distance: f64) -> Rigid {
+    let best = c.evaluate(t, inlier_distance);
+    match c.select(&best.correspondences).estimate() {
+        Ok(fit) if c.inlier_fraction(&fit, inlier_distance) >= best.fitness => fit,
+        _ => t,
+    }
 }
 
 #[cfg(test)]
@@ -254,5 +305,23 @@ mod tests {
         assert_eq!(a.transform.to_homogeneous(), b.transform.to_homogeneous());
         assert_eq!(a.fitness, b.fitness);
         assert!(isotropic_errors(&a.transform, &gt).0 < 0.1);
+    }
+
+    #[test]
+    fn open3d_sampling_finds_twenty_percent_inliers() {
+        // Open3D's pipeline at 5 cm voxels: 7.5 cm, edge ratio 0.9, 100000 iterations, 0.999.
+        let gt = rigid(axis_angle([0.2, 1.0, -0.4], 0.7), Vector3::new(-0.4, 0.2, 0.6));
+        let c = matches(4, 500, 5, &gt, 0.01);
+        let open3d = Ransac::open3d(RansacCriteria { max_iterations: 100_000, confidence: 0.999, seed: 0 }, 0.075);
+        let r = ransac(&c, &open3d).unwrap();
+        let (rre, rte) = isotropic_errors(&r.transform, &gt);
+        assert!(rre < 1.0 && rte < 0.05, "{rre} {rte}");
+        assert!((0.19..0.25).contains(&r.fitness), "{}", r.fitness);
+        let again = ransac(&c, &open3d).unwrap();
+        assert_eq!(r, again, "deterministic for a seed");
+        let refit = ransac(&c, &Ransac { refinement: Refinement::InlierRefit, ..open3d }).unwrap();
+        assert!(refit.fitness >= r.fitness);
+        assert!(ransac(&c.select(&[0, 1]), &open3d).is_none());
+        assert!(ransac(&Correspondences::default(), &open3d).is_none());
     }
 }
