@@ -122,13 +122,14 @@ for target in 0.2 0.3 0.4 0.5 0.6 0.7 0.8; do
 done
 echo "== overlap sweep (frames 850-999, gap 20, stride 10)"
 $B eval --compare "$OUT"/sweep/imlove-* "$OUT"/sweep/b-*
-# Image position: I near P, three near the middle, near Q, and a random frame.
+# Image position: I near P, three near the middle, near Q, and a random frame of the sequence.
 I="$B -q eval --dataset 7scenes --root $R --frames 850..999 --gap 100 --stride 5 $M_ARG --resume"
-for off in 5 40 50 60 95 random; do
+for off in 5 40 50 60 95; do
   $I --image-offset $off --label "image@$off" --output "$OUT/image/$off" >/dev/null
 done
+$I --image random-frame --label "image@random-frame" --output "$OUT/image/random-frame" >/dev/null
 echo "== image position (frames 850-999, gap 100, stride 5)"
-$B eval --compare "$OUT"/image/5 "$OUT"/image/40 "$OUT"/image/50 "$OUT"/image/60 "$OUT"/image/95 "$OUT"/image/random
+$B eval --compare "$OUT"/image/5 "$OUT"/image/40 "$OUT"/image/50 "$OUT"/image/60 "$OUT"/image/95 "$OUT"/image/random-frame
 $PY scripts/plot_eval.py --out "$OUT/plots" "$OUT/identity" "$OUT/imlove" "$OUT/imlove-icp" "$OUT/imlove-b" "${PEERS[@]}" >/dev/null
 $PY scripts/plot_sweep.py --out "$OUT/plots/overlap_sweep.png" "$OUT"/sweep
 echo "plots: $OUT/plots"

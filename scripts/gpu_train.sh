@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Training on a lent CUDA machine for a fixed budget (issue 12), in three steps. Nothing here is needed
+# Training on a lent CUDA machine for a fixed budget, in three steps. Nothing here is needed
 # for the tests or the shipped models; without a GPU the same recipe runs on the CPU, only slower.
 #
 # 1. Here:  scripts/gpu_train.sh pack
@@ -10,7 +10,8 @@
 #    MiB, the validation split whole and the training sets thinned evenly to fit.
 # 2. There: scripts/gpu_train.sh train MINUTES        (the device tool: carry ["gpu"], timeout_s > MINUTES)
 #    Recovers the starting checkpoint from INIT_MODEL's graphs (default models/imlove-kitchen-i6,
-#    python -m imlove.recover; or takes INIT_CKPT, e.g. one carried in gpu/), fine-tunes it with CONFIG (default cpu-rgb-i6) on --device DEVICE
+#    python -m imlove.recover; or takes INIT_CKPT, e.g. one carried in gpu/), fine-tunes it with CONFIG
+#    (default imlove-kitchen-i6, the recipe experiments/imlove-kitchen-i6/config.json) on --device DEVICE
 #    (default cuda) for MINUTES of wall clock, validating on the packed low-overlap validation split
 #    every 100 steps, and writes to OUT_DIR (default $OUT, the folder that comes back): best_heads.pt
 #    and best.pt (weights of the best validation by the heads' AP and by soft-SVD recall), final.pt
@@ -20,7 +21,8 @@
 #    (best.pt) and ep3.pt (final.pt), with metrics.json and RUN/gpu_candidates.json saying which is which,
 #    and chooses among them with scripts/select_checkpoint.sh on the low-overlap validation folders (the
 #    CLI's recall, as for every shipped model). Then as usual: the after-registration head on
-#    RUN/selected.pt (train --train-only aligned_overlap, into RUN-aligned) and scripts/ship_rgb.sh RUN NAME.
+#    RUN/selected.pt (train --train-only aligned_overlap, into RUN-aligned) and scripts/ship.sh NAME RUN
+#    (with NAME's recipe folder experiments/NAME/).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-python3}
@@ -54,7 +56,7 @@ train)
     case "$d" in *low-val*) ;; *) DATA+=(--data "${d%/}") ;; esac
   done
   set +e
-  "$PY" -m imlove.train --config "${CONFIG:-cpu-rgb-i6}" "${DATA[@]}" --val gpu/pack/redkitchen-low-val \
+  "$PY" -m imlove.train --config "${CONFIG:-imlove-kitchen-i6}" "${DATA[@]}" --val gpu/pack/redkitchen-low-val \
     --out "$RUN" --init "$INIT" --resume --device "${DEVICE:-cuda}" --threads "${THREADS:-8}" --minutes "$MIN" \
     --steps-per-epoch "${STEPS:-100}" --epochs 100000 --workers "${WORKERS:-14}" --quiet 2>&1 | tee "$DEST/train.log"
   rc=${PIPESTATUS[0]}

@@ -31,11 +31,11 @@ mk redkitchen-test --frames 850..999 --gap 100 --stride 2
 LOW=(--gap 80,100,120,140,160 --overlap 0.15..0.40)
 mk redkitchen-low-val --frames 250..399 "${LOW[@]}" --stride 2
 mk redkitchen-low-test --frames 850..999 "${LOW[@]}" --stride 1
-mk redkitchen-low-val-i6 --frames 250..399 "${LOW[@]}" --stride 2 --image-frame random --seed 11
-mk redkitchen-low-test-i6 --frames 850..999 "${LOW[@]}" --stride 1 --image-frame random --seed 12
+mk redkitchen-low-val-i6 --frames 250..399 "${LOW[@]}" --stride 2 --image random-frame --seed 11
+mk redkitchen-low-test-i6 --frames 850..999 "${LOW[@]}" --stride 1 --image random-frame --seed 12
 mk redkitchen-train-gaps --frames 400..849 --gap 60,80,120,140,160 --stride 3
-mk redkitchen-train-i6 --frames 400..849 --gap 80,100,120,140 --stride 4 --image-frame random --seed 6
-mk redkitchen-train-i6b --frames 400..849 --gap 100 --stride 2 --image-frame random --seed 7
+mk redkitchen-train-i6 --frames 400..849 --gap 80,100,120,140 --stride 4 --image random-frame --seed 6
+mk redkitchen-train-i6b --frames 400..849 --gap 100 --stride 2 --image random-frame --seed 7
 for s in 1 2 3 4; do
   [ -f "data/synth-$s/manifest.json" ] && continue
   $B -q synth --out "data/synth-seq-$s" --seed "$s" --frames 300

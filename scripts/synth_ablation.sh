@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# How much the synthetic rooms help on real validation (issue 12): two runs of the default's first
-# recipe (cpu-rgb) from scratch, in parallel with one torch thread each and the same wall-clock
-# budget, one on the real training triplets (redkitchen-train and -train-gaps) and one on those
-# plus the four synthetic sequences; epochs of 250 steps, the heads validated on the low-overlap
+# How much the synthetic rooms help on real validation: two runs of the default's first recipe
+# (imlove-kitchen-rgb, experiments/imlove-kitchen-rgb/config.json) from scratch, in parallel with
+# one torch thread each and the same wall-clock budget, one on the real training triplets
+# (redkitchen-train and -train-gaps) and one on those plus the four synthetic sequences; epochs of 250 steps, the heads validated on the low-overlap
 # validation split every 2 epochs. Then the table of both runs' validations.
 # Resumable: run it again with the same RUNS and a larger MINUTES and both runs go on.
 # Usage: [RUNS=DIR] scripts/synth_ablation.sh [MINUTES] [EPOCHS]   (defaults 85 and 10; data:
@@ -19,7 +19,7 @@ for d in data/synth-1 data/synth-2 data/synth-3 data/synth-4; do SYNTH+=(--data 
 mkdir -p "$RUNS"
 export PYTHONPATH=python
 train() {  # train NAME DATA...
-  $PY -m imlove.train --config cpu-rgb "${@:2}" --val data/redkitchen-low-val --out "$RUNS/$1" --threads 1 --resume \
+  $PY -m imlove.train --config imlove-kitchen-rgb "${@:2}" --val data/redkitchen-low-val --out "$RUNS/$1" --threads 1 --resume \
     --minutes "$MINUTES" --epochs "$EPOCHS" --steps-per-epoch 250 --val-every 2 --keep-every 2 --quiet >> "$RUNS/$1.log" 2>&1 &
 }
 train real-only "${REAL[@]}"; P1=$!

@@ -10,9 +10,9 @@ cargo fmt --check
 cargo clippy --all-targets --release --locked -- -D warnings -W clippy::too_many_lines
 .venv/bin/python -m ruff check python
 cargo test --release --locked
-# parity of every other shipped model with a fixture (the default model's, named in
-# src/cli/flags.rs, ran above)
-DEFAULT=$(sed -n 's/^pub const DEFAULT_MODEL: &str = "\(.*\)";/\1/p' src/cli/flags.rs)
+# parity of every other shipped model with a fixture (the default model's ran above; `imlove
+# doctor` names it)
+DEFAULT=$(./target/release/imlove doctor 2>/dev/null | sed -n 's/^model: \([^ ]*\) .*/\1/p')
 for m in models/*/parity; do
   [ "$(dirname "$m")" = "models/$DEFAULT" ] && continue
   IMLOVE_PARITY_MODEL=$(dirname "$m") cargo test --release --locked --test parity

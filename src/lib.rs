@@ -1,17 +1,25 @@
 //! imlove: register low-overlap point cloud pairs with the help of a misaligned image
 //! (ImLoveNet, Chen et al., SIGGRAPH 2022).
 //!
-//! Data flows one way: `io` reads the inputs, `pipeline` turns them into an estimate, and `cli`
-//! writes the outputs. The modules, top layer first:
+//! Data flows one way: `io` reads the inputs, `pipeline` turns them into an estimate, and the
+//! `imlove` binary's command line (`src/cli`, not part of the library) writes the outputs. The
+//! modules, top layer first (docs/architecture.md draws them):
 //!
-//! - `cli`: clap and the subcommands (parse arguments, read inputs, print, write outputs)
-//! - `eval`: metrics, per-pair records and summaries, the datasets evaluated on
+//! - `eval`: datasets, metrics, per-pair records, a run over a dataset from a resolved plan,
+//!   summaries
+//! - `pipeline`: the estimate for a pair, the one place where candidates are made and one is
+//!   chosen; the picture of a result
+//! - `network`: the paper's network at inference, one file per stage
+//! - `registration`: classical registration (correspondences, checkers, robust kernel, RANSAC,
+//!   feature matches, FPFH registration)
+//! - `model`: ONNX Runtime, the model manifest and contract, the graphs' sessions, the default
+//!   model
 //! - `data`: RGB-D frames to clouds, frustum/overlap labels, the triplet protocol and format,
 //!   synthetic scenes
-//! - `pipeline`: inference, one file per stage: from two clouds and an image to T
-//! - `model`: ONNX Runtime, the model manifest and contract, the graphs' sessions
+//! - `render`: pictures (viewpoint, splatter, font)
 //! - `io`: PLY, images, .npy, 4x4 matrices, RGB-D sequence readers
-//! - `geometry`: the shared math (clouds, SE(3), camera, sampling, neighbours, normals, Kabsch, ICP)
+//! - `geometry`: the shared math (clouds, SE(3), camera, sampling, neighbours, normals, Kabsch,
+//!   ICP, FPFH features)
 //! - `error`: the library's error type (one line each)
 //! - `rng`: the small deterministic generator every seeded choice uses
 

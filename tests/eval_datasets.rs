@@ -84,11 +84,12 @@ fn image_position_and_overlap_sweep_options() {
     let base =
         ["-q", "eval", "--dataset", "7scenes", "--root", seq.to_str().unwrap(), "--gap", "20", "--stride", "10", "--method", "identity"];
     let mut a = base.to_vec();
-    a.extend(["--image-offset", "random", "--output", out.to_str().unwrap()]);
+    a.extend(["--image-offset", "7", "--output", out.to_str().unwrap()]);
     assert!(imlove(&a).status.success());
     for r in read_records(&out.join("pairs.jsonl")).unwrap() {
         let f: Vec<usize> = r.name.rsplit('/').next().unwrap().split('_').map(|x| x.parse().unwrap()).collect();
         assert!(f[0] < f[1] && f[1] < f[2], "{}", r.name);
+        assert_eq!(f[1], f[0] + 7, "{}", r.name);
     }
     let out = dir.path().join("o2");
     let mut a = base.to_vec();

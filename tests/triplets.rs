@@ -254,13 +254,13 @@ fn synthetic_walk_gives_gap_100_triplets_at_the_papers_overlap() {
 
 #[test]
 fn random_image_frames_carry_their_own_frustum_labels() {
-    // `--image-frame random` (the paper's I6): every image comes from a seeded random frame of the
+    // `--image random-frame` (the paper's I6): every image comes from a seeded random frame of the
     // range other than P and Q, and the frustum labels are those of that frame, not of P + offset.
     let dir = tempfile::tempdir().unwrap();
     let seq_dir = dir.path().join("seq");
     small_synth(&seq_dir, 5);
     let make = |out: &std::path::Path, seed: &str| {
-        make_triplets(&seq_dir, out, &["--stride", "5", "--frames", "0..40", "--image-frame", "random", "--seed", seed])
+        make_triplets(&seq_dir, out, &["--stride", "5", "--frames", "0..40", "--image", "random-frame", "--seed", seed])
     };
     let m = make(&dir.path().join("a"), "3");
     assert_eq!(m.image_frame, "random");

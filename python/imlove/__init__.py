@@ -6,6 +6,7 @@ Network for Low-overlap Point Cloud Pairs", SIGGRAPH 2022.
 Where each concept lives:
   configuration (model / inference / loss / optim / augment)   config.Config
   triplets, training draws, augmentation                        data
+  packed triplets (the copy that travels to a GPU machine)      pack (CLI), packed (the file format)
   PointNet++ index tensors (FPS, kNN, normals, colours)         indices
   2D encoder (EfficientNet-Lite0 + pyramid + mimic head)        model.ImageEncoder
   3D encoder (PointNet++)                                       model.PointEncoder
@@ -24,7 +25,7 @@ Where each concept lives:
   validation metrics                                            validation
   training loop                                                 train (load, train_epoch, select, save)
   ONNX graphs, manifest.json, parity fixture                    export
-  evaluation and model card CLIs                                evaluate, card
+  evaluation and model card CLIs                                evaluate, card (from experiments/<model>/)
 """
 
 __version__ = "0.1.0"

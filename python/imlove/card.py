@@ -1,15 +1,31 @@
-"""Write models/<name>/README.md (model card) from the training's own metrics JSON.
+"""Model cards: models/<name>/README.md, built from the model's recipe folder experiments/<name>/
+and its models/<name>/manifest.json.
 
-  python -m imlove.card --model models/imlove-kitchen --metrics RUN/metrics.json \
-      [--compare NAME=RUN_B/metrics.json] [--train-command "..."] [--export-command "..."] [--notes FILE]
+  python -m imlove.card NAME [NAME ...]        (or --all: every experiment with a model folder)
+      the card from the repository's files alone: experiments/NAME/ (config.json, train.sh,
+      ship.env, results.md, notes.md) and the training summary in models/NAME/manifest.json
 
-Every number in the card is read from the metrics / manifest files; none is typed in.
+  python -m imlove.card NAME --metrics RUN/metrics.json [--test JSON] [--test-compare LABEL=JSON ...]
+      [--cli-eval LABEL=summary.json ...] [--cli-identity LABEL=summary.json ...] [--head-metrics JSON]
+      [--curve PNG] [--checkpoint-kind selected] [--command "bash scripts/ship.sh NAME RUN"]
+      what scripts/ship.sh runs: first experiments/NAME/results.md from the run's files (stamped with
+      the date, the machine and the command), then the card as above
+
+No number in a card is typed in. The training section is read from manifest.json; the measured
+sections are experiments/NAME/results.md, written from the run's files when the model was shipped.
+Run folders are not kept, so a card made again from the repository carries that file as it is.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import platform
+import re
+import sys
+from datetime import datetime, timezone
+
+from .config import EXPERIMENTS, PRESETS, Config, experiments, load_config
 
 PAPER = {"frustum_precision": 0.94, "overlap_precision": 0.81}  # ImLoveNet paper, BundleFusion
 
@@ -152,72 +168,52 @@ def _pipeline_section(name, evals, identities):
     return L + [""]
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m imlove.card")
-    ap.add_argument("--model", required=True)
-    ap.add_argument("--metrics", required=True)
-    ap.add_argument("--compare", action="append", default=[], help="NAME=metrics.json of another run")
-    ap.add_argument("--train-command", default=None)
-    ap.add_argument("--export-command", default=None)
-    ap.add_argument("--notes", default=None, help="markdown file appended verbatim (no metrics in it)")
-    ap.add_argument("--test", default=None, help="imlove.evaluate JSON of this model on a held-out set")
-    ap.add_argument("--test-compare", action="append", default=[], help="NAME=imlove.evaluate JSON")
-    ap.add_argument("--cli-eval", action="append", default=[],
-                    help="LABEL=summary.json written by `imlove eval --output` (the Rust CLI on the exported graphs)")
-    ap.add_argument("--cli-identity", action="append", default=[],
-                    help="LABEL=summary.json of `imlove eval --method identity` on the same split as --cli-eval LABEL")
-    ap.add_argument("--head-metrics", default=None,
-                    help="metrics.json of the after-registration overlap head's run "
-                         "(train --train-only aligned_overlap)")
-    ap.add_argument("--curve", default=None,
-                    help="the validation curve's picture (scripts/plot_history.py), relative to the model folder")
-    ap.add_argument("--checkpoint-kind", choices=["best", "last", "selected"], default="best",
-                    help="which checkpoint was exported: best.pt (validation-selected), last.pt (end of schedule) "
-                         "or selected.pt (scripts/select_checkpoint.sh: best CLI validation recall)")
-    args = ap.parse_args(argv)
 
+def _portable(command: str) -> str:
+    """A recorded command without the development machine's folders: an absolute path to a run
+    folder (.../runs/NAME) is written runs/NAME."""
+    return re.sub(r"(?<![\w./-])/(?:[^\s/]+/)*?runs/", "runs/", command)
+
+
+def _read(path):
+    with open(path) as f:
+        return f.read()
+
+
+def _selection(metrics_path, kind):
+    """selection.json that scripts/select_checkpoint.sh wrote beside a run's metrics.json."""
+    path = os.path.join(os.path.dirname(metrics_path), "selection.json")
+    return json.load(open(path)) if kind == "selected" and os.path.exists(path) else None
+
+
+def _pick(metrics, kind, sel=None):
+    """The validation of the exported checkpoint: the selected epoch's, the last or the best."""
+    if sel:
+        for h in metrics.get("history", []):
+            if h["epoch"] == sel["epoch"] and h.get("val"):
+                return dict(h["val"], epoch=sel["epoch"])
+    if kind in ("last", "selected") and metrics.get("last"):
+        return dict(metrics["last"], epoch=metrics["epochs"])
+    return metrics.get("best")
+
+
+def measured_lines(args, man) -> list:
+    """The sections measured on a run's files (the run folder, the data splits, the CLI's and
+    imlove.evaluate's outputs): data, the exported checkpoint, the CLI's metrics, the soft-SVD
+    validation, the held-out test set."""
     m = json.load(open(args.metrics))
-    man = json.load(open(os.path.join(args.model, "manifest.json")))
     name = man["model"]
-    def selection(metrics_path):
-        """selection.json that scripts/select_checkpoint.sh wrote beside a run's metrics.json."""
-        path = os.path.join(os.path.dirname(metrics_path), "selection.json")
-        return json.load(open(path)) if args.checkpoint_kind == "selected" and os.path.exists(path) else None
-
-    sel = selection(args.metrics)
-
-    def pick(metrics, sel=None):
-        if sel:
-            for h in metrics.get("history", []):
-                if h["epoch"] == sel["epoch"] and h.get("val"):
-                    return dict(h["val"], epoch=sel["epoch"])
-        if args.checkpoint_kind in ("last", "selected") and metrics.get("last"):
-            return dict(metrics["last"], epoch=metrics["epochs"])
-        return metrics.get("best")
-
-    best, ident = pick(m, sel), m["identity"]
+    sel = _selection(args.metrics, args.checkpoint_kind)
+    best, ident = _pick(m, args.checkpoint_kind, sel), m["identity"]
     others = []
     for spec in args.compare:
         k, path = spec.split("=", 1)
-        others.append((k, pick(json.load(open(path)), selection(path)) or {}))
-    mach = m.get("machine", {})
-    L = [f"# {name}", ""]
-    L += [f"ImLoveNet (Chen et al., SIGGRAPH 2022) {'with' if man['uses_image'] else 'WITHOUT'} the image branch, "
-          f"trained with the `imlove` PyTorch package and exported to ONNX (opset {man['opset']}) for the Rust CLI. "
-          f"Graph interfaces, index rules and inference rules: `manifest.json`.", ""]
-    L += ["## Training", ""]
-    L += ["Command:", "", "```", args.train_command or m["command"], "```", ""]
-    if args.export_command:
-        L += ["Export:", "", "```", args.export_command, "```", ""]
-    L += ["Data:", ""]
+        others.append((k, _pick(json.load(open(path)), args.checkpoint_kind,
+                                _selection(path, args.checkpoint_kind)) or {}))
+    L = ["Data:", ""]
     L += [f"- train: {s}" for s in _split(m.get("train_data"))]
     L += [f"- validation: {s}" for s in _split(m.get("val_data"))]
-    L += ["", f"- time: {m['elapsed_s'] / 60:.1f} min wall clock, {m['epochs']} epochs, {m['steps']} steps of "
-              f"batch {m['config']['batch_size']} (finished {m['finished_utc']})",
-          f"- machine: {mach.get('cpu_count')}-core CPU ({mach.get('platform')}), "
-          + (f"trained on {mach['gpu']} (--device {mach.get('device')})" if mach.get("gpu") else
-             f"no GPU (cuda available: {mach.get('cuda')})")
-          + f", {mach.get('torch_threads')} torch thread(s)",
+    L += ["",
           (f"- exported checkpoint: epoch {best.get('epoch')} of {m['epochs']}, chosen by "
            f"`scripts/select_checkpoint.sh`: the highest registration recall of `imlove eval` (the Rust CLI, robust "
            f"estimator) on the validation split among the per-epoch checkpoints"
@@ -228,22 +224,7 @@ def main(argv=None):
            if args.checkpoint_kind == "last" else
            f"- exported checkpoint: epoch {best.get('epoch')} (best validation registration recall, then lowest "
            f"MIE(R))"),
-          f"- config: N={m['config']['num_points']}, C={m['config']['channels']}, image "
-          f"{m['config']['image_width']}x{m['config']['image_height']}, levels "
-          f"{man['points']['level_sizes_for_num_points']}, k={m['config']['knn']}, "
-          f"{m['config']['train_iterations']} unrolled iterations in training, "
-          f"{m['config']['iterations']} at inference",
           ""]
-    if args.head_metrics:
-        h = json.load(open(args.head_metrics))
-        L += ["After-registration overlap head, trained on top of the exported checkpoint with everything else "
-              "frozen (its last weights are shipped; its validation is not used to choose anything):", "",
-              "```", h["command"], "```", "",
-              f"- time: {h['elapsed_s'] / 60:.1f} min wall clock, {h['epochs']} epochs, {h['steps']} steps of batch "
-              f"{h['config']['batch_size']} (finished {h['finished_utc']}); estimates simulated from the ground truth "
-              f"(rotation |N(0, {h['config']['aligned_rot_deg']} deg)| about the overlap centre, translation "
-              f"N(0, {h['config']['aligned_trans_m']} m), {100 * h['config']['aligned_bad_fraction']:.0f}% wrong ones)",
-              ""]
     if args.cli_eval:
         L += _pipeline_section(name, _named_json(args.cli_eval), dict(_named_json(args.cli_identity)))
     L += ["## Validation metrics of the paper's soft-SVD path", "",
@@ -278,13 +259,156 @@ def main(argv=None):
                           + [_f(te["identity"].get(key), kind), _f(PAPER.get(key), kind) if key in PAPER else "–"]
                           for key, label, kind in ROWS])
         L += [""]
+    return L
+
+
+def results_file(args, man) -> str:
+    """experiments/NAME/results.md: the measured sections with when, where and by what they were measured."""
+    when = datetime.now(timezone.utc).strftime("%Y-%m-%d")
+    machine = f"a {os.cpu_count()}-core machine ({platform.platform()})"
+    command = args.command or "python -m imlove.card " + " ".join(args.argv)
+    head = ["## Measured results", "",
+            f"Measured on {when} on {machine} by `{_portable(command)}`, from the files of the run it shipped "
+            "(`metrics.json`, `selection.json`, the Rust CLI's `summary.json` files, `python -m imlove.evaluate`'s "
+            "JSON), which are not kept: written by `python -m imlove.card` then, and carried as it is by every card "
+            "made again from the repository.", ""]
+    return "\n".join(head + measured_lines(args, man)).rstrip() + "\n"
+
+
+def _settings(flat: dict, base: dict) -> str:
+    """`key = value` of every setting of `flat` that differs from `base` (the name excepted)."""
+    diff = [f"`{k}` = {json.dumps(v)}" for k, v in flat.items() if k != "name" and base.get(k) != v]
+    return ", ".join(diff) if diff else "nothing"
+
+
+def recipe_lines(name: str, exp: str, man: dict) -> list:
+    """The recipe section: what experiments/NAME/ holds and the config it resolves to."""
+    rel = f"experiments/{name}"
+    raw = _read(os.path.join(exp, "config.json"))
+    cfg = load_config(exp).to_dict()
+    cpu, defaults = PRESETS["cpu"].to_dict(), Config().to_dict()
+    named = f", or by the name it sets, `--config {cfg['name']}`" if '"name"' in raw else ""
+    own = _settings(cfg, cpu)
+    L = ["## Recipe", "",
+         f"`{rel}/` of the repository is this model's recipe; `docs/training.md` is the manual.", "",
+         f"- `config.json`, the training config (`python -m imlove.train --config {rel}`, or `--config {name}`"
+         f"{named}):", "",
+         "  ```json", *["  " + ln for ln in raw.rstrip().splitlines()], "  ```", "",
+         f"  that is the `cpu` preset{' itself' if own == 'nothing' else ''} (`python/imlove/config.py`; against "
+         f"the defaults it sets {_settings(cpu, defaults)})" + ("" if own == "nothing" else f" with {own}") + "."
+         + (" The shipped model's `manifest.json` → `config` is this config."
+            if man.get("config") == cfg else
+            " The shipped model's `manifest.json` → `config` differs in: "
+            + _settings(man.get("config", {}), cfg) + ".")]
+    if os.path.exists(os.path.join(exp, "train.sh")):
+        L += [f"- `train.sh`: the training commands (`bash {rel}/train.sh`; the run folders go to `RUNS`, "
+              "default `runs/`)."]
+    L += [f"- `ship.env`: what `bash scripts/ship.sh {name} RUN` does for this model (export, parity fixture, the "
+          "measured results below, this card).",
+          "- `results.md`: the measured results below; `notes.md`: the notes.",
+          f"- This card: `python -m imlove.card {name}`.", ""]
+    return L
+
+
+def training_lines(name: str, man: dict) -> list:
+    """The shipped run, from manifest.json → training: command, time, machine, config, the head's run."""
+    m, c = man.get("training") or {}, man["config"]
+    if not m:
+        return []
+    mach = m.get("machine", {})
+    L = ["## Training", "", "Command:", "", "```", _portable(m["command"]), "```", "",
+         "Export:", "", "```", f"bash scripts/ship.sh {name} RUN", "```", ""]
+    L += [f"- time: {m['elapsed_s'] / 60:.1f} min wall clock, {m['epochs']} epochs, {m['steps']} steps of "
+          f"batch {c['batch_size']} (finished {m['finished_utc']})",
+          f"- machine: {mach.get('cpu_count')}-core CPU ({mach.get('platform')}), "
+          + (f"trained on {mach['gpu']} (--device {mach.get('device')})" if mach.get("gpu") else
+             f"no GPU (cuda available: {mach.get('cuda')})")
+          + f", {mach.get('torch_threads')} torch thread(s)",
+          f"- config: N={c['num_points']}, C={c['channels']}, image {c['image_width']}x{c['image_height']}, "
+          f"levels {man['points']['level_sizes_for_num_points']}, k={c['knn']}, "
+          f"{c['train_iterations']} unrolled iterations in training, {c['iterations']} at inference",
+          ""]
+    h = m.get("aligned_overlap_head")
+    if h:
+        L += ["After-registration overlap head, trained on top of the exported checkpoint with everything else "
+              "frozen (its last weights are shipped; its validation is not used to choose anything):", "",
+              "```", _portable(h["command"]), "```", "",
+              f"- time: {h['elapsed_s'] / 60:.1f} min wall clock, {h['epochs']} epochs, {h['steps']} steps of batch "
+              f"{c['batch_size']} (finished {h['finished_utc']}); estimates simulated from the ground truth "
+              f"(rotation |N(0, {c['aligned_rot_deg']} deg)| about the overlap centre, translation "
+              f"N(0, {c['aligned_trans_m']} m), {100 * c['aligned_bad_fraction']:.0f}% wrong ones)",
+              ""]
+    return L
+
+
+def card(name: str, exp: str, model: str) -> str:
+    """The text of models/NAME/README.md."""
+    man = json.load(open(os.path.join(model, "manifest.json")))
+    L = [f"# {man['model']}", ""]
+    L += [f"ImLoveNet (Chen et al., SIGGRAPH 2022) {'with' if man['uses_image'] else 'WITHOUT'} the image branch, "
+          f"trained with the `imlove` PyTorch package and exported to ONNX (opset {man['opset']}) for the Rust CLI. "
+          f"Graph interfaces, index rules and inference rules: `manifest.json`.", ""]
+    L += recipe_lines(name, exp, man)
+    L += training_lines(name, man)
+    results = os.path.join(exp, "results.md")
+    if os.path.exists(results):
+        L += [_read(results).rstrip(), ""]
     L += ["Per-epoch validation history: `history` in the training `metrics.json` (not committed; summary in "
           "`manifest.json` → `training`).", ""]
-    if args.notes:
-        L += [open(args.notes).read().rstrip(), ""]
-    with open(os.path.join(args.model, "README.md"), "w") as f:
-        f.write("\n".join(L))
-    print(f"wrote {os.path.join(args.model, 'README.md')}")
+    notes = os.path.join(exp, "notes.md")
+    if os.path.exists(notes):
+        L += [_read(notes).rstrip(), ""]
+    return "\n".join(L)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m imlove.card", description=__doc__.split("\n\n")[0])
+    ap.add_argument("names", nargs="*", help="models (NAME, models/NAME or experiments/NAME)")
+    ap.add_argument("--all", action="store_true", help="every experiment that has a model folder")
+    ap.add_argument("--model", action="append", default=[], help="the same as a NAME")
+    ap.add_argument("--experiments", default=EXPERIMENTS, help="the recipe folders (default: the repository's)")
+    ap.add_argument("--models", default=os.path.join(os.path.dirname(EXPERIMENTS), "models"),
+                    help="the model folders (default: the repository's)")
+    g = ap.add_argument_group("measured results (scripts/ship.sh): experiments/NAME/results.md from a run's files")
+    g.add_argument("--metrics", default=None, help="the run's metrics.json")
+    g.add_argument("--compare", action="append", default=[], help="NAME=metrics.json of another run")
+    g.add_argument("--test", default=None, help="imlove.evaluate JSON of this model on a held-out set")
+    g.add_argument("--test-compare", action="append", default=[], help="NAME=imlove.evaluate JSON")
+    g.add_argument("--cli-eval", action="append", default=[],
+                   help="LABEL=summary.json written by `imlove eval --output` (the Rust CLI on the exported graphs)")
+    g.add_argument("--cli-identity", action="append", default=[],
+                   help="LABEL=summary.json of `imlove eval --method identity` on the same split as --cli-eval LABEL")
+    g.add_argument("--head-metrics", default=None,
+                   help="metrics.json of the after-registration overlap head's run (its summary is read from "
+                        "manifest.json; accepted for the old command lines)")
+    g.add_argument("--curve", default=None,
+                   help="the validation curve's picture (scripts/plot_history.py), relative to the model folder")
+    g.add_argument("--checkpoint-kind", choices=["best", "last", "selected"], default="best",
+                   help="which checkpoint was exported: best.pt (validation-selected), last.pt (end of schedule) "
+                        "or selected.pt (scripts/select_checkpoint.sh: best CLI validation recall)")
+    g.add_argument("--command", default=None, help="the command that made the measurements (results.md says it)")
+    args = ap.parse_args(argv)
+    args.argv = list(argv) if argv is not None else sys.argv[1:]
+    names = [os.path.basename(os.path.normpath(n)) for n in args.names + args.model]
+    if args.all:
+        names += [n for n in experiments(args.experiments)
+                  if os.path.exists(os.path.join(args.models, n, "manifest.json")) and n not in names]
+    if not names:
+        ap.error("name a model (or --all)")
+    if args.metrics and len(names) != 1:
+        ap.error("--metrics: one model at a time")
+    for name in names:
+        exp, model = os.path.join(args.experiments, name), os.path.join(args.models, name)
+        if not os.path.isfile(os.path.join(exp, "config.json")):
+            ap.error(f"{name}: no {exp}/config.json (a model's recipe folder)")
+        if args.metrics:
+            man = json.load(open(os.path.join(model, "manifest.json")))
+            with open(os.path.join(exp, "results.md"), "w") as f:
+                f.write(results_file(args, man))
+            print(f"wrote {os.path.join(exp, 'results.md')}")
+        with open(os.path.join(model, "README.md"), "w") as f:
+            f.write(card(name, exp, model))
+        print(f"wrote {os.path.join(model, 'README.md')}")
 
 
 if __name__ == "__main__":

@@ -7,12 +7,17 @@ Every setting has one name, the same in its section and in the flat form `Config
 (checkpoints, config.json, metrics.json, the exported manifest.json): `cfg.model.num_points` is
 "num_points". `Config.from_dict` reads the flat and the nested form; presets and JSON config files
 are written flat (`{"base": "tiny", "point_colors": true}`).
+
+This module holds the base presets (cpu, paper, tiny); each shipped model's recipe is its own
+experiments/<model>/config.json, a JSON config whose "base" is a preset or another experiment
+(`load_config("imlove-kitchen-i6")`, `python -m imlove.train --config experiments/imlove-kitchen-i6`).
 """
 from __future__ import annotations
 
 import copy
 import dataclasses
 import json
+import os
 from dataclasses import dataclass, field
 from typing import List, Optional
 
@@ -189,25 +194,14 @@ def _preset(**flat) -> Config:
 # the same features, so further iterations would repeat the first: one iteration.
 # L_T2 is off (beta 0): in a 60-minute run its switching on at 18 minutes was followed by the
 # CLI's validation recall falling from 64.7% (15 min) to 47.1% (60 min).
+# The recipe of imlove-kitchen, and the base every shipped recipe (experiments/<model>/config.json)
+# starts from.
 _CPU = dict(point_input="ppf", normal_k=10, iterations=1, train_iterations=1, train_sampling="fps",
             overlap_evidence=True, detach_pose_weights=True, beta=0.0, aligned_overlap=True)
-# cpu plus what issue 12 asked for at low overlap: per-point colours (dropped for 30% of the
-# training clouds), the matching loss weighted down (it took over the shared encoder at 1),
-# stage 2 trained on the labelled frustum sets in half the steps, a lower learning rate.
-_CPU_RGB = dict(_CPU, name="cpu-rgb", point_colors=True, gamma=0.25, stage2_gt_frustum=0.5, lr=3e-4,
-                train_cached_draws=3)
-# cpu-rgb fine-tuned with random-frame images (the paper's I6) mixed into the training triplets: their
-# frustum labels follow that frame, so stage 1 must read the image; a third of cpu-rgb's learning rate.
-_CPU_RGB_I6 = dict(_CPU_RGB, name="cpu-rgb-i6", lr=1e-4, backbone_lr=3e-5)
-# a second fine-tune of the shipped cpu-rgb-i6 model (recovered from its graphs) on the same data, at a
-# third of cpu-rgb-i6's learning rate again.
-_CPU_RGB_I6B = dict(_CPU_RGB_I6, name="cpu-rgb-i6b", lr=3e-5, backbone_lr=1e-5)
 
+# The base presets. The shipped models' own recipes are experiments/<model>/config.json (see load_config).
 PRESETS = {
     "cpu": _preset(**_CPU),
-    "cpu-rgb": _preset(**_CPU_RGB),
-    "cpu-rgb-i6": _preset(**_CPU_RGB_I6),
-    "cpu-rgb-i6b": _preset(**_CPU_RGB_I6B),
     # sizes of the paper (GPU)
     "paper": _preset(name="paper", num_points=6000, channels=256, image_width=640, image_height=480,
                      sa_mlps=[[64, 128], [128, 256], [256, 512]], attn_heads=8,
@@ -220,16 +214,72 @@ PRESETS = {
 }
 
 
-def load_config(spec: Optional[str]) -> Config:
-    """`spec` is a preset name (cpu, cpu-rgb, cpu-rgb-i6, paper, tiny) or a JSON file (a full or partial
-    Config, flat or nested; key "base" names the preset it starts from)."""
-    if spec is None:
-        return copy.deepcopy(PRESETS["cpu"])
-    if spec in PRESETS:
-        return copy.deepcopy(PRESETS[spec])
-    with open(spec) as f:
-        d = json.load(f)
-    base = PRESETS[d.pop("base", "cpu")].to_dict()
-    base.update(_flatten(d))
-    return Config.from_dict(base)
+# experiments/ of the repository: one folder per shipped model's recipe (config.json, train.sh,
+# ship.env, results.md, notes.md). IMLOVE_EXPERIMENTS points elsewhere.
+EXPERIMENTS = os.environ.get("IMLOVE_EXPERIMENTS") or os.path.normpath(
+    os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "experiments"))
 
+
+def experiments(root: Optional[str] = None) -> List[str]:
+    """The names of the experiment folders (those with a config.json), sorted."""
+    root = root or EXPERIMENTS
+    if not os.path.isdir(root):
+        return []
+    return sorted(n for n in os.listdir(root) if os.path.isfile(os.path.join(root, n, "config.json")))
+
+
+def _read_json(path: str) -> dict:
+    with open(path) as f:
+        return json.load(f)
+
+
+def experiment_dir(spec: str, root: Optional[str] = None) -> Optional[str]:
+    """The experiment folder that `spec` names, or None: a folder with a config.json
+    (experiments/imlove-kitchen-i6), an experiment's name (imlove-kitchen-i6), or the "name" its
+    config.json sets (cpu-rgb-i6: the name the shipped runs' recorded commands use)."""
+    root = root or EXPERIMENTS
+    if os.path.isfile(os.path.join(spec, "config.json")):
+        return spec
+    if os.sep not in spec and "/" not in spec:
+        if os.path.isfile(os.path.join(root, spec, "config.json")):
+            return os.path.join(root, spec)
+        for name in experiments(root):
+            if _read_json(os.path.join(root, name, "config.json")).get("name") == spec:
+                return os.path.join(root, name)
+    return None
+
+
+def _resolve(spec: str, seen=()) -> dict:
+    """The flat settings of a preset, an experiment or a JSON file, with its "base" chain applied."""
+    if spec in seen:
+        raise ValueError(f"config base loop: {' -> '.join(seen + (spec,))}")
+    if spec in PRESETS:
+        return PRESETS[spec].to_dict()
+    exp = experiment_dir(spec)
+    if exp is not None:
+        path = os.path.join(exp, "config.json")
+    elif os.path.isfile(spec):
+        path = spec
+    else:
+        raise ValueError(f"config {spec!r}: not a preset ({', '.join(PRESETS)}), an experiment "
+                         f"({', '.join(experiments()) or 'none in ' + EXPERIMENTS}) or a JSON file")
+    flat = _flatten(_read_json(path))
+    out = _resolve(flat.pop("base", "cpu"), seen + (spec,))
+    out.update(flat)
+    return out
+
+
+def load_config(spec: Optional[str] = None) -> Config:
+    """`spec` is a base preset (cpu, paper, tiny), an experiment (its folder, experiments/<model>, or its
+    name, e.g. imlove-kitchen-i6, or the name its config sets, e.g. cpu-rgb-i6) or a JSON file (a full
+    or partial Config, flat or nested; key "base" names the preset or experiment it starts from,
+    default cpu)."""
+    return Config.from_dict(_resolve(spec or "cpu"))
+
+
+def describe_specs() -> str:
+    """What --config accepts, for the command lines' help."""
+    exps = experiments()
+    return (f"a base preset ({', '.join(PRESETS)}), an experiment (experiments/NAME or NAME"
+            + (f": {', '.join(exps)}" if exps else "") + "; or the name its config.json sets, e.g. cpu-rgb-i6) "
+            "or a JSON config file (\"base\" names the preset or experiment it starts from)")

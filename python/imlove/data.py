@@ -14,8 +14,8 @@ from .config import Config
 from .geometry import inv_T, random_rotation, transform_np
 from .indices import cloud_inputs, color_features, fps, moved_inputs, sample_input
 from .model import IMAGENET_MEAN, IMAGENET_STD
-from .pack import SUFFIX as PACK_SUFFIX
-from .pack import read_pack
+from .packed import SUFFIX as PACK_SUFFIX
+from .packed import read_pack
 from .ply import read_ply
 
 

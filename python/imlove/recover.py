@@ -4,7 +4,7 @@ Training runs live outside the repo and do not always survive; the shipped ONNX 
 rebuilds the network from the manifest's config and reads every weight back from the graphs, so a
 shipped model can be fine-tuned (`train --init`) or re-exported without its run folder.
 
-  python -m imlove.recover --model models/imlove-kitchen-b --out /work/runs/kitchen-b/selected.pt
+  python -m imlove.recover --model models/imlove-kitchen-b --out runs/kitchen-b/selected.pt
 
 How: the exporter renames or transposes some weights (a Linear's weight becomes an anonymous MatMul
 initializer). So each tensor of a fresh network is first filled with distinct random values and

@@ -1,6 +1,9 @@
 """python -m imlove.train --config CONFIG --data DIR [--data DIR2 ...] --val DIR --out RUN_DIR
                           [--minutes M] [--resume] [--no-image] [--threads T]
 
+CONFIG: a base preset (cpu, paper, tiny), a shipped model's recipe (experiments/imlove-kitchen-i6, or
+its name imlove-kitchen-i6, or the name its config sets, cpu-rgb-i6) or a JSON config file.
+
 A thin loop over the config: `load` (config, data, network, optimiser; resumed or initialised),
 then per epoch `train_epoch` (the steps of imlove.losses), validation (imlove.validation.evaluate),
 `select` (best.pt by registration, best_heads.pt by the heads' average precision) and `save`
@@ -22,7 +25,7 @@ from typing import Dict, List, Optional
 import numpy as np
 import torch
 
-from .config import Config, load_config
+from .config import Config, describe_specs, load_config
 from .data import Triplet, list_triplets, make_sample, prefill_draws
 from .losses import aligned_only_loss, forward_loss
 from .model import ImLoveNet, device_of
@@ -46,7 +49,7 @@ def load_sets(dirs, cfg, limit=None):
 
 def parse_args(argv=None):
     ap = argparse.ArgumentParser(prog="python -m imlove.train")
-    ap.add_argument("--config", default="cpu", help="preset (cpu, paper, tiny) or JSON file")
+    ap.add_argument("--config", default="cpu", help="the training config: " + describe_specs())
     ap.add_argument("--data", action="append", required=True)
     ap.add_argument("--val", action="append", required=True)
     ap.add_argument("--out", required=True)
@@ -145,7 +148,10 @@ def load(ap, args, argv=None) -> Run:
     last.pt (--resume) or initialised from a checkpoint (--init)."""
     torch.set_num_threads(args.threads)
     device = resolve_device(args.device)
-    cfg = load_config(args.config)
+    try:
+        cfg = load_config(args.config)
+    except ValueError as e:
+        ap.error(f"--config: {e}")
     if args.epochs is not None:
         cfg.optim.epochs = args.epochs
     if args.no_image:

@@ -108,3 +108,14 @@ def test_draws_prepared_in_processes_are_the_sequential_ones(packed):
             np.testing.assert_array_equal(got["ip"], ref["ip"])
             np.testing.assert_array_equal(got["idx_Q"]["normals"], ref["idx_Q"]["normals"])
     assert not np.array_equal(ts[0].draws[0]["ip"], ts[0].draws[1]["ip"])   # two draws, not one twice
+
+
+def test_the_loader_does_not_import_the_packer():
+    """imlove.data reads packed triplets through imlove.packed, the format below both: importing the loader
+    does not import imlove.pack (which imports the loader)."""
+    import subprocess
+    import sys
+
+    code = "import sys, imlove.data; sys.exit(1 if 'imlove.pack' in sys.modules else 0)"
+    subprocess.run([sys.executable, "-c", code], check=True)
+

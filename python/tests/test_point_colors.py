@@ -1,4 +1,4 @@
-"""A model with point colours (the cpu-rgb preset at test sizes, random weights) run by the Rust CLI
+"""A model with point colours (the imlove-kitchen-rgb recipe at test sizes, random weights) run by the Rust CLI
 against PyTorch: the CLI's per-point frustum probabilities (`register --masks`) and the network's
 transform (`--json`'s network_T) match PyTorch's on coloured clouds, and on a cloud without colours
 (the all-zero colour features); and colours change the outcome, so a CLI that dropped them fails.
@@ -15,7 +15,7 @@ import pytest
 import torch
 from PIL import Image
 
-from imlove.config import PRESETS
+from imlove.config import load_config
 from imlove.data import load_image, normalise_image
 from imlove.export import build_manifest, export_graphs
 from imlove.indices import cloud_inputs
@@ -40,9 +40,9 @@ def _binary():
 
 def _cfg():
     # cpu-rgb (ppf with normals, point colours, the after-registration head) at the tiny preset's sizes
-    return PRESETS["cpu-rgb"].replace(num_points=N, channels=32, image_width=64, image_height=48,
-                                      sa_mlps=[[16, 32], [32, 32], [32, 64]], knn=[8, 8, 8], attn_heads=2,
-                                      min_points_frustum=32, min_points_overlap=16)
+    return load_config("imlove-kitchen-rgb").replace(num_points=N, channels=32, image_width=64, image_height=48,
+                                                     sa_mlps=[[16, 32], [32, 32], [32, 64]], knn=[8, 8, 8],
+                                                     attn_heads=2, min_points_frustum=32, min_points_overlap=16)
 
 
 def _scene(rng):

@@ -1,12 +1,11 @@
 //! The native FPFH + RANSAC peer, the Rust twin of scripts/peers_open3d.py: on a folder of
 //! triplets (or pairs, each `<name>/{P.ply,Q.ply}`), writes one estimate per line,
-//! `{"name", "T", "seconds"}`, for each RANSAC, which `imlove eval --method estimates
-//! --estimates FILE` scores:
+//! `{"name", "T", "seconds"}`, which `imlove eval --method estimates --estimates FILE` scores:
+//! the length-consistent RANSAC over the FPFH matches, the pipeline's classical half alone.
 //!
-//!   fpfh_peer --root DIR --out OUT
-//!       -> OUT/fpfh_compatible.jsonl, OUT/fpfh_open3d_like.jsonl, OUT/fpfh_open3d_like_refit.jsonl
+//!   fpfh_peer --root DIR --out OUT      -> OUT/fpfh_compatible.jsonl
 //!
-//! Each line's seconds count the features (computed once per pair, shared) plus that RANSAC.
+//! Each line's seconds count the features and the RANSAC.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -57,15 +56,8 @@ fn main() -> anyhow::Result<()> {
     let a = Args::parse();
     let opts = FpfhOptions::for_voxel(a.voxel);
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    let methods = [
-        (FpfhRansac::Compatible, "fpfh_compatible.jsonl"),
-        (FpfhRansac::Open3dLike, "fpfh_open3d_like.jsonl"),
-        (FpfhRansac::Open3dLikeRefit, "fpfh_open3d_like_refit.jsonl"),
-    ];
-    let mut files = Vec::new();
-    for (_, f) in &methods {
-        files.push(std::fs::File::create(a.out.join(f)).with_context(|| format!("creating {f}"))?);
-    }
+    let out = a.out.join("fpfh_compatible.jsonl");
+    let mut file = std::fs::File::create(&out).with_context(|| format!("creating {}", out.display()))?;
     let names = pair_names(&a.root)?;
     let names = &names[..a.limit.unwrap_or(names.len()).min(names.len())];
     for (k, name) in names.iter().enumerate() {
@@ -73,17 +65,13 @@ fn main() -> anyhow::Result<()> {
         let q = read_ply(&a.root.join(name).join("Q.ply"))?;
         let t0 = Instant::now();
         let matches = fpfh_matches(&fpfh_cloud(&p, &opts)?, &fpfh_cloud(&q, &opts)?);
-        let feature_seconds = t0.elapsed().as_secs_f64();
-        for ((ransac, _), file) in methods.iter().zip(files.iter_mut()) {
-            let t1 = Instant::now();
-            let est = ransac_on_matches(&matches, &opts, *ransac, a.seed);
-            let seconds = feature_seconds + t1.elapsed().as_secs_f64();
-            let t = est.map(|e| e.0).unwrap_or_default();
-            let line = serde_json::json!({"name": name, "T": t.to_rows(), "seconds": seconds,
-                "matches": matches.len(), "inlier_fraction": est.map_or(0.0, |e| e.1)});
-            writeln!(file, "{line}")?;
-            file.flush()?;
-        }
+        let est = ransac_on_matches(&matches, &opts, FpfhRansac::Compatible, a.seed);
+        let seconds = t0.elapsed().as_secs_f64();
+        let t = est.map(|e| e.0).unwrap_or_default();
+        let line = serde_json::json!({"name": name, "T": t.to_rows(), "seconds": seconds,
+            "matches": matches.len(), "inlier_fraction": est.map_or(0.0, |e| e.1)});
+        writeln!(file, "{line}")?;
+        file.flush()?;
         eprint!("\r{}/{} pairs", k + 1, names.len());
     }
     eprintln!();

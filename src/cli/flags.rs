@@ -205,7 +205,6 @@ impl From<LayoutArg> for Layout {
     }
 }
 
-/// A `--frames FIRST..LAST` value.
 /// `MIN..MAX` overlap ratios, both in [0, 1].
 pub fn parse_overlap_range(s: &str) -> Result<(f64, f64), String> {
     let (a, b) = s.split_once("..").ok_or("expected MIN..MAX, e.g. 0.15..0.40")?;
@@ -238,6 +237,17 @@ impl From<ImageArg> for ImageSource {
     }
 }
 
+/// Which image each triplet gets (`make-triplets --image`): the values of [`ImageArg`] that a
+/// triplet can carry.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TripletImageArg {
+    /// The frame between P and Q (at --image-offset).
+    Own,
+    /// A random frame of the --frames range (the paper's I6), seeded by --seed.
+    RandomFrame,
+}
+
+/// A `--frames FIRST..LAST` value.
 pub fn parse_range(s: &str) -> Result<(usize, usize), String> {
     let (a, b) = s.split_once("..").ok_or("expected FIRST..LAST, e.g. 250..749")?;
     let a: usize = a.trim().parse().map_err(|_| format!("'{a}' is not a frame number"))?;

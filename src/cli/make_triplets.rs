@@ -6,10 +6,9 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use anyhow::{bail, Context};
-use clap::ValueEnum;
 use rayon::prelude::*;
 
-use super::flags::{parse_overlap_range, parse_range, resolve_intrinsics, LayoutArg};
+use super::flags::{parse_overlap_range, parse_range, resolve_intrinsics, LayoutArg, TripletImageArg};
 use super::log::Log;
 use imlove::data::triplets::{build, plan, with_random_images, DatasetManifest, Protocol, Skipped, TripletFrames, FORMAT, FORMAT_VERSION};
 use imlove::io::sequence::{OpenOptions, Sequence};
@@ -29,17 +28,17 @@ pub struct Args {
     #[arg(long, default_value = "100", value_delimiter = ',', num_args = 1..)]
     pub gap: Vec<usize>,
     /// Frames between consecutive triplets.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 10)]
     pub stride: usize,
     /// Frames from P to the image I (default: gap / 2).
     #[arg(long)]
     pub image_offset: Option<usize>,
-    /// Where the image I comes from: `between` P and Q (at --image-offset), or a `random` frame of
-    /// the --frames range (the paper's I6; frustum labels and P_I follow that frame), for training a
-    /// frustum head that must read the image.
-    #[arg(long, value_enum, default_value = "between")]
-    pub image_frame: ImageFrame,
-    /// Seed of `--image-frame random`.
+    /// The image I of each triplet: its `own` (between P and Q, at --image-offset), or a
+    /// `random-frame` of the --frames range (the paper's I6; frustum labels and P_I follow that
+    /// frame), for training a frustum head that must read the image.
+    #[arg(long, value_enum, default_value_t = TripletImageArg::Own)]
+    pub image: TripletImageArg,
+    /// Seed of `--image random-frame`.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Keep only triplets whose overlap ratio (the smaller of P's and Q's) lies in MIN..MAX,
@@ -74,12 +73,6 @@ pub struct Args {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub jobs: Option<usize>,
-}
-
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ImageFrame {
-    Between,
-    Random,
 }
 
 pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
@@ -156,7 +149,11 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
         protocol,
         gaps: a.gap.clone(),
         overlap_range: a.overlap,
-        image_frame: a.image_frame.to_possible_value().expect("no skipped variants").get_name().to_string(),
+        image_frame: match a.image {
+            TripletImageArg::Own => "between",
+            TripletImageArg::RandomFrame => "random",
+        }
+        .to_string(),
         color_intrinsics: seq.color_intrinsics,
         depth_intrinsics: seq.depth_intrinsics,
         triplets,
@@ -176,16 +173,16 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The planned triplets with their images where `--image-frame` says: as planned (between P and
+/// The planned triplets with their images where `--image` says: as planned (between P and
 /// Q), or each from a random frame of the `--frames` range.
 fn image_frames(a: &Args, seq: &Sequence, planned: Vec<(usize, TripletFrames)>) -> anyhow::Result<Vec<(usize, TripletFrames)>> {
-    if a.image_frame == ImageFrame::Between {
+    if a.image == TripletImageArg::Own {
         return Ok(planned);
     }
     let (first, last) = a.frames.unwrap_or((0, usize::MAX));
     let candidates: Vec<usize> = seq.frames.iter().map(|f| f.id).filter(|id| (first..=last).contains(id)).collect();
     if candidates.len() < 3 {
-        bail!("--image-frame random: {} has only {} frames in range", a.root.display(), candidates.len());
+        bail!("--image random-frame: {} has only {} frames in range", a.root.display(), candidates.len());
     }
     let (ks, frames): (Vec<usize>, Vec<TripletFrames>) = planned.into_iter().unzip();
     Ok(ks.into_iter().zip(with_random_images(frames, &candidates, a.seed)).collect())

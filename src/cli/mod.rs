@@ -7,7 +7,6 @@ mod flags;
 mod inputs;
 mod log;
 mod make_triplets;
-mod picture;
 mod register;
 mod synth;
 

@@ -13,6 +13,7 @@ use imlove::geometry::PointCloud;
 use imlove::io::image::read_rgb;
 use imlove::io::matrix::format_rigid_short;
 use imlove::io::ply::write_ply_with_scalars;
+use imlove::pipeline::picture::{picture_of, save_picture};
 use imlove::pipeline::{register_pair, PairResult, PipelineOptions};
 
 #[derive(clap::Args, Debug, Clone)]
@@ -110,7 +111,7 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     let r = register_pair(&mut graphs, &p, &q, Some(&img), &PipelineOptions::from(&a.pipeline))?;
     write_outputs(&a, &r)?;
     if let Some(path) = &a.render {
-        super::picture::save_picture(path, &super::picture::picture_of(&r, &p, &q, None))?;
+        save_picture(path, &picture_of(&r, &p, &q, None))?;
     }
     let reg = &r.registration;
     log.info(format!(

@@ -40,16 +40,7 @@ pub enum Split {
     Test,
 }
 
-/// Where the image frame sits between P and Q for on-the-fly triplets.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum ImagePosition {
-    /// `offset` frames after P.
-    Offset(usize),
-    /// A random frame strictly between P and Q (fixed per triplet).
-    Random,
-}
-
-/// Which image a pair is registered with: the image ablation of issue 12.
+/// Which image a pair is registered with (the image ablation).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ImageSource {
     /// The pair's own image (taken between P and Q).
@@ -97,7 +88,6 @@ impl Dataset {
         kind: DatasetKind,
         root: &Path,
         protocol: &Protocol,
-        image_position: ImagePosition,
         split: Option<Split>,
         intrinsics: Option<Intrinsics>,
     ) -> Result<Dataset> {
@@ -140,11 +130,7 @@ impl Dataset {
                 for r in roots {
                     let seq = Sequence::open(&r, &OpenOptions { layout: Some(layout), intrinsics, depth_scale: None })?;
                     let label = r.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-                    for mut f in plan(&seq, protocol) {
-                        if image_position == ImagePosition::Random {
-                            let mut rng = Rng::new(f.p as u64 * 7919 + protocol.gap as u64);
-                            f.i = f.p + 1 + rng.index(protocol.gap - 1);
-                        }
+                    for f in plan(&seq, protocol) {
                         jobs.push((format!("{label}/{}", f.name()), Job::Sequence(sequences.len(), f)));
                     }
                     sequences.push(seq);

@@ -5,7 +5,9 @@
 //!
 //! - `estimate`: the pipeline's options, the candidates, the choice among them, ICP, and the
 //!   overlap after registration
+//! - `picture`: the picture of a pair's estimate, as a PNG
 
 pub mod estimate;
+pub mod picture;
 
 pub use estimate::{register_pair, PairResult, PipelineOptions};

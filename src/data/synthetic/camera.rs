@@ -9,6 +9,7 @@ use serde::Serialize;
 
 use rayon::prelude::*;
 
+use super::room::Loop;
 use super::scene::Scene;
 use super::SynthConfig;
 use crate::geometry::se3::rigid;
@@ -23,37 +24,6 @@ pub enum PathKind {
     Walk,
     /// A steady circle turning exactly `deg_per_frame` per frame.
     Orbit,
-}
-
-/// The closed loop on the floor that the camera walks along: a wobbly ellipse.
-#[derive(Debug, Clone, Serialize)]
-pub struct Loop {
-    pub centre: [f64; 2],
-    pub radii: [f64; 2],
-    /// Amplitudes and phases of the second and third harmonic of the radius.
-    pub wobble: [f64; 4],
-}
-
-impl Loop {
-    /// The loop inside the rectangle `[x0, y0, x1, y1]`, at least `margin` from its sides.
-    pub fn random(rng: &mut Rng, r: [f64; 4], margin: f64) -> Loop {
-        let max = [((r[2] - r[0]) / 2.0 - margin).max(0.2), ((r[3] - r[1]) / 2.0 - margin).max(0.2)];
-        let radii = [max[0].min(1.1) * rng.range(0.45, 0.7), max[1].min(1.1) * rng.range(0.45, 0.7)];
-        let slack = [max[0] / 1.35 - radii[0], max[1] / 1.35 - radii[1]].map(|s: f64| s.max(0.0));
-        let centre = [(r[0] + r[2]) / 2.0 + rng.range(-1.0, 1.0) * slack[0], (r[1] + r[3]) / 2.0 + rng.range(-1.0, 1.0) * slack[1]];
-        Loop { centre, radii, wobble: [rng.range(0.0, 0.2), rng.range(0.0, 6.3), rng.range(0.0, 0.1), rng.range(0.0, 6.3)] }
-    }
-
-    pub fn point(&self, theta: f64) -> [f64; 2] {
-        let w = &self.wobble;
-        let r = 1.0 + w[0] * (2.0 * theta + w[1]).sin() + w[2] * (3.0 * theta + w[3]).sin();
-        [self.centre[0] + self.radii[0] * r * theta.cos(), self.centre[1] + self.radii[1] * r * theta.sin()]
-    }
-
-    /// Points along the whole loop (for keeping furniture off it).
-    pub fn samples(&self, n: usize) -> Vec<[f64; 2]> {
-        (0..n).map(|i| self.point(i as f64 / n as f64 * std::f64::consts::TAU)).collect()
-    }
 }
 
 /// A sum of sines: slow drifts and fast hand shake, each term (amplitude, period in frames,

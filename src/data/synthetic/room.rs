@@ -2,7 +2,8 @@
 //! an alcove, or an L with an alcove), walls of real thickness built around it, floor and
 //! ceiling slabs, doors (recessed leaves with casings and knobs), windows (openings through
 //! the wall with frames and sills; the sensor sees no depth through them), skirting boards,
-//! pendant lamps and the point lights that light the room.
+//! pendant lamps and the point lights that light the room; and the loop on the floor that the
+//! camera walks along.
 
 use serde::Serialize;
 
@@ -262,4 +263,35 @@ pub fn build(plan: &Plan, openings: &[Opening], rng: &mut Rng, mats: &mut Vec<Ma
         lights.push(Light { position: [x, y, h - drop - 0.1], power: rng.range(1.2, 2.0) });
     }
     lights
+}
+
+/// The closed loop on the floor that the camera walks along: a wobbly ellipse.
+#[derive(Debug, Clone, Serialize)]
+pub struct Loop {
+    pub centre: [f64; 2],
+    pub radii: [f64; 2],
+    /// Amplitudes and phases of the second and third harmonic of the radius.
+    pub wobble: [f64; 4],
+}
+
+impl Loop {
+    /// The loop inside the rectangle `[x0, y0, x1, y1]`, at least `margin` from its sides.
+    pub fn random(rng: &mut Rng, r: [f64; 4], margin: f64) -> Loop {
+        let max = [((r[2] - r[0]) / 2.0 - margin).max(0.2), ((r[3] - r[1]) / 2.0 - margin).max(0.2)];
+        let radii = [max[0].min(1.1) * rng.range(0.45, 0.7), max[1].min(1.1) * rng.range(0.45, 0.7)];
+        let slack = [max[0] / 1.35 - radii[0], max[1] / 1.35 - radii[1]].map(|s: f64| s.max(0.0));
+        let centre = [(r[0] + r[2]) / 2.0 + rng.range(-1.0, 1.0) * slack[0], (r[1] + r[3]) / 2.0 + rng.range(-1.0, 1.0) * slack[1]];
+        Loop { centre, radii, wobble: [rng.range(0.0, 0.2), rng.range(0.0, 6.3), rng.range(0.0, 0.1), rng.range(0.0, 6.3)] }
+    }
+
+    pub fn point(&self, theta: f64) -> [f64; 2] {
+        let w = &self.wobble;
+        let r = 1.0 + w[0] * (2.0 * theta + w[1]).sin() + w[2] * (3.0 * theta + w[3]).sin();
+        [self.centre[0] + self.radii[0] * r * theta.cos(), self.centre[1] + self.radii[1] * r * theta.sin()]
+    }
+
+    /// Points along the whole loop (for keeping furniture off it).
+    pub fn samples(&self, n: usize) -> Vec<[f64; 2]> {
+        (0..n).map(|i| self.point(i as f64 / n as f64 * std::f64::consts::TAU)).collect()
+    }
 }

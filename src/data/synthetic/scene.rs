@@ -6,11 +6,10 @@ use std::f64::consts::{FRAC_PI_2, PI};
 use nalgebra::Vector3;
 use serde::Serialize;
 
-use super::camera::Loop;
 use super::furniture::{self, Builder, Placer};
 use super::materials::Material;
 use super::primitives::{Bvh, Hit, Primitive};
-use super::room::{self, Light, Opening, Plan};
+use super::room::{self, Light, Loop, Opening, Plan};
 use crate::rng::Rng;
 
 /// The room: floor plan, openings, materials, primitives, lights and the camera's loop.

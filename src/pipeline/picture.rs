@@ -1,17 +1,17 @@
 //! `register --render` and `eval --render-dir`: the two-panel picture of a registered pair
-//! (drawn by [`imlove::render`]), saved as a PNG.
+//! (drawn by [`crate::render`]), saved as a PNG.
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context};
 use image::RgbImage;
 
-use imlove::eval::metrics::pair_errors;
-use imlove::geometry::sampling::voxel_downsample;
-use imlove::geometry::{PointCloud, Rigid};
-use imlove::io::image::write_rgb_png;
-use imlove::pipeline::PairResult;
-use imlove::render::{nearest_values, render_pair, PairScene, RenderOptions};
+use crate::error::{Error, Result};
+use crate::geometry::sampling::voxel_downsample;
+use crate::geometry::se3::isotropic_errors;
+use crate::geometry::{PointCloud, Rigid};
+use crate::io::image::write_rgb_png;
+use crate::pipeline::PairResult;
+use crate::render::{nearest_values, render_pair, PairScene, RenderOptions};
 
 /// Clouds are drawn voxel-averaged on this grid (metres), at most [`MAX_DRAWN`] points each.
 const DRAWN_VOXEL: f32 = 0.02;
@@ -34,8 +34,8 @@ pub fn picture_of(r: &PairResult, p: &PointCloud, q: &PointCloud, truth: Option<
     let (ep, eq) = r.estimated_overlap();
     let mut legend = vec![format!("estimated overlap: P {:.0}%, Q {:.0}%   confidence {:.2}", ep * 100.0, eq * 100.0, r.confidence)];
     if let Some((name, gt)) = truth {
-        let e = pair_errors(&r.transform, gt);
-        legend.push(format!("{name}: rotation error {:.1} deg, translation error {:.2} m", e.rre_deg, e.rte_m));
+        let (rre, rte) = isotropic_errors(&r.transform, gt);
+        legend.push(format!("{name}: rotation error {rre:.1} deg, translation error {rte:.2} m"));
     }
     let scene = PairScene { p: &p, q: &q, transform: r.transform, overlap_p: &overlap_p, overlap_q: &overlap_q, legend };
     render_pair(&scene, &RenderOptions::default())
@@ -43,12 +43,12 @@ pub fn picture_of(r: &PairResult, p: &PointCloud, q: &PointCloud, truth: Option<
 
 /// Writes `img` to `path` as a PNG, atomically; a missing folder or a failed write is one error
 /// naming `path`.
-pub fn save_picture(path: &Path, img: &RgbImage) -> anyhow::Result<()> {
+pub fn save_picture(path: &Path, img: &RgbImage) -> Result<()> {
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
     if !dir.is_dir() {
-        bail!("{}: cannot write the picture: folder {} does not exist", path.display(), dir.display());
+        return Err(Error::image(path, format!("cannot write the picture: folder {} does not exist", dir.display())));
     }
-    write_rgb_png(path, img).with_context(|| format!("{}: cannot write the picture", path.display()))
+    write_rgb_png(path, img).map_err(|e| Error::image(path, format!("cannot write the picture: {e}")))
 }
 
 /// The file in `dir` for the picture of pair `name` (characters other than letters, digits,

@@ -1,0 +1,104 @@
+//! What an evaluation run reports: its table (overall and by overlap bin, with the overlap
+//! masks' precision and recall) and `summary.json`; and the comparison of several runs' records
+//! in one table, on the pairs they share.
+
+use std::collections::HashSet;
+use std::path::PathBuf;
+
+use serde_json::{json, Value};
+
+use crate::eval::metrics::{Recall, Summary};
+use crate::eval::records::{
+    done_names, overlap_mask_totals, read_records, recall_by_overlap_table, summarise_by_overlap, summarise_records, table, PairRecord,
+};
+
+/// A run's report: the table shown and the `summary.json` written.
+pub struct RunSummary {
+    pub text: String,
+    pub json: Value,
+}
+
+/// The report of `records`, made by `label` on `dataset` (its kind) at `root`; `overlap_from`
+/// says which head the overlap masks come from.
+pub fn summarise_run(label: &str, dataset: &str, root: &str, records: &[PairRecord], recall: &Recall, overlap_from: &str) -> RunSummary {
+    let summary = summarise_records(records, recall);
+    let bins = summarise_by_overlap(records, recall);
+    let mut rows = vec![(label.to_string(), summary.clone())];
+    for ((lo, hi), s) in &bins {
+        rows.push((format!("  overlap {:.0}-{:.0}%", lo * 100.0, hi.min(1.0) * 100.0), s.clone()));
+    }
+    let mut text = table(&rows);
+    let masks = overlap_mask_totals(records);
+    if let Some(m) = &masks {
+        let (precision, recall, rate) = m.rates();
+        text += &format!(
+            "predicted overlap of the network points ({overlap_from}): precision {:.1}%, recall {:.1}% (label rate {:.1}%)\n",
+            precision * 100.0,
+            recall * 100.0,
+            rate * 100.0
+        );
+    }
+    let json = json!({
+        "method": label,
+        "dataset": dataset,
+        "root": root,
+        "recall_thresholds": recall,
+        "summary": summary,
+        "overlap_masks": masks.map(|m| {
+            let (precision, recall, label_rate) = m.rates();
+            json!({"counts": m, "precision": precision, "recall": recall, "label_rate": label_rate, "from": overlap_from})
+        }),
+        "by_overlap": bins.iter().map(|((lo, hi), s)| json!({"overlap": [lo, hi], "summary": s})).collect::<Vec<_>>(),
+    });
+    RunSummary { text, json }
+}
+
+/// Several runs side by side.
+pub struct Comparison {
+    /// The summary table and the recall-by-overlap table.
+    pub text: String,
+    /// Remarks on which pairs the rows use.
+    pub notes: Vec<String>,
+    /// `compare.json`: each row's method and summary.
+    pub json: Value,
+}
+
+/// Compares the record folders (each with `pairs.jsonl`, or the file itself) on the pairs every
+/// run has, so that rows compare like with like; runs that share no pair (e.g. the image-position
+/// study, whose pair names carry the image frame) each keep their own.
+pub fn compare_runs(dirs: &[PathBuf], recall: &Recall) -> crate::Result<Comparison> {
+    let mut rows = Vec::new();
+    let mut all = Vec::new();
+    for dir in dirs {
+        let path = if dir.is_dir() { dir.join("pairs.jsonl") } else { dir.clone() };
+        let recs = read_records(&path)?;
+        let label = recs.first().map_or_else(|| dir.display().to_string(), |r| r.method.clone());
+        rows.push((label.clone(), summarise_records(&recs, recall)));
+        all.push((label, recs));
+    }
+    let common: HashSet<String> =
+        all.iter().map(|(_, r)| done_names(r)).reduce(|x, y| x.intersection(&y).cloned().collect()).unwrap_or_default();
+    let mut notes = Vec::new();
+    let rows_common: Vec<(String, Summary)> = if common.is_empty() {
+        notes.push("(no pair is in every run: each row uses its own pairs)".to_string());
+        rows.clone()
+    } else {
+        all.iter()
+            .map(|(l, r)| {
+                let sel: Vec<PairRecord> = r.iter().filter(|x| common.contains(&x.name)).cloned().collect();
+                (l.clone(), summarise_records(&sel, recall))
+            })
+            .collect()
+    };
+    let mut text = table(&rows_common);
+    if rows.iter().zip(&rows_common).any(|(x, y)| x.1.pairs != y.1.pairs) {
+        notes.push(format!("(rows use the {} pairs all methods share)", common.len()));
+    }
+    let shared: Vec<(String, Vec<PairRecord>)> = all
+        .iter()
+        .map(|(l, r)| (l.clone(), r.iter().filter(|x| common.is_empty() || common.contains(&x.name)).cloned().collect()))
+        .collect();
+    text += &recall_by_overlap_table(&shared, recall);
+    let json = Value::Array(rows_common.iter().map(|(l, s)| json!({"method": l, "summary": s})).collect());
+    Ok(Comparison { text, notes, json })
+}
