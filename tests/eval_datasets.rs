@@ -138,3 +138,30 @@ fn two_workers_record_what_one_records() {
     assert!(one.len() >= 2, "{} pairs", one.len());
     assert_eq!(one, two);
 }
+
+#[test]
+fn moved_clouds_keep_their_overlap_and_move_the_ground_truth() {
+    // `--move SEED`: P moved by a random rigid motion, the ground truth following it. The
+    // identity estimate's error then changes (the pairs of this sequence turn 20 degrees), the
+    // overlap does not, and the same seed moves the same way.
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    small_synth(&seq, 6);
+    let run = |extra: &[&str], out: &str| {
+        let out = dir.path().join(out);
+        let mut a = vec!["-q", "eval", "--dataset", "7scenes", "--root", seq.to_str().unwrap(), "--gap", "20", "--stride", "10"];
+        a.extend_from_slice(&["--method", "identity", "--output", out.to_str().unwrap()]);
+        a.extend_from_slice(extra);
+        let o = imlove(&a);
+        assert!(o.status.success(), "{}", stderr(&o));
+        read_records(&out.join("pairs.jsonl")).unwrap()
+    };
+    let (still, moved, again) = (run(&[], "still"), run(&["--move", "4"], "moved"), run(&["--move", "4"], "again"));
+    assert_eq!(still.len(), moved.len());
+    for ((s, m), a) in still.iter().zip(&moved).zip(&again) {
+        assert_eq!(s.overlap, m.overlap, "{}", s.name);
+        let (es, em) = (s.errors.unwrap(), m.errors.unwrap());
+        assert!((es.rre_deg - em.rre_deg).abs() > 1.0 || (es.rte_m - em.rte_m).abs() > 0.05, "{}: the move changed nothing", s.name);
+        assert_eq!(m.errors.unwrap().rre_deg, a.errors.unwrap().rre_deg);
+    }
+}

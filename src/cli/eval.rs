@@ -57,6 +57,10 @@ pub struct Args {
     /// Overlap sweep: remove random overlap points until P and Q have this overlap ratio.
     #[arg(long)]
     pub overlap_target: Option<f64>,
+    /// Move each P by a random rigid motion (any rotation, up to 1 m on each axis; seeded by this
+    /// and the pair), the ground truth following it: clouds that are not in their sensor's frame.
+    #[arg(long = "move", value_name = "SEED")]
+    pub move_seed: Option<u64>,
     #[arg(long, value_enum, default_value_t = MethodArg::Imlove)]
     pub method: MethodArg,
     /// The image each pair is registered with (the image ablation).
@@ -179,6 +183,8 @@ fn plan(a: &Args) -> anyhow::Result<EvalPlan> {
         overlap_target: a.overlap_target,
         render_dir: a.render_dir.clone(),
         jobs: a.jobs as usize,
+        units: a.pipeline.units.into(),
+        move_seed: a.move_seed,
     })
 }
 

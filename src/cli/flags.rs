@@ -6,10 +6,12 @@ use std::path::PathBuf;
 use anyhow::Context;
 
 use imlove::eval::datasets::{DatasetKind, ImageSource, Split};
+use imlove::geometry::units::Unit;
 use imlove::geometry::Intrinsics;
 use imlove::io::sequence::{parse_intrinsics, Layout};
 use imlove::model::{default_model_dir, Graphs};
-use imlove::pipeline::estimate::{Estimator, Features, PipelineOptions, Refine};
+use imlove::pipeline::estimate::{Estimator, Features, PipelineOptions, Refine, Selection};
+use imlove::pipeline::units::UnitChoice;
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RefineArg {
@@ -37,6 +39,13 @@ pub enum FeaturesArg {
     Fpfh,
     /// Both; each gives a RANSAC candidate, all scored on the union of the matches.
     Both,
+}
+
+/// `--selection`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SelectionArg {
+    Pooled,
+    PerSet,
 }
 
 /// How a pair is registered (shared by `register` and `eval`).
@@ -75,11 +84,39 @@ pub struct PipelineArgs {
     /// the low-overlap validation split, 87.2% against 71.8% for learned and 69.2% for FPFH).
     #[arg(long, value_enum, default_value_t = FeaturesArg::Both)]
     pub features: FeaturesArg,
+    /// How the robust estimator's candidates are compared: by the fraction of the pooled matches
+    /// they explain, or by the highest fraction of one match set (learned or FPFH) on its own.
+    #[arg(long, value_enum, default_value_t = SelectionArg::Pooled)]
+    pub selection: SelectionArg,
     /// With FPFH matches: the fraction of each cloud's 5 cm voxel points kept for matching, those
     /// the network predicts most likely in the overlap (1 = all points; the network then plays no
     /// part in the FPFH matches).
     #[arg(long, default_value_t = 1.0, value_parser = parse_fraction)]
     pub overlap_guide: f64,
+    /// The clouds' length unit: detected from each cloud's extent and point spacing (`auto`), or
+    /// given. The pipeline works in metres; T is given in the clouds' own unit.
+    #[arg(long, value_enum, default_value_t = UnitsArg::Auto)]
+    pub units: UnitsArg,
+}
+
+/// `--units`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum UnitsArg {
+    Auto,
+    M,
+    Cm,
+    Mm,
+}
+
+impl From<UnitsArg> for UnitChoice {
+    fn from(a: UnitsArg) -> UnitChoice {
+        match a {
+            UnitsArg::Auto => UnitChoice::Auto,
+            UnitsArg::M => UnitChoice::Given(Unit::M),
+            UnitsArg::Cm => UnitChoice::Given(Unit::Cm),
+            UnitsArg::Mm => UnitChoice::Given(Unit::Mm),
+        }
+    }
 }
 
 /// A number in (0, 1].
@@ -108,6 +145,10 @@ impl From<&PipelineArgs> for PipelineOptions {
                 FeaturesArg::Learned => Features::Learned,
                 FeaturesArg::Fpfh => Features::Fpfh,
                 FeaturesArg::Both => Features::Both,
+            },
+            selection: match a.selection {
+                SelectionArg::Pooled => Selection::Pooled,
+                SelectionArg::PerSet => Selection::PerSet,
             },
             overlap_guide: a.overlap_guide,
         }
@@ -148,6 +189,8 @@ pub enum DatasetArg {
     Tum,
     /// BundleFusion: a folder of sequences (sorted: 0-3 train, 4 val, 5-6 test) or one sequence
     Bundlefusion,
+    /// a Redwood / Open3D sequence folder (image/, depth/, trajectory.log)
+    Redwood,
 }
 
 impl From<DatasetArg> for DatasetKind {
@@ -158,6 +201,7 @@ impl From<DatasetArg> for DatasetKind {
             DatasetArg::SevenScenes => DatasetKind::SevenScenes,
             DatasetArg::Tum => DatasetKind::Tum,
             DatasetArg::Bundlefusion => DatasetKind::Bundlefusion,
+            DatasetArg::Redwood => DatasetKind::Redwood,
         }
     }
 }
@@ -188,10 +232,12 @@ pub enum LayoutArg {
     SevenScenes,
     /// `frame-%06d.*` with BundleFusion's `info.txt`.
     Bundlefusion,
-    /// TUM RGB-D: `rgb.txt`, `depth.txt` (or `associate.txt`), `groundtruth.txt`.
+    /// TUM RGB-D: `rgb.txt`, `depth.txt` (or `associate.txt` / `rgbd_assoc.txt`), `groundtruth.txt`.
     Tum,
     /// Made by `imlove synth` (the per-frame layout with exact poses).
     Synthetic,
+    /// Redwood / Open3D: `image/`, `depth/`, `trajectory.log`.
+    Redwood,
 }
 
 impl From<LayoutArg> for Layout {
@@ -201,6 +247,7 @@ impl From<LayoutArg> for Layout {
             LayoutArg::Bundlefusion => Layout::Bundlefusion,
             LayoutArg::Tum => Layout::Tum,
             LayoutArg::Synthetic => Layout::Synthetic,
+            LayoutArg::Redwood => Layout::Redwood,
         }
     }
 }

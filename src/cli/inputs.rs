@@ -12,10 +12,10 @@ use imlove::io::ply::read_ply;
 /// Fewer points than this cannot be registered (as read, and after voxel averaging).
 pub const MIN_POINTS: usize = 32;
 
-/// Reads a PLY cloud, drops NaN/Inf points (saying how many), and requires [`MIN_POINTS`] points,
-/// both as read and after voxel averaging at `voxel` metres (what the network samples from; 0
-/// skips it). Clouds with fewer points than the model's N but at least the minimum are used whole.
-pub fn load_cloud(path: &Path, voxel: f32, log: &Log) -> anyhow::Result<PointCloud> {
+/// Reads a PLY cloud, drops NaN/Inf points (saying how many), and requires [`MIN_POINTS`] points
+/// that are not all the same. Clouds with fewer points than the model's N but at least the
+/// minimum are used whole.
+pub fn load_cloud(path: &Path, log: &Log) -> anyhow::Result<PointCloud> {
     let mut cloud = read_ply(path)?;
     let total = cloud.len();
     let dropped = cloud.retain_finite();
@@ -29,7 +29,13 @@ pub fn load_cloud(path: &Path, voxel: f32, log: &Log) -> anyhow::Result<PointClo
     if cloud.points.iter().all(|p| *p == first) {
         bail!("{}: bad point cloud: all points are identical", path.display());
     }
-    let voxelised = voxel_downsample(&cloud, voxel).len();
+    Ok(cloud)
+}
+
+/// Requires [`MIN_POINTS`] points of `cloud` (read from `path`, in metres) after voxel averaging
+/// at `voxel` metres (what the network samples from; 0 skips it).
+pub fn check_voxelised(path: &Path, cloud: &PointCloud, voxel: f32) -> anyhow::Result<()> {
+    let voxelised = voxel_downsample(cloud, voxel).len();
     if voxelised < MIN_POINTS {
         bail!(
             "{}: bad point cloud: {voxelised} points after voxel averaging at {voxel} m (of {} read), at least {MIN_POINTS} are needed (a smaller --voxel keeps more)",
@@ -37,5 +43,5 @@ pub fn load_cloud(path: &Path, voxel: f32, log: &Log) -> anyhow::Result<PointClo
             cloud.len()
         );
     }
-    Ok(cloud)
+    Ok(())
 }

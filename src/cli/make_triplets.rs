@@ -15,7 +15,8 @@ use imlove::io::sequence::{OpenOptions, Sequence};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Sequence folder (7-Scenes / 3DMatch / BundleFusion per-frame layout, TUM, or synth output).
+    /// Sequence folder (7-Scenes / 3DMatch / BundleFusion per-frame layout, TUM, Redwood/Open3D, or
+    /// synth output).
     #[arg(long)]
     pub root: PathBuf,
     /// Output dataset folder (one sub-folder per triplet and a manifest.json).

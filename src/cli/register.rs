@@ -6,14 +6,17 @@ use anyhow::Context;
 use serde_json::json;
 
 use super::flags::{ModelArgs, PipelineArgs};
-use super::inputs::load_cloud;
+use super::inputs::{check_voxelised, load_cloud};
 use super::log::Log;
 use imlove::geometry::se3::RigidExt;
+use imlove::geometry::units::{scaled, Unit};
 use imlove::geometry::PointCloud;
 use imlove::io::image::read_rgb;
 use imlove::io::matrix::format_rigid_short;
 use imlove::io::ply::write_ply_with_scalars;
+use imlove::pipeline::estimate::Selection;
 use imlove::pipeline::picture::{picture_of, save_picture};
+use imlove::pipeline::units::{in_metres, resolve_units, UnitsUsed};
 use imlove::pipeline::{register_pair, PairResult, PipelineOptions};
 
 #[derive(clap::Args, Debug, Clone)]
@@ -42,15 +45,22 @@ pub struct Args {
     pub render: Option<PathBuf>,
 }
 
-/// The `--json` report.
-pub fn report_json(r: &PairResult) -> serde_json::Value {
+/// The `--json` report: T, R, t and network_T in the clouds' own unit (the per-direction results
+/// and the refinement's residuals in metres).
+fn report_json(r: &PairResult, units: &UnitsUsed, opts: &PipelineOptions) -> serde_json::Value {
     let reg = &r.registration;
-    let m = r.transform.to_rows();
+    let m = units.to_own_unit(&r.transform).to_rows();
     json!({
         "T": m,
         "R": [[m[0][0], m[0][1], m[0][2]], [m[1][0], m[1][1], m[1][2]], [m[2][0], m[2][1], m[2][2]]],
         "t": [m[0][3], m[1][3], m[2][3]],
-        "network_T": reg.transform.to_rows(),
+        "units": units,
+        "max_rotation_deg": opts.max_rotation,
+        "selection": match opts.selection {
+            Selection::Pooled => "pooled",
+            Selection::PerSet => "per-set",
+        },
+        "network_T": units.to_own_unit(&reg.transform).to_rows(),
         "direction": reg.chosen,
         "estimator_kept": if r.robust_kept { "robust" } else { "soft" },
         "estimated_overlap": {"p": r.estimated_overlap().0, "q": r.estimated_overlap().1,
@@ -62,12 +72,13 @@ pub fn report_json(r: &PairResult) -> serde_json::Value {
     })
 }
 
-fn write_outputs(a: &Args, r: &PairResult) -> anyhow::Result<()> {
+/// `--output` and `--masks`, with the points in the clouds' own unit.
+fn write_outputs(a: &Args, r: &PairResult, units: &UnitsUsed) -> anyhow::Result<()> {
     let reg = &r.registration;
+    let own = |points: Vec<[f32; 3]>| scaled(&PointCloud::new(points), 1.0 / units.unit.metres()).points;
     if let Some(out) = &a.output {
-        let moved = r.transform.apply_all(&r.p_points);
-        let mut pts = moved;
-        pts.extend_from_slice(&r.q_points);
+        let mut pts = own(r.transform.apply_all(&r.p_points));
+        pts.extend_from_slice(&own(r.q_points.clone()));
         let mut colors = Vec::with_capacity(pts.len());
         let mut overlap = Vec::with_capacity(pts.len());
         let (op, oq) = r.overlap_probs();
@@ -91,7 +102,7 @@ fn write_outputs(a: &Args, r: &PairResult) -> anyhow::Result<()> {
         ] {
             let f: Vec<f32> = fr.iter().map(|&x| x as f32).collect();
             let o: Vec<f32> = ov.iter().map(|&x| x as f32).collect();
-            write_ply_with_scalars(&dir.join(name), &PointCloud::new(pts.clone()), &[("frustum", &f), ("overlap", &o)])?;
+            write_ply_with_scalars(&dir.join(name), &PointCloud::new(own(pts.clone())), &[("frustum", &f), ("overlap", &o)])?;
         }
     }
     Ok(())
@@ -101,15 +112,26 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     // The model loads while the inputs are read; a bad input is reported before a model error.
     let (inputs, graphs) = std::thread::scope(|s| {
         let graphs = s.spawn(|| a.model.load());
-        let inputs =
-            (|| anyhow::Ok((load_cloud(&a.p, a.pipeline.voxel, log)?, load_cloud(&a.q, a.pipeline.voxel, log)?, read_rgb(&a.image)?)))();
+        let inputs = (|| anyhow::Ok((load_cloud(&a.p, log)?, load_cloud(&a.q, log)?, read_rgb(&a.image)?)))();
         (inputs, graphs.join().expect("loading the model does not panic"))
     });
     let (p, q, img) = inputs?;
+    let units =
+        resolve_units(&p, &q, a.pipeline.units.into()).map_err(|e| anyhow::anyhow!("{} and {}: {e}", a.p.display(), a.q.display()))?;
+    let (p, q) = in_metres(&p, &q, &units);
+    check_voxelised(&a.p, &p, a.pipeline.voxel)?;
+    check_voxelised(&a.q, &q, a.pipeline.voxel)?;
+    if units.unit != Unit::M || !units.detected {
+        log.info(units.describe());
+    }
     let mut graphs = graphs?;
     log.info(format!("model {} ({}), P {} points, Q {} points", graphs.manifest.model, graphs.manifest.dir.display(), p.len(), q.len()));
-    let r = register_pair(&mut graphs, &p, &q, Some(&img), &PipelineOptions::from(&a.pipeline))?;
-    write_outputs(&a, &r)?;
+    let opts = PipelineOptions::from(&a.pipeline);
+    if opts.max_rotation < 180.0 {
+        log.info(format!("considering rotations up to {} degrees between P and Q (--max-rotation)", opts.max_rotation));
+    }
+    let r = register_pair(&mut graphs, &p, &q, Some(&img), &opts)?;
+    write_outputs(&a, &r, &units)?;
     if let Some(path) = &a.render {
         save_picture(path, &picture_of(&r, &p, &q, None))?;
     }
@@ -123,9 +145,9 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
         r.seconds_total * 1e3
     ));
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&report_json(&r))?);
+        println!("{}", serde_json::to_string_pretty(&report_json(&r, &units, &opts))?);
     } else {
-        print!("{}", format_rigid_short(&r.transform));
+        print!("{}", format_rigid_short(&units.to_own_unit(&r.transform)));
     }
     Ok(())
 }

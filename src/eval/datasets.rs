@@ -1,6 +1,6 @@
 //! Where `imlove eval` gets its pairs: folders of (P, Q, I, gt) — the plain `pairs` layout or
 //! `make-triplets` output — or triplets built on the fly from RGB-D sequences (7-Scenes, TUM,
-//! BundleFusion with its sequence split) by the paper's protocol.
+//! Redwood, BundleFusion with its sequence split) by the paper's protocol.
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -31,6 +31,8 @@ pub enum DatasetKind {
     Tum,
     /// BundleFusion: a folder of sequences (sorted: 0-3 train, 4 val, 5-6 test) or one sequence
     Bundlefusion,
+    /// a Redwood / Open3D sequence folder (image/, depth/, trajectory.log)
+    Redwood,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -116,10 +118,11 @@ impl Dataset {
                     jobs.push((name.clone(), Job::Folder(root.join(name))));
                 }
             }
-            DatasetKind::SevenScenes | DatasetKind::Tum | DatasetKind::Bundlefusion => {
+            DatasetKind::SevenScenes | DatasetKind::Tum | DatasetKind::Bundlefusion | DatasetKind::Redwood => {
                 let layout = match kind {
                     DatasetKind::SevenScenes => Layout::SevenScenes,
                     DatasetKind::Tum => Layout::Tum,
+                    DatasetKind::Redwood => Layout::Redwood,
                     _ => Layout::Bundlefusion,
                 };
                 let roots = if kind == DatasetKind::Bundlefusion && !root.join("info.txt").is_file() {

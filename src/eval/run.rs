@@ -10,11 +10,14 @@ use std::time::Instant;
 use crate::eval::datasets::{reduce_overlap, sample_overlap_labels, Dataset, ImageSource};
 use crate::eval::metrics::{pair_errors, MaskCounts};
 use crate::eval::records::PairRecord;
-use crate::geometry::se3::{rigid_from_matrix, RigidExt};
+use crate::geometry::se3::{random_rigid, rigid_from_matrix, RigidExt};
+use crate::geometry::units::{scaled, Unit};
 use crate::geometry::Rigid;
 use crate::model::{Graphs, ModelError};
 use crate::pipeline::picture::{picture_of, picture_path, save_picture};
+use crate::pipeline::units::{resolve_units, UnitChoice};
 use crate::pipeline::{register_pair, PipelineOptions};
+use crate::rng::Rng;
 
 /// What can stop an evaluation before its pairs run (a pair's own failure is recorded instead).
 #[derive(Debug, thiserror::Error)]
@@ -49,7 +52,15 @@ pub struct EvalPlan {
     pub render_dir: Option<PathBuf>,
     /// Pairs registered at once (the methods without a model take one at a time).
     pub jobs: usize,
+    /// The clouds' unit; registration and errors are in metres whatever it is.
+    pub units: UnitChoice,
+    /// Move each P by a random rigid motion (any rotation, up to 1 m on each axis) seeded by this
+    /// and the pair's index, the ground truth following it: clouds not in their sensor's frame.
+    pub move_seed: Option<u64>,
 }
+
+/// The largest translation (metres, per axis) of `--move`.
+const MOVE_TRANSLATION: f64 = 1.0;
 
 /// One worker: the method with its model loaded, or the estimates read.
 pub struct MethodRun {
@@ -125,10 +136,21 @@ impl MethodRun {
             reduce_overlap(&mut pair, target, i as u64)?;
         }
         rec.overlap = Some(pair.overlap);
+        if let Some(seed) = plan.move_seed {
+            let m = random_rigid(&mut Rng::new(seed.wrapping_mul(1_000_003).wrapping_add(i as u64)), MOVE_TRANSLATION);
+            pair.p.points = m.apply_all(&pair.p.points);
+            pair.gt *= m.inverse();
+        }
         let (estimate, network) = match self.graphs.as_mut() {
             Some(g) => {
                 if let Some(other) = dataset.image(i, plan.image).map_err(|e| e.to_string())? {
                     pair.image = other;
+                }
+                let units = resolve_units(&pair.p, &pair.q, plan.units)?;
+                if units.unit != Unit::M {
+                    let f = units.unit.metres();
+                    (pair.p, pair.q) = (scaled(&pair.p, f), scaled(&pair.q, f));
+                    pair.gt.translation.vector *= f;
                 }
                 let r = register_pair(g, &pair.p, &pair.q, Some(&pair.image), &plan.options).map_err(|e| e.to_string())?;
                 let ov = r.estimated_overlap().0;

@@ -1,4 +1,5 @@
-//! Shared geometry: point clouds, rigid transforms, the pinhole camera, sampling, neighbours and normals.
+//! Shared geometry: point clouds, rigid transforms, the pinhole camera, sampling, neighbours,
+//! normals and length units.
 //! One implementation of each piece of math, used by data building, the pipeline and evaluation.
 
 pub mod camera;
@@ -11,6 +12,7 @@ pub mod neighbours;
 pub mod normals;
 pub mod sampling;
 pub mod se3;
+pub mod units;
 
 pub use camera::Intrinsics;
 pub use cloud::PointCloud;

@@ -131,6 +131,16 @@ pub fn axis_angle(axis: [f64; 3], angle_rad: f64) -> Rotation3<f64> {
     Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(a), angle_rad)
 }
 
+/// A random rigid motion: a rotation uniform over SO(3) (Shoemake's quaternion) and a
+/// translation uniform in the cube of half-side `max_translation`.
+pub fn random_rigid(rng: &mut crate::rng::Rng, max_translation: f64) -> Rigid {
+    let (u1, u2, u3) = (rng.range(0.0, 1.0), rng.range(0.0, std::f64::consts::TAU), rng.range(0.0, std::f64::consts::TAU));
+    let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
+    let q = Quaternion::new(b * u3.cos(), a * u2.sin(), a * u2.cos(), b * u3.sin());
+    let t = [0, 1, 2].map(|_| rng.range(-max_translation, max_translation));
+    Isometry3::from_parts(Translation3::new(t[0], t[1], t[2]), UnitQuaternion::from_quaternion(q))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -178,5 +188,20 @@ mod tests {
         let (rre, rte) = isotropic_errors(&est, &gt);
         assert!((rre - 5.0).abs() < 1e-9);
         assert!((rte - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn random_rigid_rotations_are_uniform_over_so3() {
+        // The angle of a uniform rotation has mean pi/2 + 2/pi (about 126.5 degrees).
+        let mut rng = crate::rng::Rng::new(5);
+        let n = 20_000;
+        let mut mean = 0.0;
+        for _ in 0..n {
+            let t = random_rigid(&mut rng, 0.5);
+            assert!(t.translation.vector.iter().all(|c| c.abs() <= 0.5));
+            mean += t.rotation.angle() / n as f64;
+        }
+        let expected = std::f64::consts::FRAC_PI_2 + 2.0 / std::f64::consts::PI;
+        assert!((mean - expected).abs() < 0.02, "mean angle {mean} rad, expected {expected}");
     }
 }

@@ -43,6 +43,17 @@ pub enum Features {
     Both,
 }
 
+/// How the robust estimator's candidates are compared.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Selection {
+    /// By the fraction of the pooled matches (learned and FPFH together) each brings within the
+    /// inlier distance.
+    Pooled,
+    /// By the highest fraction each brings of one match set on its own, so that a large set of
+    /// wrong matches cannot outvote a small right one.
+    PerSet,
+}
+
 /// Refinement of the kept estimate on the clouds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Refine {
@@ -70,6 +81,7 @@ pub struct PipelineOptions {
     /// one further ones.
     pub match_samples: usize,
     pub features: Features,
+    pub selection: Selection,
     /// FPFH matching keeps this fraction of each cloud's voxel points, those with the highest
     /// predicted overlap (the network's stage-1 x stage-2 score carried to every point); 1 = all
     /// points, the network plays no part in the matches.
@@ -249,10 +261,20 @@ fn choose_estimate(reg: &Registration, fpfh: Option<&Correspondences>, opts: &Pi
     let hard = learned.then(|| ransac(&reg.matches, &on_matches).map(|r| r.transform)).flatten();
     let on_fpfh = Ransac { criteria: RansacCriteria { max_iterations: FPFH_RANSAC_ITERATIONS, ..on_matches.criteria }, ..on_matches };
     let classical = fpfh.and_then(|f| ransac(f, &on_fpfh)).map(|r| r.transform);
-    let network = yardstick.evaluate(reg.transform, INLIER_DISTANCE);
+    // The yardstick: the pooled matches, or each match set on its own (a candidate's score the
+    // highest inlier fraction it reaches on one of them).
+    let sets: Vec<&Correspondences> = [learned.then_some(&reg.matches), fpfh].into_iter().flatten().filter(|m| m.len() >= 3).collect();
+    let measure = |t: Rigid| match opts.selection {
+        Selection::Pooled => yardstick.evaluate(t, INLIER_DISTANCE),
+        Selection::PerSet => sets
+            .iter()
+            .map(|m| m.evaluate(t, INLIER_DISTANCE))
+            .reduce(|a, b| if b.fitness > a.fitness { b } else { a })
+            .expect("a match set of at least 3"),
+    };
+    let network = measure(reg.transform);
     let allowed = max_rotation.allows(&network.transform);
-    let candidates: Vec<RegistrationResult> =
-        [soft, hard, classical].into_iter().flatten().map(|t| yardstick.evaluate(t, INLIER_DISTANCE)).collect();
+    let candidates: Vec<RegistrationResult> = [soft, hard, classical].into_iter().flatten().map(measure).collect();
     Some(choose(network, allowed, candidates))
 }
 

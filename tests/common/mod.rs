@@ -26,6 +26,16 @@ pub fn tum_desk() -> PathBuf {
     shared_data().join("tum-fr1-desk-9")
 }
 
+/// TUM fr1_rpy, its first 350 associated frames (`rgbd_assoc.txt`, no rgb.txt / depth.txt).
+pub fn tum_rpy() -> PathBuf {
+    shared_data().join("tum-fr1-rpy-0-349")
+}
+
+/// The Redwood/Open3D living room (211 frames, `trajectory.log`).
+pub fn livingroom() -> PathBuf {
+    shared_data().join("livingroom1-micro")
+}
+
 /// The shipped example pair (`examples/synthetic-room`).
 pub fn example() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/synthetic-room")

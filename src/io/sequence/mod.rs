@@ -1,8 +1,10 @@
 //! RGB-D sequence readers: the per-frame layout of 7-Scenes, 3DMatch RGB-D and BundleFusion
-//! (`frame-%06d.{color,depth,pose}`), and TUM RGB-D (`rgb.txt`, `depth.txt`, `groundtruth.txt`).
+//! (`frame-%06d.{color,depth,pose}`), TUM RGB-D (`rgb.txt`, `depth.txt` or an association file,
+//! `groundtruth.txt`) and Redwood/Open3D (`image/`, `depth/`, `trajectory.log`).
 //! A [`Sequence`] lists frames; [`Sequence::load_frame`] reads one, checking every file.
 
 mod frames;
+pub mod redwood;
 pub mod tum;
 
 use std::path::{Path, PathBuf};
@@ -27,8 +29,10 @@ pub enum Layout {
     SevenScenes,
     /// `frame-%06d.*` with BundleFusion's `info.txt`.
     Bundlefusion,
-    /// TUM RGB-D: `rgb.txt`, `depth.txt` (or `associate.txt`), `groundtruth.txt`.
+    /// TUM RGB-D: `rgb.txt`, `depth.txt` (or `associate.txt` / `rgbd_assoc.txt`), `groundtruth.txt`.
     Tum,
+    /// Redwood / Open3D: `image/`, `depth/` (millimetres), `trajectory.log` (the `.log` format).
+    Redwood,
     /// Made by `imlove synth` (the per-frame layout with exact poses).
     Synthetic,
 }
@@ -45,7 +49,7 @@ pub enum PoseSource {
 /// One frame's files.
 #[derive(Debug, Clone)]
 pub struct FrameRef {
-    /// Frame number (7-Scenes/BundleFusion file number; TUM: position in the association list).
+    /// Frame number (7-Scenes/BundleFusion/Redwood file number; TUM: position in the association list).
     pub id: usize,
     pub color: PathBuf,
     pub depth: PathBuf,
@@ -77,7 +81,8 @@ pub struct Sequence {
 #[derive(Debug, Clone, Default)]
 pub struct OpenOptions {
     pub layout: Option<Layout>,
-    /// Overrides (or, for TUM, supplies) the intrinsics for colour and depth.
+    /// Overrides (or, for TUM, supplies; for Redwood, replaces the PrimeSense default) the
+    /// intrinsics for colour and depth.
     pub intrinsics: Option<Intrinsics>,
     pub depth_scale: Option<f32>,
 }
@@ -94,6 +99,7 @@ impl Sequence {
         };
         let mut seq = match layout {
             Layout::Tum => tum::open(root, opts)?,
+            Layout::Redwood => redwood::open(root, opts)?,
             _ => frames::open(root, layout, opts)?,
         };
         seq.frames.sort_by_key(|f| f.id);
@@ -132,8 +138,12 @@ impl Sequence {
 }
 
 fn detect_layout(root: &Path) -> Result<Layout> {
-    if root.join("rgb.txt").is_file() && root.join("groundtruth.txt").is_file() {
+    let has = |name: &str| root.join(name).is_file();
+    if has("groundtruth.txt") && (has("rgb.txt") || tum::ASSOCIATION_FILES.iter().any(|n| has(n))) {
         return Ok(Layout::Tum);
+    }
+    if has(redwood::TRAJECTORY) && root.join("image").is_dir() && root.join("depth").is_dir() {
+        return Ok(Layout::Redwood);
     }
     if root.join("camera-intrinsics.txt").is_file() {
         return Ok(if root.join("scene.json").is_file() { Layout::Synthetic } else { Layout::SevenScenes });
@@ -143,7 +153,8 @@ fn detect_layout(root: &Path) -> Result<Layout> {
     }
     Err(Error::sequence(
         root,
-        "unknown layout: expected camera-intrinsics.txt (7-Scenes), info.txt (BundleFusion) or rgb.txt + groundtruth.txt (TUM)",
+        "unknown layout: expected camera-intrinsics.txt (7-Scenes), info.txt (BundleFusion), groundtruth.txt + rgb.txt, \
+         associate.txt or rgbd_assoc.txt (TUM), or trajectory.log + image/ + depth/ (Redwood)",
     ))
 }
 

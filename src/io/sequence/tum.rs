@@ -1,8 +1,9 @@
-//! TUM RGB-D: `rgb.txt` and `depth.txt` (`timestamp path`), optionally `associate.txt`
-//! (`t_rgb rgb_path t_depth depth_path`), and `groundtruth.txt` (`t tx ty tz qx qy qz qw`,
-//! camera-to-world). Depth scale 5000. Frames are associated by nearest timestamp within 20 ms;
-//! a frame's pose is the ground truth interpolated at its depth timestamp. TUM publishes its
-//! intrinsics on its website only, so they come from `--intrinsics`.
+//! TUM RGB-D: `rgb.txt` and `depth.txt` (`timestamp path`), or an association file in their
+//! place, `associate.txt` or else `rgbd_assoc.txt` (both `t_rgb rgb_path t_depth depth_path`, one
+//! associated pair a line), and `groundtruth.txt` (`t tx ty tz qx qy qz qw`, camera-to-world).
+//! Depth scale 5000. Without an association file, frames are associated by nearest timestamp
+//! within 20 ms; a frame's pose is the ground truth interpolated at its depth timestamp. TUM
+//! publishes its intrinsics on its website only, so they come from `--intrinsics`.
 
 use std::path::Path;
 
@@ -13,6 +14,9 @@ use crate::error::{Error, Result};
 use crate::geometry::se3::from_translation_quaternion;
 use crate::geometry::Rigid;
 
+/// The association files read in place of `rgb.txt` + `depth.txt`, the first present one.
+pub const ASSOCIATION_FILES: [&str; 2] = ["associate.txt", "rgbd_assoc.txt"];
+
 /// Largest colour/depth timestamp difference for an association (seconds).
 pub const MAX_ASSOCIATION_GAP: f64 = 0.02;
 /// Largest gap between the two ground-truth samples a pose is interpolated from (seconds).
@@ -22,8 +26,8 @@ pub(super) fn open(root: &Path, opts: &OpenOptions) -> Result<Sequence> {
     let Some(k) = opts.intrinsics else {
         return Err(Error::sequence(root, "TUM sequences need --intrinsics (fx,fy,cx,cy,width,height or tum-fr1|tum-fr2|tum-fr3)"));
     };
-    let assoc_path = root.join("associate.txt");
-    let pairs: Vec<(f64, String, f64, String)> = if assoc_path.is_file() {
+    let assoc_path = ASSOCIATION_FILES.iter().map(|n| root.join(n)).find(|p| p.is_file());
+    let pairs: Vec<(f64, String, f64, String)> = if let Some(assoc_path) = assoc_path {
         read_associations(&assoc_path)?
     } else {
         let rgb = read_list(&root.join("rgb.txt"))?;
