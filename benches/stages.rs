@@ -141,6 +141,13 @@ fn fpfh_mutual_matches_5cm(b: Bencher) {
 }
 
 #[divan::bench]
+fn unit_evidence_of_the_room(b: Bencher) {
+    // What `--units auto` adds to a pair, once per cloud.
+    let cloud = room(1);
+    b.bench(|| imlove::geometry::units::UnitEvidence::of(black_box(&cloud)));
+}
+
+#[divan::bench]
 fn sizes_of_the_room(b: Bencher) {
     // Not a timing: prints the input sizes once, so the numbers above can be read against them.
     let cloud = room(1);

@@ -50,7 +50,7 @@ impl UnitsUsed {
 
 /// The unit of `p` and `q` by `choice`; an error (one line) when detection finds two units.
 pub fn resolve_units(p: &PointCloud, q: &PointCloud, choice: UnitChoice) -> Result<UnitsUsed, String> {
-    let (ep, eq) = (UnitEvidence::of(p), UnitEvidence::of(q));
+    let (ep, eq) = rayon::join(|| UnitEvidence::of(p), || UnitEvidence::of(q));
     let unit = match choice {
         UnitChoice::Given(u) => u,
         UnitChoice::Auto => {
