@@ -2,10 +2,10 @@
 # The default pipeline across domains, on the validation splits only (scripts/make_domains.sh
 # builds them; the kitchen's low-overlap one comes from scripts/make_splits.sh): beside it the
 # native FPFH + RANSAC alone (fpfh_peer), the learned matches alone (--features learned) and the
-# per-set selection (--selection per-set); then, on the kitchen and TUM low-overlap validation
+# other selection rules (--selection per-set, balanced, overlap); then, on the kitchen and TUM low-overlap validation
 # splits, every rotation considered (--max-rotation 180) and the clouds moved by random rigid
 # motions (--move 1) with the default limit and with any rotation, and FPFH alone on them.
-# Usage: scripts/domains.sh [OUT]      (about 15 minutes on 2 cores)
+# Usage: scripts/domains.sh [OUT]      (about 25 minutes on 2 cores)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-out/domains}
@@ -18,9 +18,11 @@ for s in "${VAL[@]}"; do
   [ -f "$O/native/fpfh_compatible.jsonl" ] || ./target/release/fpfh_peer --root "$D" --out "$O/native" 2>/dev/null
   $E --method estimates --estimates "$O/native/fpfh_compatible.jsonl" --label fpfh-alone --output "$O/fpfh" >/dev/null
   $E --features learned --label learned --output "$O/learned" >/dev/null
-  $E --selection per-set --label per-set --output "$O/per-set" >/dev/null
+  for sel in per-set balanced overlap; do
+    $E --selection $sel --label $sel --output "$O/$sel" >/dev/null
+  done
   echo "== $s: $(ls "$D" | grep -c _) triplets"
-  $B eval --compare "$O/default" "$O/fpfh" "$O/learned" "$O/per-set"
+  $B eval --compare "$O/default" "$O/fpfh" "$O/learned" "$O/per-set" "$O/balanced" "$O/overlap"
 done
 for s in redkitchen-low-val tum-rpy-low-val; do
   D=data/$s; O=$OUT/$s

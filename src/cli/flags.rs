@@ -46,6 +46,8 @@ pub enum FeaturesArg {
 pub enum SelectionArg {
     Pooled,
     PerSet,
+    Balanced,
+    Overlap,
 }
 
 /// How a pair is registered (shared by `register` and `eval`).
@@ -149,6 +151,8 @@ impl From<&PipelineArgs> for PipelineOptions {
             selection: match a.selection {
                 SelectionArg::Pooled => Selection::Pooled,
                 SelectionArg::PerSet => Selection::PerSet,
+                SelectionArg::Balanced => Selection::Balanced,
+                SelectionArg::Overlap => Selection::Overlap,
             },
             overlap_guide: a.overlap_guide,
         }

@@ -59,6 +59,8 @@ fn report_json(r: &PairResult, units: &UnitsUsed, opts: &PipelineOptions) -> ser
         "selection": match opts.selection {
             Selection::Pooled => "pooled",
             Selection::PerSet => "per-set",
+            Selection::Balanced => "balanced",
+            Selection::Overlap => "overlap",
         },
         "network_T": units.to_own_unit(&reg.transform).to_rows(),
         "direction": reg.chosen,

@@ -10,6 +10,7 @@ use image::RgbImage;
 
 use crate::geometry::icp::{point_to_plane, IcpOptions, IcpResult};
 use crate::geometry::sampling::voxel_downsample;
+use crate::geometry::se3::RigidExt;
 use crate::geometry::{PointCloud, Rigid};
 use crate::model::{Graphs, ModelError};
 use crate::network::aligned_overlap::{aligned_overlap, AlignedOverlap};
@@ -52,6 +53,12 @@ pub enum Selection {
     /// By the highest fraction each brings of one match set on its own, so that a large set of
     /// wrong matches cannot outvote a small right one.
     PerSet,
+    /// By the mean of the fractions each brings of the match sets: every set weighs the same,
+    /// whatever its size.
+    Balanced,
+    /// By the overlap each makes of the clouds themselves (5 cm voxels): the mean of P's and Q's
+    /// fractions of points within 7.5 cm of the other cloud.
+    Overlap,
 }
 
 /// Refinement of the kept estimate on the clouds.
@@ -183,7 +190,8 @@ pub fn register_pair(
         FpfhWork::Features(fp, fq) => Some(guided_fpfh_matches(fp, fq, &registration, &sp.points, &sq.points, opts.overlap_guide)),
         FpfhWork::Missing => None,
     });
-    let kept = if robust { choose_estimate(&registration, fpfh.as_ref(), opts) } else { None };
+    let clouds = (opts.selection == Selection::Overlap).then(|| OverlapCheck::new(p, q));
+    let kept = if robust { choose_estimate(&registration, fpfh.as_ref(), clouds.as_ref(), opts) } else { None };
     let (network_t, confidence, robust_kept) =
         kept.map_or((registration.transform, registration.confidence, false), |(r, k)| (r.transform, r.fitness, k));
     let seconds_robust = t1.elapsed().as_secs_f64();
@@ -226,7 +234,12 @@ pub fn register_pair(
 /// soft-SVD estimate replaces it (a network estimate outside the allowed rotations gives way to
 /// any candidate). Returns the kept result and whether it is a robust one; `None` when there are
 /// fewer than 3 matches.
-fn choose_estimate(reg: &Registration, fpfh: Option<&Correspondences>, opts: &PipelineOptions) -> Option<(RegistrationResult, bool)> {
+fn choose_estimate(
+    reg: &Registration,
+    fpfh: Option<&Correspondences>,
+    clouds: Option<&OverlapCheck>,
+    opts: &PipelineOptions,
+) -> Option<(RegistrationResult, bool)> {
     let learned = opts.features != Features::Fpfh;
     let joined;
     let yardstick = match (learned, fpfh) {
@@ -263,19 +276,54 @@ fn choose_estimate(reg: &Registration, fpfh: Option<&Correspondences>, opts: &Pi
     let classical = fpfh.and_then(|f| ransac(f, &on_fpfh)).map(|r| r.transform);
     // The yardstick: the pooled matches, or each match set on its own (a candidate's score the
     // highest inlier fraction it reaches on one of them).
-    let sets: Vec<&Correspondences> = [learned.then_some(&reg.matches), fpfh].into_iter().flatten().filter(|m| m.len() >= 3).collect();
+    let mut sets: Vec<&Correspondences> = [learned.then_some(&reg.matches), fpfh].into_iter().flatten().filter(|m| m.len() >= 3).collect();
+    if sets.is_empty() {
+        sets.push(yardstick);
+    }
     let measure = |t: Rigid| match opts.selection {
         Selection::Pooled => yardstick.evaluate(t, INLIER_DISTANCE),
         Selection::PerSet => sets
             .iter()
             .map(|m| m.evaluate(t, INLIER_DISTANCE))
             .reduce(|a, b| if b.fitness > a.fitness { b } else { a })
-            .expect("a match set of at least 3"),
+            .expect("at least the pooled matches"),
+        Selection::Overlap => {
+            let mut r = yardstick.evaluate(t, INLIER_DISTANCE);
+            r.fitness = clouds.expect("the clouds for the overlap check").overlap(&t);
+            r
+        }
+        Selection::Balanced => {
+            let mut r = yardstick.evaluate(t, INLIER_DISTANCE);
+            r.fitness = sets.iter().map(|m| m.inlier_fraction(&t, INLIER_DISTANCE)).sum::<f64>() / sets.len() as f64;
+            r
+        }
     };
     let network = measure(reg.transform);
     let allowed = max_rotation.allows(&network.transform);
     let candidates: Vec<RegistrationResult> = [soft, hard, classical].into_iter().flatten().map(measure).collect();
     Some(choose(network, allowed, candidates))
+}
+
+/// The clouds on 5 cm voxels, for measuring the overlap a candidate makes.
+struct OverlapCheck {
+    p: Vec<[f32; 3]>,
+    q: Vec<[f32; 3]>,
+}
+
+impl OverlapCheck {
+    fn new(p: &PointCloud, q: &PointCloud) -> OverlapCheck {
+        OverlapCheck { p: voxel_downsample(p, 0.05).points, q: voxel_downsample(q, 0.05).points }
+    }
+
+    /// The mean of P's fraction of points within 7.5 cm of Q under `t` and Q's of P.
+    fn overlap(&self, t: &Rigid) -> f64 {
+        let frac = |src: &[[f32; 3]], dst: &[[f32; 3]], t: &Rigid| {
+            let index = crate::geometry::neighbours::NeighbourIndex::new(dst);
+            let moved = t.apply_all(src);
+            moved.iter().filter(|x| index.has_within(x, 0.075)).count() as f64 / src.len().max(1) as f64
+        };
+        (frac(&self.p, &self.q, t) + frac(&self.q, &self.p, &t.inverse())) / 2.0
+    }
 }
 
 /// RANSAC hypotheses over the FPFH matches (a few hundred to a few thousand matches).
