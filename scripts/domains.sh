@@ -34,3 +34,7 @@ for s in redkitchen-low-val tum-rpy-low-val; do
   echo "== $s: rotations and moved clouds"
   $B eval --compare "$O/default" "$O/r180" "$O/moved90" "$O/moved180" "$O/moved-fpfh"
 done
+# The default's confidence against success over every validation split at once (the AUROC line).
+cat "$OUT"/*-val/default/pairs.jsonl > "$OUT/all-val-default.jsonl"
+echo "== every validation split"
+$B eval --compare "$OUT/all-val-default.jsonl"

@@ -151,6 +151,28 @@ pub fn summarise(errors: &[PairErrors], failures: usize, seconds: &[f64], recall
     }
 }
 
+/// The area under the ROC curve of a score that should be higher for `positives` than for
+/// `negatives`: the chance that a random positive scores above a random negative (ties count
+/// half); `None` without both.
+pub fn auroc(positives: &[f64], negatives: &[f64]) -> Option<f64> {
+    if positives.is_empty() || negatives.is_empty() {
+        return None;
+    }
+    let mut wins = 0.0;
+    for p in positives {
+        for n in negatives {
+            wins += if p > n {
+                1.0
+            } else if p == n {
+                0.5
+            } else {
+                0.0
+            };
+        }
+    }
+    Some(wins / (positives.len() * negatives.len()) as f64)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -205,5 +227,13 @@ mod tests {
         assert_eq!(s.pairs, 4);
         assert!((s.registration_recall - 0.5).abs() < 1e-12);
         assert!((s.seconds_per_pair - 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn auroc_counts_the_ordered_pairs() {
+        // Positives 0.9, 0.8, 0.4 against negatives 0.5, 0.1: 5 of the 6 pairs are ordered.
+        assert_eq!(auroc(&[0.9, 0.8, 0.4], &[0.5, 0.1]), Some(5.0 / 6.0));
+        assert_eq!(auroc(&[0.5], &[0.5]), Some(0.5));
+        assert_eq!(auroc(&[0.5], &[]), None);
     }
 }

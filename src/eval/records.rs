@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::eval::metrics::{summarise, MaskCounts, PairErrors, Recall, Summary};
+use crate::eval::metrics::{auroc, summarise, MaskCounts, PairErrors, Recall, Summary};
 
 /// One evaluated pair.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -163,6 +163,22 @@ pub fn table(rows: &[(String, Summary)]) -> String {
         );
     }
     s
+}
+
+/// How well the records' confidence separates the registered pairs from the others: its AUROC
+/// and the counts of each; `None` unless some pairs of each kind have a confidence.
+pub fn confidence_auroc(records: &[PairRecord], recall: &Recall) -> Option<(f64, usize, usize)> {
+    let (mut pos, mut neg) = (Vec::new(), Vec::new());
+    for r in records {
+        if let (Some(c), Some(e)) = (r.confidence, r.errors.as_ref()) {
+            if recall.success(e) {
+                pos.push(c)
+            } else {
+                neg.push(c)
+            }
+        }
+    }
+    auroc(&pos, &neg).map(|a| (a, pos.len(), neg.len()))
 }
 
 #[cfg(test)]

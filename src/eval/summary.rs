@@ -9,7 +9,8 @@ use serde_json::{json, Value};
 
 use crate::eval::metrics::{Recall, Summary};
 use crate::eval::records::{
-    done_names, overlap_mask_totals, read_records, recall_by_overlap_table, summarise_by_overlap, summarise_records, table, PairRecord,
+    confidence_auroc, done_names, overlap_mask_totals, read_records, recall_by_overlap_table, summarise_by_overlap, summarise_records,
+    table, PairRecord,
 };
 
 /// A run's report: the table shown and the `summary.json` written.
@@ -38,6 +39,10 @@ pub fn summarise_run(label: &str, dataset: &str, root: &str, records: &[PairReco
             rate * 100.0
         );
     }
+    let auroc = confidence_auroc(records, recall);
+    if let Some((a, pos, neg)) = auroc {
+        text += &format!("confidence AUROC (registered {pos} against not {neg}): {a:.3}\n");
+    }
     let json = json!({
         "method": label,
         "dataset": dataset,
@@ -48,6 +53,7 @@ pub fn summarise_run(label: &str, dataset: &str, root: &str, records: &[PairReco
             let (precision, recall, label_rate) = m.rates();
             json!({"counts": m, "precision": precision, "recall": recall, "label_rate": label_rate, "from": overlap_from})
         }),
+        "confidence_auroc": auroc.map(|(a, pos, neg)| json!({"auroc": a, "registered": pos, "not_registered": neg})),
         "by_overlap": bins.iter().map(|((lo, hi), s)| json!({"overlap": [lo, hi], "summary": s})).collect::<Vec<_>>(),
     });
     RunSummary { text, json }
@@ -99,6 +105,11 @@ pub fn compare_runs(dirs: &[PathBuf], recall: &Recall) -> crate::Result<Comparis
         .map(|(l, r)| (l.clone(), r.iter().filter(|x| common.is_empty() || common.contains(&x.name)).cloned().collect()))
         .collect();
     text += &recall_by_overlap_table(&shared, recall);
+    for (label, recs) in &shared {
+        if let Some((a, pos, neg)) = confidence_auroc(recs, recall) {
+            text += &format!("{label}: confidence AUROC {a:.3} ({pos} registered, {neg} not)\n");
+        }
+    }
     let json = Value::Array(rows_common.iter().map(|(l, s)| json!({"method": l, "summary": s})).collect());
     Ok(Comparison { text, notes, json })
 }
