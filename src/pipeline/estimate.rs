@@ -229,9 +229,9 @@ pub fn register_pair(
     })
 }
 
-/// The robust estimator's choice: every candidate is measured on one yardstick, the pooled
-/// mutual descriptor matches, and one with a strictly higher fitness than the network's
-/// soft-SVD estimate replaces it (a network estimate outside the allowed rotations gives way to
+/// The robust estimator's choice: every candidate is measured on one yardstick (by default the
+/// pooled matches, learned and FPFH; other rules: [`Selection`]), and one with a strictly higher
+/// fitness than the network's soft-SVD estimate replaces it (a network estimate outside the allowed rotations gives way to
 /// any candidate). Returns the kept result and whether it is a robust one; `None` when there are
 /// fewer than 3 matches.
 fn choose_estimate(
@@ -274,8 +274,7 @@ fn choose_estimate(
     let hard = learned.then(|| ransac(&reg.matches, &on_matches).map(|r| r.transform)).flatten();
     let on_fpfh = Ransac { criteria: RansacCriteria { max_iterations: FPFH_RANSAC_ITERATIONS, ..on_matches.criteria }, ..on_matches };
     let classical = fpfh.and_then(|f| ransac(f, &on_fpfh)).map(|r| r.transform);
-    // The yardstick: the pooled matches, or each match set on its own (a candidate's score the
-    // highest inlier fraction it reaches on one of them).
+    // The match sets on their own, for the rules that weigh each set apart from its size.
     let mut sets: Vec<&Correspondences> = [learned.then_some(&reg.matches), fpfh].into_iter().flatten().filter(|m| m.len() >= 3).collect();
     if sets.is_empty() {
         sets.push(yardstick);
