@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # The default pipeline across domains, on the validation splits only (scripts/make_domains.sh
 # builds them; the kitchen's low-overlap one comes from scripts/make_splits.sh): beside it the
-# native FPFH + RANSAC alone (fpfh_peer), the learned matches alone (--features learned) and the
-# other selection rules (--selection per-set, balanced, overlap); then, on the kitchen and TUM low-overlap validation
-# splits, every rotation considered (--max-rotation 180) and the clouds moved by random rigid
-# motions (--move 1) with the default limit and with any rotation, and FPFH alone on them.
-# Usage: scripts/domains.sh [OUT]      (about 25 minutes on 2 cores)
+# same model with another pair's image, model B (no image branch), the native FPFH + RANSAC
+# alone (fpfh_peer), the learned matches alone (--features learned) and the other selection
+# rules (--selection per-set, balanced, overlap); then, on the kitchen and TUM low-overlap
+# validation splits, every rotation considered (--max-rotation 180) and the clouds moved by
+# random rigid motions (--move 1) with the default limit and with any rotation, and FPFH alone
+# on them.
+# Usage: scripts/domains.sh [OUT]      (about 35 minutes on 2 cores)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-out/domains}
@@ -18,11 +20,13 @@ for s in "${VAL[@]}"; do
   [ -f "$O/native/fpfh_compatible.jsonl" ] || ./target/release/fpfh_peer --root "$D" --out "$O/native" 2>/dev/null
   $E --method estimates --estimates "$O/native/fpfh_compatible.jsonl" --label fpfh-alone --output "$O/fpfh" >/dev/null
   $E --features learned --label learned --output "$O/learned" >/dev/null
+  $E --image other-pair --label "other pair's image" --output "$O/other-image" >/dev/null
+  $E --model models/imlove-kitchen-b --label "B (no image)" --output "$O/b" >/dev/null
   for sel in per-set balanced overlap; do
     $E --selection $sel --label $sel --output "$O/$sel" >/dev/null
   done
   echo "== $s: $(ls "$D" | grep -c _) triplets"
-  $B eval --compare "$O/default" "$O/fpfh" "$O/learned" "$O/per-set" "$O/balanced" "$O/overlap"
+  $B eval --compare "$O/default" "$O/other-image" "$O/b" "$O/fpfh" "$O/learned" "$O/per-set" "$O/balanced" "$O/overlap"
 done
 for s in redkitchen-low-val tum-rpy-low-val; do
   D=data/$s; O=$OUT/$s
