@@ -9,6 +9,7 @@ use std::time::Instant;
 use image::RgbImage;
 
 use crate::geometry::icp::{point_to_plane, IcpOptions, IcpResult};
+use crate::geometry::neighbours::NeighbourIndex;
 use crate::geometry::sampling::voxel_downsample;
 use crate::geometry::se3::RigidExt;
 use crate::geometry::{PointCloud, Rigid};
@@ -279,6 +280,7 @@ fn choose_estimate(
     if sets.is_empty() {
         sets.push(yardstick);
     }
+    let indexed = clouds.map(OverlapCheck::indexed);
     let measure = |t: Rigid| match opts.selection {
         Selection::Pooled => yardstick.evaluate(t, INLIER_DISTANCE),
         Selection::PerSet => sets
@@ -288,7 +290,7 @@ fn choose_estimate(
             .expect("at least the pooled matches"),
         Selection::Overlap => {
             let mut r = yardstick.evaluate(t, INLIER_DISTANCE);
-            r.fitness = clouds.expect("the clouds for the overlap check").overlap(&t);
+            r.fitness = indexed.as_ref().expect("the clouds for the overlap check").overlap(&t);
             r
         }
         Selection::Balanced => {
@@ -309,19 +311,30 @@ struct OverlapCheck {
     q: Vec<[f32; 3]>,
 }
 
+/// [`OverlapCheck`]'s clouds with their neighbour indices, built once for all candidates.
+struct IndexedOverlap<'a> {
+    check: &'a OverlapCheck,
+    p: NeighbourIndex<'a>,
+    q: NeighbourIndex<'a>,
+}
+
 impl OverlapCheck {
     fn new(p: &PointCloud, q: &PointCloud) -> OverlapCheck {
         OverlapCheck { p: voxel_downsample(p, 0.05).points, q: voxel_downsample(q, 0.05).points }
     }
 
+    fn indexed(&self) -> IndexedOverlap<'_> {
+        IndexedOverlap { check: self, p: NeighbourIndex::new(&self.p), q: NeighbourIndex::new(&self.q) }
+    }
+}
+
+impl IndexedOverlap<'_> {
     /// The mean of P's fraction of points within 7.5 cm of Q under `t` and Q's of P.
     fn overlap(&self, t: &Rigid) -> f64 {
-        let frac = |src: &[[f32; 3]], dst: &[[f32; 3]], t: &Rigid| {
-            let index = crate::geometry::neighbours::NeighbourIndex::new(dst);
-            let moved = t.apply_all(src);
-            moved.iter().filter(|x| index.has_within(x, 0.075)).count() as f64 / src.len().max(1) as f64
+        let frac = |src: &[[f32; 3]], dst: &NeighbourIndex, t: &Rigid| {
+            t.apply_all(src).iter().filter(|x| dst.has_within(x, 0.075)).count() as f64 / src.len().max(1) as f64
         };
-        (frac(&self.p, &self.q, t) + frac(&self.q, &self.p, &t.inverse())) / 2.0
+        (frac(&self.check.p, &self.q, t) + frac(&self.check.q, &self.p, &t.inverse())) / 2.0
     }
 }
 
