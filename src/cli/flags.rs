@@ -328,3 +328,25 @@ pub fn resolve_intrinsics(s: &str) -> anyhow::Result<Intrinsics> {
     }
     parse_intrinsics(s).map_err(|e| anyhow::anyhow!("--intrinsics: {e}"))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Probe {
+        #[command(flatten)]
+        pipeline: PipelineArgs,
+    }
+
+    #[test]
+    fn the_flags_default_to_the_librarys_options() {
+        // The Python package takes the library's defaults; the CLI must give the same ones.
+        let flags = Probe::try_parse_from(["probe"]).expect("no flags parse");
+        let from_flags = PipelineOptions::from(&flags.pipeline);
+        assert_eq!(format!("{from_flags:?}"), format!("{:?}", PipelineOptions::default()));
+        let changed = Probe::try_parse_from(["probe", "--voxel", "0.05"]).expect("parses");
+        assert_ne!(format!("{:?}", PipelineOptions::from(&changed.pipeline)), format!("{:?}", PipelineOptions::default()));
+    }
+}

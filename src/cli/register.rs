@@ -3,8 +3,6 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use serde_json::json;
-
 use super::flags::{ModelArgs, PipelineArgs};
 use super::inputs::{check_voxelised, load_cloud};
 use super::log::Log;
@@ -14,8 +12,8 @@ use imlove::geometry::PointCloud;
 use imlove::io::image::read_rgb;
 use imlove::io::matrix::format_rigid_short;
 use imlove::io::ply::write_ply_with_scalars;
-use imlove::pipeline::estimate::Selection;
 use imlove::pipeline::picture::{picture_of, save_picture};
+use imlove::pipeline::report::report_json;
 use imlove::pipeline::units::{in_metres, resolve_units, UnitsUsed};
 use imlove::pipeline::{register_pair, PairResult, PipelineOptions};
 
@@ -43,35 +41,6 @@ pub struct Args {
     /// Write a picture of the result (PNG): P and Q before and after registration, side by side.
     #[arg(long)]
     pub render: Option<PathBuf>,
-}
-
-/// The `--json` report: T, R, t and network_T in the clouds' own unit (the per-direction results
-/// and the refinement's residuals in metres).
-fn report_json(r: &PairResult, units: &UnitsUsed, opts: &PipelineOptions) -> serde_json::Value {
-    let reg = &r.registration;
-    let m = units.to_own_unit(&r.transform).to_rows();
-    json!({
-        "T": m,
-        "R": [[m[0][0], m[0][1], m[0][2]], [m[1][0], m[1][1], m[1][2]], [m[2][0], m[2][1], m[2][2]]],
-        "t": [m[0][3], m[1][3], m[2][3]],
-        "units": units,
-        "max_rotation_deg": opts.max_rotation,
-        "selection": match opts.selection {
-            Selection::Pooled => "pooled",
-            Selection::PerSet => "per-set",
-            Selection::Balanced => "balanced",
-            Selection::Overlap => "overlap",
-        },
-        "network_T": units.to_own_unit(&reg.transform).to_rows(),
-        "direction": reg.chosen,
-        "estimator_kept": if r.robust_kept { "robust" } else { "soft" },
-        "estimated_overlap": {"p": r.estimated_overlap().0, "q": r.estimated_overlap().1,
-            "from": if r.overlap.is_some() { "after registration" } else { "stage 2" }},
-        "confidence": r.confidence,
-        "directions": reg.directions,
-        "refine": r.refined.as_ref().map(|x| json!({"method": "icp", "fitness": x.fitness, "rmse": x.rmse})),
-        "timings_s": {"total": r.seconds_total, "prepare": r.seconds_prepare, "further_samples": r.seconds_samples, "network": &reg.timings, "fpfh_features": r.seconds_fpfh, "robust": r.seconds_robust, "icp": r.seconds_icp, "overlap_after": r.seconds_overlap},
-    })
 }
 
 /// `--output` and `--masks`, with the points in the clouds' own unit.

@@ -96,6 +96,25 @@ pub struct PipelineOptions {
     pub overlap_guide: f64,
 }
 
+impl Default for PipelineOptions {
+    /// The defaults of `register` and `eval` (the CLI's flags default to these; a test checks).
+    fn default() -> PipelineOptions {
+        PipelineOptions {
+            voxel: 0.025,
+            estimator: Estimator::Robust,
+            refine: Refine::None,
+            icp_voxel: 0.01,
+            ransac_iterations: 50_000,
+            ransac_confidence: 0.999,
+            max_rotation: 90.0,
+            match_samples: 4,
+            features: Features::Both,
+            selection: Selection::Pooled,
+            overlap_guide: 1.0,
+        }
+    }
+}
+
 /// Everything `register` computes for one pair (shared with `eval`).
 pub struct PairResult {
     pub registration: Registration,

@@ -6,10 +6,12 @@
 //! - `estimate`: the pipeline's options, the candidates, the choice among them, ICP, and the
 //!   overlap after registration
 //! - `picture`: the picture of a pair's estimate, as a PNG
+//! - `report`: the report of a pair's estimate (`register --json`, the Python package)
 //! - `units`: the clouds' length unit (detected or given), metres inside, T in the clouds' unit
 
 pub mod estimate;
 pub mod picture;
+pub mod report;
 pub mod units;
 
 pub use estimate::{register_pair, PairResult, PipelineOptions};

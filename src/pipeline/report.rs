@@ -1,0 +1,44 @@
+//! The report of one pair's estimate, as `register --json` prints it (and the Python package
+//! returns it): T, R, t and network_T in the clouds' own unit; the per-direction results and the
+//! refinement's residuals in metres.
+
+use serde_json::json;
+
+use super::estimate::{PairResult, PipelineOptions, Selection};
+use super::units::UnitsUsed;
+use crate::geometry::se3::RigidExt;
+
+impl Selection {
+    /// The rule's name, as the CLI's `--selection` spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Selection::Pooled => "pooled",
+            Selection::PerSet => "per-set",
+            Selection::Balanced => "balanced",
+            Selection::Overlap => "overlap",
+        }
+    }
+}
+
+/// The report of `r`, registered with `opts` in `units`.
+pub fn report_json(r: &PairResult, units: &UnitsUsed, opts: &PipelineOptions) -> serde_json::Value {
+    let reg = &r.registration;
+    let m = units.to_own_unit(&r.transform).to_rows();
+    json!({
+        "T": m,
+        "R": [[m[0][0], m[0][1], m[0][2]], [m[1][0], m[1][1], m[1][2]], [m[2][0], m[2][1], m[2][2]]],
+        "t": [m[0][3], m[1][3], m[2][3]],
+        "units": units,
+        "max_rotation_deg": opts.max_rotation,
+        "selection": opts.selection.name(),
+        "network_T": units.to_own_unit(&reg.transform).to_rows(),
+        "direction": reg.chosen,
+        "estimator_kept": if r.robust_kept { "robust" } else { "soft" },
+        "estimated_overlap": {"p": r.estimated_overlap().0, "q": r.estimated_overlap().1,
+            "from": if r.overlap.is_some() { "after registration" } else { "stage 2" }},
+        "confidence": r.confidence,
+        "directions": reg.directions,
+        "refine": r.refined.as_ref().map(|x| json!({"method": "icp", "fitness": x.fitness, "rmse": x.rmse})),
+        "timings_s": {"total": r.seconds_total, "prepare": r.seconds_prepare, "further_samples": r.seconds_samples, "network": &reg.timings, "fpfh_features": r.seconds_fpfh, "robust": r.seconds_robust, "icp": r.seconds_icp, "overlap_after": r.seconds_overlap},
+    })
+}
