@@ -2,10 +2,10 @@
 
 use std::path::PathBuf;
 
-use anyhow::Context;
 use super::flags::{ModelArgs, PipelineArgs};
 use super::inputs::{check_voxelised, load_cloud};
 use super::log::Log;
+use anyhow::Context;
 use imlove::geometry::se3::RigidExt;
 use imlove::geometry::units::{scaled, Unit};
 use imlove::geometry::PointCloud;
