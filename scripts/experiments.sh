@@ -11,8 +11,9 @@
 # Debian's libusb-1.0-0). The "imlove" rows are the CLI's default model (MODEL=DIR for another);
 # imlove-kitchen (geometry only: no point colours) and imlove-kitchen-b (no image) are rows of
 # their own.
-# Usage: scripts/experiments.sh [OUT] [low]   (about 60 minutes on 2 cores; `low`: only the
-#        low-overlap tables, about 25 minutes)
+# Usage: scripts/experiments.sh [OUT] [low|brief]   (about 60 minutes on 2 cores; `low`: only
+#        the low-overlap tables, about 25 minutes; `brief`: only the README table's rows on the
+#        low-overlap test split, about 10 minutes)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-out/experiments}
@@ -59,15 +60,35 @@ low_split() {  # low_split NAME: every row of the low-overlap tables on data/red
   $B eval --compare "$O/identity" "$O/imlove" "$O/imlove-other" "$O/imlove-random" "$O/imlove-b" "$O/imlove-geom" "${PEERS[@]}" \
     "$O/fpfh-alone" "$O/learned" "$O/learned-other" "$O/learned-b" "$O/soft" "$O/soft-other" "$O/soft-b" "$O/fpfh-g1" "$O/fpfh-g0.5" "$O/fpfh-g0.5-other" "$O/fpfh-g0.5-b" "$O/both-g0.5"
 }
-low_split low-val > "$OUT/low-val.txt" &
-low_split low-test > "$OUT/low-test.txt"
-wait
-cat "$OUT/low-val.txt" "$OUT/low-test.txt"
+brief_rows() {  # brief_rows NAME: only the README table's rows on data/redkitchen-NAME
+  local D=data/redkitchen-$1 O=$OUT/$1
+  local E="$B -q eval --dataset triplets --root $D --resume"
+  local M="$E $M_ARG"
+  $M --label imlove --output "$O/imlove" >/dev/null
+  $M --image other-pair --label "imlove, other pair's image" --output "$O/imlove-other" >/dev/null
+  $M --image random-frame --label "imlove, random frame" --output "$O/imlove-random" >/dev/null
+  $E --model models/imlove-kitchen-b --label "imlove-b (no image)" --output "$O/imlove-b" >/dev/null
+  $E --model models/imlove-kitchen --label "imlove-kitchen (geometry)" --output "$O/imlove-geom" >/dev/null
+  [ -f "$O/native/fpfh_compatible.jsonl" ] || ./target/release/fpfh_peer --root "$D" --out "$O/native" >/dev/null
+  $E --method estimates --estimates "$O/native/fpfh_compatible.jsonl" --label "fpfh+ransac (no network)" --output "$O/fpfh-alone" >/dev/null
+  if [ $HAS_O3D = 1 ]; then
+    [ -f "$O/o3d/fpfh_ransac_icp.jsonl" ] || $PY scripts/peers_open3d.py --root "$D" --out "$O/o3d"
+    $E --method estimates --estimates "$O/o3d/fpfh_ransac.jsonl" --label "open3d fpfh+ransac" --output "$O/o3d-ransac" >/dev/null
+  fi
+}
+if [ "${2:-}" = brief ]; then
+  brief_rows low-test
+else
+  low_split low-val > "$OUT/low-val.txt" &
+  low_split low-test > "$OUT/low-test.txt"
+  wait
+  cat "$OUT/low-val.txt" "$OUT/low-test.txt"
+fi
 # the README's first table: the default pipeline, its image ablation, the geometry-only model, Open3D
 O=$OUT/low-test
 $B eval --compare "$O/imlove" "$O/imlove-other" "$O/imlove-random" "$O/imlove-b" "$O/imlove-geom" \
   $([ $HAS_O3D = 1 ] && echo "$O/o3d-ransac") "$O/fpfh-alone" | $PY scripts/brief_table.py | tee "$OUT/brief-low-test.txt"
-[ "${2:-}" = low ] && exit 0
+[ "${2:-}" = low ] || [ "${2:-}" = brief ] && exit 0
 T=$OUT/redkitchen-test
 [ -f "$T/manifest.json" ] || $B -q make-triplets --root $R --out "$T" --frames 850..999 --gap 100 --stride 2
 E="$B -q eval --dataset triplets --root $T --resume"

@@ -48,6 +48,7 @@ pub enum SelectionArg {
     PerSet,
     Balanced,
     Overlap,
+    Verified,
 }
 
 /// How a pair is registered (shared by `register` and `eval`).
@@ -74,9 +75,14 @@ pub struct PipelineArgs {
     #[arg(long, default_value_t = 0.999, value_parser = parse_fraction)]
     pub ransac_confidence: f64,
     /// The robust estimator considers only rotations up to this many degrees between P and Q
-    /// (scans along one walk-through rarely turn further; 180 = any rotation).
-    #[arg(long, default_value_t = 90.0)]
+    /// (180 = any rotation; a limit the user gives is reported in the output).
+    #[arg(long, default_value_t = 180.0)]
     pub max_rotation: f64,
+    /// A rotation prior (degrees): beside each RANSAC's best candidate, its best one turning by
+    /// at most this much is a candidate too (scans along one walk-through rarely turn further;
+    /// 180 = none). A prior, not a limit: the verifier chooses among all candidates.
+    #[arg(long, default_value_t = 90.0)]
+    pub rotation_prior: f64,
     /// Samples of each cloud the descriptors are matched on (robust estimator): the network's
     /// sample plus this many minus one further farthest-point samples from other start points
     /// (a cloud with no more points than the model's N is used whole each time).
@@ -86,9 +92,13 @@ pub struct PipelineArgs {
     /// the low-overlap validation split, 87.2% against 71.8% for learned and 69.2% for FPFH).
     #[arg(long, value_enum, default_value_t = FeaturesArg::Both)]
     pub features: FeaturesArg,
-    /// How the robust estimator's candidates are compared: by the fraction of the pooled matches
-    /// they explain, or by the highest fraction of one match set (learned or FPFH) on its own.
-    #[arg(long, value_enum, default_value_t = SelectionArg::Pooled)]
+    /// How the robust estimator's candidates are compared: by the verifier's probability that
+    /// each is right, from evidence apart from the matches that proposed it (verified; its
+    /// probability is the confidence, calibrated on every validation domain), by the fraction of
+    /// the pooled matches they explain (pooled), by the highest fraction of one match set
+    /// (per-set), by the mean of the sets' fractions (balanced) or by the overlap they make of
+    /// the clouds (overlap).
+    #[arg(long, value_enum, default_value_t = SelectionArg::Verified)]
     pub selection: SelectionArg,
     /// With FPFH matches: the fraction of each cloud's 5 cm voxel points kept for matching, those
     /// the network predicts most likely in the overlap (1 = all points; the network then plays no
@@ -142,6 +152,7 @@ impl From<&PipelineArgs> for PipelineOptions {
             ransac_iterations: a.ransac_iterations,
             ransac_confidence: a.ransac_confidence,
             max_rotation: a.max_rotation,
+            rotation_prior: a.rotation_prior,
             match_samples: a.match_samples as usize,
             features: match a.features {
                 FeaturesArg::Learned => Features::Learned,
@@ -153,6 +164,7 @@ impl From<&PipelineArgs> for PipelineOptions {
                 SelectionArg::PerSet => Selection::PerSet,
                 SelectionArg::Balanced => Selection::Balanced,
                 SelectionArg::Overlap => Selection::Overlap,
+                SelectionArg::Verified => Selection::Verified,
             },
             overlap_guide: a.overlap_guide,
         }

@@ -1,4 +1,4 @@
-//! Logging and progress bars on stderr, both silenced by `--quiet`.
+//! Logging and progress bars on stderr, both silenced by `--quiet`; warnings, which are not.
 
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -12,6 +12,11 @@ impl Log {
         if !self.quiet {
             eprintln!("{}", msg.as_ref());
         }
+    }
+
+    /// A warning about the result: printed even with `--quiet`.
+    pub fn warn(&self, msg: impl AsRef<str>) {
+        eprintln!("warning: {}", msg.as_ref());
     }
 
     pub fn progress(&self, len: u64, what: &str) -> ProgressBar {

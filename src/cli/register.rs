@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use super::flags::{ModelArgs, PipelineArgs};
-use super::inputs::{check_voxelised, load_cloud};
+use super::inputs::load_cloud;
 use super::log::Log;
 use anyhow::Context;
 use imlove::geometry::se3::RigidExt;
@@ -12,9 +12,11 @@ use imlove::geometry::PointCloud;
 use imlove::io::image::read_rgb;
 use imlove::io::matrix::format_rigid_short;
 use imlove::io::ply::write_ply_with_scalars;
+use imlove::pipeline::inputs::check_voxelised;
 use imlove::pipeline::picture::{picture_of, save_picture};
 use imlove::pipeline::report::report_json;
 use imlove::pipeline::units::{in_metres, resolve_units, UnitsUsed};
+use imlove::pipeline::verification::LIKELY_WRONG_BELOW;
 use imlove::pipeline::{register_pair, PairResult, PipelineOptions};
 
 #[derive(clap::Args, Debug, Clone)]
@@ -115,6 +117,14 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
         r.confidence,
         r.seconds_total * 1e3
     ));
+    if r.likely_wrong() == Some(true) {
+        log.warn(format!(
+            "{} to {}: the estimate is likely wrong (confidence {:.2} < {LIKELY_WRONG_BELOW}): check it, or give a better image or a rotation prior",
+            a.p.display(),
+            a.q.display(),
+            r.confidence
+        ));
+    }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&report_json(&r, &units, &opts))?);
     } else {

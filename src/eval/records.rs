@@ -11,6 +11,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::eval::metrics::{auroc, summarise, MaskCounts, PairErrors, Recall, Summary};
+use crate::pipeline::estimate::CandidateSource;
+use crate::pipeline::verification::Evidence;
 
 /// One evaluated pair.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -27,9 +29,27 @@ pub struct PairRecord {
     pub overlap: Option<f64>,
     pub estimated_overlap: Option<f64>,
     pub confidence: Option<f64>,
+    /// Whether the confidence is calibrated (the verifier's probability).
+    #[serde(default)]
+    pub calibrated: bool,
     /// The predicted overlap of the network points of P and Q against their labels.
     #[serde(default)]
     pub overlap_masks: Option<MaskCounts>,
+    /// The robust estimator's candidates, each with its errors and evidence (what selection rules
+    /// and the confidence are chosen on).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub candidates: Option<Vec<CandidateRecord>>,
+}
+
+/// One candidate of a pair: where it came from, its errors against the ground truth, whether it
+/// was kept, and the evidence about it.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct CandidateRecord {
+    pub source: CandidateSource,
+    pub transform: [[f64; 4]; 4],
+    pub errors: PairErrors,
+    pub kept: bool,
+    pub evidence: Evidence,
 }
 
 /// A JSONL record file opened for appending.
@@ -196,8 +216,29 @@ mod tests {
             overlap: Some(0.25),
             estimated_overlap: None,
             confidence: None,
+            calibrated: false,
             overlap_masks: None,
+            candidates: None,
         }
+    }
+
+    #[test]
+    fn threshold_counts_split_trusted_from_warned() {
+        let recall = Recall::default();
+        let with = |name: &str, conf: f64, rre: f64| {
+            let mut r = rec(name);
+            r.confidence = Some(conf);
+            r.calibrated = true;
+            r.errors = Some(PairErrors { euler_deg: [0.0; 3], translation: [0.0; 3], rre_deg: rre, rte_m: 0.05 });
+            r
+        };
+        // Registered at 0.9 and 0.3, failed at 0.6 and 0.1; threshold 0.5.
+        let mut uncalibrated = with("f", 0.9, 40.0);
+        uncalibrated.calibrated = false;
+        let recs = [with("a", 0.9, 2.0), with("b", 0.3, 2.0), with("c", 0.6, 40.0), with("d", 0.1, 40.0), rec("e"), uncalibrated];
+        let c = ThresholdCounts::of(&recs, &recall, 0.5).expect("counts");
+        assert_eq!((c.registered, c.registered_trusted, c.not_registered, c.not_registered_warned), (2, 1, 2, 1));
+        assert!(c.describe().contains("1 of 2 registered pairs trusted (50.0%)"));
     }
 
     #[test]
@@ -218,5 +259,52 @@ mod tests {
         f.push(&rec("c")).unwrap();
         let all = read_records(&path).unwrap();
         assert_eq!(all.iter().map(|r| r.name.as_str()).collect::<Vec<_>>(), vec!["a", "b", "c"]);
+    }
+}
+
+/// How the records' confidence does as a warning at `threshold` (an estimate below it is called
+/// likely wrong).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ThresholdCounts {
+    pub threshold: f64,
+    /// Registered pairs, and those of them at or above the threshold (trusted).
+    pub registered: usize,
+    pub registered_trusted: usize,
+    /// Pairs not registered, and those of them below the threshold (warned of).
+    pub not_registered: usize,
+    pub not_registered_warned: usize,
+}
+
+impl ThresholdCounts {
+    /// Counts the records with a calibrated confidence.
+    pub fn of(records: &[PairRecord], recall: &Recall, threshold: f64) -> Option<ThresholdCounts> {
+        let mut c = ThresholdCounts { threshold, registered: 0, registered_trusted: 0, not_registered: 0, not_registered_warned: 0 };
+        for r in records.iter().filter(|r| r.calibrated) {
+            let (Some(conf), Some(e)) = (r.confidence, r.errors.as_ref()) else { continue };
+            if recall.success(e) {
+                c.registered += 1;
+                c.registered_trusted += usize::from(conf >= threshold);
+            } else {
+                c.not_registered += 1;
+                c.not_registered_warned += usize::from(conf < threshold);
+            }
+        }
+        (c.registered + c.not_registered > 0).then_some(c)
+    }
+
+    /// One line: the share of registered pairs trusted (the recall at the threshold) and of
+    /// failures warned of.
+    pub fn describe(&self) -> String {
+        let pct = |a: usize, b: usize| if b == 0 { "-".to_string() } else { format!("{:.1}%", 100.0 * a as f64 / b as f64) };
+        format!(
+            "at confidence {}: {} of {} registered pairs trusted ({}), {} of {} failures warned of ({})",
+            self.threshold,
+            self.registered_trusted,
+            self.registered,
+            pct(self.registered_trusted, self.registered),
+            self.not_registered_warned,
+            self.not_registered,
+            pct(self.not_registered_warned, self.not_registered)
+        )
     }
 }

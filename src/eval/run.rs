@@ -9,11 +9,12 @@ use std::time::Instant;
 
 use crate::eval::datasets::{reduce_overlap, sample_overlap_labels, Dataset, ImageSource};
 use crate::eval::metrics::{pair_errors, MaskCounts};
-use crate::eval::records::PairRecord;
+use crate::eval::records::{CandidateRecord, PairRecord};
 use crate::geometry::se3::{random_rigid, rigid_from_matrix, RigidExt};
 use crate::geometry::units::{scaled, Unit};
 use crate::geometry::Rigid;
 use crate::model::{Graphs, ModelError};
+use crate::pipeline::estimate::Candidate;
 use crate::pipeline::picture::{picture_of, picture_path, save_picture};
 use crate::pipeline::units::{resolve_units, UnitChoice};
 use crate::pipeline::{register_pair, PipelineOptions};
@@ -104,7 +105,9 @@ impl MethodRun {
             overlap: None,
             estimated_overlap: None,
             confidence: None,
+            calibrated: false,
             overlap_masks: None,
+            candidates: None,
         };
         let mut extra_seconds = None;
         let outcome = self.estimate(plan, dataset, i, &mut rec, &mut extra_seconds);
@@ -160,6 +163,15 @@ impl MethodRun {
                 let mut counts = MaskCounts::of(pp, threshold, &lp);
                 counts.add(&MaskCounts::of(pq, threshold, &lq));
                 rec.overlap_masks = Some(counts);
+                rec.calibrated = r.calibrated;
+                let candidate = |c: &Candidate| CandidateRecord {
+                    source: c.source,
+                    transform: c.transform.to_rows(),
+                    errors: pair_errors(&c.transform, &pair.gt),
+                    kept: c.kept,
+                    evidence: c.evidence,
+                };
+                rec.candidates = (!r.candidates.is_empty()).then(|| r.candidates.iter().map(candidate).collect());
                 if let Some(dir) = &plan.render_dir {
                     let img = picture_of(&r, &pair.p, &pair.q, Some((&rec.name, &pair.gt)));
                     save_picture(&picture_path(dir, &rec.name), &img).map_err(|e| e.to_string())?;

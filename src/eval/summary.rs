@@ -10,8 +10,9 @@ use serde_json::{json, Value};
 use crate::eval::metrics::{Recall, Summary};
 use crate::eval::records::{
     confidence_auroc, done_names, overlap_mask_totals, read_records, recall_by_overlap_table, summarise_by_overlap, summarise_records,
-    table, PairRecord,
+    table, PairRecord, ThresholdCounts,
 };
+use crate::pipeline::verification::LIKELY_WRONG_BELOW;
 
 /// A run's report: the table shown and the `summary.json` written.
 pub struct RunSummary {
@@ -43,6 +44,10 @@ pub fn summarise_run(label: &str, dataset: &str, root: &str, records: &[PairReco
     if let Some((a, pos, neg)) = auroc {
         text += &format!("confidence AUROC (registered {pos} against not {neg}): {a:.3}\n");
     }
+    let warning = ThresholdCounts::of(records, recall, LIKELY_WRONG_BELOW);
+    if let Some(w) = &warning {
+        text += &format!("{}\n", w.describe());
+    }
     let json = json!({
         "method": label,
         "dataset": dataset,
@@ -54,6 +59,7 @@ pub fn summarise_run(label: &str, dataset: &str, root: &str, records: &[PairReco
             json!({"counts": m, "precision": precision, "recall": recall, "label_rate": label_rate, "from": overlap_from})
         }),
         "confidence_auroc": auroc.map(|(a, pos, neg)| json!({"auroc": a, "registered": pos, "not_registered": neg})),
+        "confidence_threshold": warning,
         "by_overlap": bins.iter().map(|((lo, hi), s)| json!({"overlap": [lo, hi], "summary": s})).collect::<Vec<_>>(),
     });
     RunSummary { text, json }
@@ -108,6 +114,9 @@ pub fn compare_runs(dirs: &[PathBuf], recall: &Recall) -> crate::Result<Comparis
     for (label, recs) in &shared {
         if let Some((a, pos, neg)) = confidence_auroc(recs, recall) {
             text += &format!("{label}: confidence AUROC {a:.3} ({pos} registered, {neg} not)\n");
+        }
+        if let Some(w) = ThresholdCounts::of(recs, recall, LIKELY_WRONG_BELOW) {
+            text += &format!("{label}: {}\n", w.describe());
         }
     }
     let json = Value::Array(rows_common.iter().map(|(l, s)| json!({"method": l, "summary": s})).collect());

@@ -44,14 +44,31 @@ pub const MIN_IMAGE_SIDE: u32 = 32;
 /// [`MIN_IMAGE_SIDE`] pixels.
 pub fn read_rgb(path: &Path) -> Result<RgbImage> {
     let img = decode(path)?;
-    let (w, h) = (img.width(), img.height());
+    check_image_size(path, img.width(), img.height())?;
+    Ok(img.into_rgb8())
+}
+
+/// Refuses an empty image, or one with a side under [`MIN_IMAGE_SIDE`] pixels (`name`: its file,
+/// or what the caller calls it).
+pub fn check_image_size(name: &Path, w: u32, h: u32) -> Result<()> {
     if w == 0 || h == 0 {
-        return Err(Error::image(path, "image is empty"));
+        return Err(Error::image(name, "image is empty"));
     }
     if w < MIN_IMAGE_SIDE || h < MIN_IMAGE_SIDE {
-        return Err(Error::image(path, format!("{w}x{h} pixels, at least {MIN_IMAGE_SIDE} on each side are needed")));
+        return Err(Error::image(name, format!("{w}x{h} pixels, at least {MIN_IMAGE_SIDE} on each side are needed")));
     }
-    Ok(img.into_rgb8())
+    Ok(())
+}
+
+/// An 8-bit RGB image from `w` x `h` pixels in row order (3 bytes each), with [`read_rgb`]'s
+/// size checks (`name` names it in errors).
+pub fn rgb_from_pixels(name: &Path, w: u32, h: u32, pixels: Vec<u8>) -> Result<RgbImage> {
+    check_image_size(name, w, h)?;
+    let want = w as usize * h as usize * 3;
+    if pixels.len() != want {
+        return Err(Error::image(name, format!("{} bytes for {w}x{h} RGB pixels, expected {want}", pixels.len())));
+    }
+    RgbImage::from_raw(w, h, pixels).ok_or_else(|| Error::image(name, "could not make an RGB image of the pixels"))
 }
 
 /// Reads a single-channel 16-bit depth PNG; `expected` (width, height) is checked when given.

@@ -56,11 +56,10 @@ impl PropertyAccess for VertexIn {
             self.xyz[axis] = v;
         } else {
             // Float colours are taken as 0..1, integer ones as 0..255.
-            let c = match p {
-                Property::Float(_) | Property::Double(_) => (v * 255.0).round(),
-                _ => v,
+            self.rgb[axis - 3] = match p {
+                Property::Float(_) | Property::Double(_) => colour_from_unit(v),
+                _ => v.clamp(0.0, 255.0) as u8,
             };
-            self.rgb[axis - 3] = c.clamp(0.0, 255.0) as u8;
         }
         PropertyAccessResult::Set
     }
@@ -91,6 +90,11 @@ impl PropertyAccess for Skip {
     fn new() -> Self {
         Skip
     }
+}
+
+/// A colour channel given in 0..1 (PLY float colours, Open3D's) as 0..255, rounded and clamped.
+pub fn colour_from_unit(v: f64) -> u8 {
+    (v * 255.0).round().clamp(0.0, 255.0) as u8
 }
 
 /// Reads the `vertex` element of a PLY file. Points are returned as they are (NaN included:

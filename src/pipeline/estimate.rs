@@ -9,9 +9,7 @@ use std::time::Instant;
 use image::RgbImage;
 
 use crate::geometry::icp::{point_to_plane, IcpOptions, IcpResult};
-use crate::geometry::neighbours::NeighbourIndex;
 use crate::geometry::sampling::voxel_downsample;
-use crate::geometry::se3::RigidExt;
 use crate::geometry::{PointCloud, Rigid};
 use crate::model::{Graphs, ModelError};
 use crate::network::aligned_overlap::{aligned_overlap, AlignedOverlap};
@@ -22,7 +20,9 @@ use crate::registration::checkers::{EdgeLength, MaxRotation};
 use crate::registration::correspondences::{Correspondences, RegistrationResult};
 use crate::registration::dense::interpolate;
 use crate::registration::fpfh::{fpfh_cloud, fpfh_matches, FpfhCloud, FpfhOptions};
-use crate::registration::ransac::{ransac, Ransac, RansacCriteria, Sampling};
+use crate::registration::ransac::{ransac, ransac_with_prior, Ransac, RansacCriteria, RansacOutcome, Sampling};
+
+use super::verification::{features, Evidence, MatchSets, OverlapCheck, LIKELY_WRONG_BELOW, VERIFIER};
 
 /// How the final transform is estimated from the network's correspondences.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -60,6 +60,9 @@ pub enum Selection {
     /// By the overlap each makes of the clouds themselves (5 cm voxels): the mean of P's and Q's
     /// fractions of points within 7.5 cm of the other cloud.
     Overlap,
+    /// By the verifier's probability that it is right, from every piece of evidence
+    /// ([`super::verification`]); the kept one's probability is the confidence.
+    Verified,
 }
 
 /// Refinement of the kept estimate on the clouds.
@@ -85,6 +88,9 @@ pub struct PipelineOptions {
     pub ransac_confidence: f64,
     /// Robust candidates turn by at most this many degrees (180 = any rotation).
     pub max_rotation: f64,
+    /// A rotation prior (degrees): beside each RANSAC's best candidate, its best one turning by
+    /// at most this much is a candidate too (at or above `max_rotation`: no such candidates).
+    pub rotation_prior: f64,
     /// Samples of each cloud the descriptors are matched on: the network's and this many minus
     /// one further ones.
     pub match_samples: usize,
@@ -106,10 +112,11 @@ impl Default for PipelineOptions {
             icp_voxel: 0.01,
             ransac_iterations: 50_000,
             ransac_confidence: 0.999,
-            max_rotation: 90.0,
+            max_rotation: 180.0,
+            rotation_prior: 90.0,
             match_samples: 4,
             features: Features::Both,
-            selection: Selection::Pooled,
+            selection: Selection::Verified,
             overlap_guide: 1.0,
         }
     }
@@ -120,10 +127,17 @@ pub struct PairResult {
     pub registration: Registration,
     /// Whether a robust estimate replaced the network's soft-SVD one.
     pub robust_kept: bool,
-    /// With the robust estimator, the fraction of pooled descriptor matches within
-    /// INLIER_DISTANCE under the kept estimate; else the soft correspondences' weighted inlier fraction.
+    /// With the verified selection, the verifier's probability that the kept estimate is right;
+    /// with the other rules, the kept estimate's score under the rule (the pooled rule: the
+    /// fraction of pooled descriptor matches within INLIER_DISTANCE); with the soft estimator, the
+    /// soft correspondences' weighted inlier fraction.
     pub confidence: f64,
+    /// Whether `confidence` is the verifier's probability.
+    pub calibrated: bool,
     pub transform: Rigid,
+    /// The robust estimator's candidates, the network's estimate first, each with its evidence
+    /// (empty with the soft estimator or too few matches).
+    pub candidates: Vec<Candidate>,
     pub refined: Option<IcpResult>,
     /// The after-registration overlap head's probabilities under `transform` (models with it).
     pub overlap: Option<AlignedOverlap>,
@@ -149,6 +163,12 @@ impl PairResult {
         self.overlap.as_ref().map_or(self.registration.estimated_overlap, |o| o.ratios())
     }
 
+    /// With a calibrated confidence: whether the estimate is likely wrong (below
+    /// [`LIKELY_WRONG_BELOW`]).
+    pub fn likely_wrong(&self) -> Option<bool> {
+        self.calibrated.then_some(self.confidence < LIKELY_WRONG_BELOW)
+    }
+
     /// Per network point of P and of Q: the overlap probabilities shown in outputs.
     pub fn overlap_probs(&self) -> (&[f64], &[f64]) {
         match &self.overlap {
@@ -156,6 +176,34 @@ impl PairResult {
             None => (&self.registration.overlap_prob_p, &self.registration.overlap_prob_q),
         }
     }
+}
+
+/// Where a candidate transform comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CandidateSource {
+    /// The network's soft-SVD estimate.
+    Network,
+    /// RANSAC over the chosen direction's final soft correspondences.
+    SoftRansac,
+    /// RANSAC over the learned descriptor matches.
+    Learned,
+    /// Its best hypothesis within the rotation prior.
+    LearnedPrior,
+    /// RANSAC over the FPFH matches.
+    Fpfh,
+    /// Its best hypothesis within the rotation prior.
+    FpfhPrior,
+}
+
+/// One candidate of the robust estimator.
+#[derive(Debug, Clone)]
+pub struct Candidate {
+    pub source: CandidateSource,
+    pub transform: Rigid,
+    pub evidence: Evidence,
+    /// Whether it is the kept estimate.
+    pub kept: bool,
 }
 
 /// Registers one pair from already loaded inputs.
@@ -210,10 +258,13 @@ pub fn register_pair(
         FpfhWork::Features(fp, fq) => Some(guided_fpfh_matches(fp, fq, &registration, &sp.points, &sq.points, opts.overlap_guide)),
         FpfhWork::Missing => None,
     });
-    let clouds = (opts.selection == Selection::Overlap).then(|| OverlapCheck::new(p, q));
+    let clouds = robust.then(|| OverlapCheck::new(p, q));
     let kept = if robust { choose_estimate(&registration, fpfh.as_ref(), clouds.as_ref(), opts) } else { None };
-    let (network_t, confidence, robust_kept) =
-        kept.map_or((registration.transform, registration.confidence, false), |(r, k)| (r.transform, r.fitness, k));
+    let calibrated = kept.is_some() && opts.selection == Selection::Verified;
+    let (network_t, confidence, robust_kept, candidates) = match kept {
+        Some(Choice { kept, replaced, candidates }) => (kept.transform, kept.fitness, replaced, candidates),
+        None => (registration.transform, registration.confidence, false, Vec::new()),
+    };
     let seconds_robust = t1.elapsed().as_secs_f64();
     // 4. ICP on the clouds.
     let t1 = Instant::now();
@@ -234,7 +285,9 @@ pub fn register_pair(
         overlap,
         seconds_overlap,
         transform,
+        candidates,
         robust_kept,
+        calibrated,
         confidence,
         refined,
         p_points: sp.points,
@@ -249,17 +302,24 @@ pub fn register_pair(
     })
 }
 
+/// The robust estimator's choice: the kept result, whether a candidate replaced the network's
+/// estimate, and every candidate with its evidence.
+struct Choice {
+    kept: RegistrationResult,
+    replaced: bool,
+    candidates: Vec<Candidate>,
+}
+
 /// The robust estimator's choice: every candidate is measured on one yardstick (by default the
 /// pooled matches, learned and FPFH; other rules: [`Selection`]), and one with a strictly higher
-/// fitness than the network's soft-SVD estimate replaces it (a network estimate outside the allowed rotations gives way to
-/// any candidate). Returns the kept result and whether it is a robust one; `None` when there are
-/// fewer than 3 matches.
+/// fitness than the network's soft-SVD estimate replaces it (a network estimate outside the
+/// allowed rotations gives way to any candidate). `None` when there are fewer than 3 matches.
 fn choose_estimate(
     reg: &Registration,
     fpfh: Option<&Correspondences>,
     clouds: Option<&OverlapCheck>,
     opts: &PipelineOptions,
-) -> Option<(RegistrationResult, bool)> {
+) -> Option<Choice> {
     let learned = opts.features != Features::Fpfh;
     let joined;
     let yardstick = match (learned, fpfh) {
@@ -291,9 +351,11 @@ fn choose_estimate(
         Direction::PToQ => r.transform,
         Direction::QToP => r.transform.inverse(),
     });
-    let hard = learned.then(|| ransac(&reg.matches, &on_matches).map(|r| r.transform)).flatten();
+    let prior = (opts.rotation_prior < opts.max_rotation).then_some(MaxRotation { degrees: opts.rotation_prior });
+    let on_matches = Ransac { prior, ..on_matches };
+    let hard = if learned { ransac_with_prior(&reg.matches, &on_matches) } else { RansacOutcome::default() };
     let on_fpfh = Ransac { criteria: RansacCriteria { max_iterations: FPFH_RANSAC_ITERATIONS, ..on_matches.criteria }, ..on_matches };
-    let classical = fpfh.and_then(|f| ransac(f, &on_fpfh)).map(|r| r.transform);
+    let classical = fpfh.map_or_else(RansacOutcome::default, |f| ransac_with_prior(f, &on_fpfh));
     // The match sets on their own, for the rules that weigh each set apart from its size.
     let mut sets: Vec<&Correspondences> = [learned.then_some(&reg.matches), fpfh].into_iter().flatten().filter(|m| m.len() >= 3).collect();
     if sets.is_empty() {
@@ -317,44 +379,55 @@ fn choose_estimate(
             r.fitness = sets.iter().map(|m| m.inlier_fraction(&t, INLIER_DISTANCE)).sum::<f64>() / sets.len() as f64;
             r
         }
+        Selection::Verified => unreachable!("the verifier measures all candidates together"),
     };
-    let network = measure(reg.transform);
+    let proposed = [
+        (CandidateSource::SoftRansac, soft),
+        (CandidateSource::Learned, hard.best.as_ref().map(|r| r.transform)),
+        (CandidateSource::Fpfh, classical.best.as_ref().map(|r| r.transform)),
+        (CandidateSource::LearnedPrior, prior_candidate(&hard)),
+        (CandidateSource::FpfhPrior, prior_candidate(&classical)),
+    ];
+    let mut all = vec![(CandidateSource::Network, reg.transform)];
+    all.extend(proposed.into_iter().filter_map(|(s, t)| t.map(|t| (s, t))));
+    // The evidence about every candidate, the network's first.
+    let sets = MatchSets { pooled: yardstick, learned: learned.then_some(&reg.matches), fpfh, inlier_distance: INLIER_DISTANCE };
+    let evidence: Vec<Evidence> = match &indexed {
+        Some(clouds) => all.iter().map(|(_, t)| sets.evidence(t, clouds)).collect(),
+        None => Vec::new(),
+    };
+    let mut measured: Vec<RegistrationResult> = match opts.selection {
+        Selection::Verified => {
+            let with: Vec<(Rigid, Evidence)> = all.iter().map(|c| c.1).zip(evidence.iter().copied()).collect();
+            features(&with)
+                .iter()
+                .zip(&all)
+                .map(|(x, &(_, t))| RegistrationResult { fitness: VERIFIER.probability(x), ..yardstick.evaluate(t, INLIER_DISTANCE) })
+                .collect()
+        }
+        _ => all.iter().map(|&(_, t)| measure(t)).collect(),
+    };
+    let network = measured.remove(0);
     let allowed = max_rotation.allows(&network.transform);
-    let candidates: Vec<RegistrationResult> = [soft, hard, classical].into_iter().flatten().map(measure).collect();
-    Some(choose(network, allowed, candidates))
+    let (kept, replaced, index) = choose(network, allowed, measured);
+    let candidates = all
+        .iter()
+        .zip(evidence)
+        .enumerate()
+        .map(|(k, (&(source, transform), evidence))| Candidate {
+            source,
+            transform,
+            evidence,
+            kept: if k == 0 { index.is_none() } else { index == Some(k - 1) },
+        })
+        .collect();
+    Some(Choice { kept, replaced, candidates })
 }
 
-/// The clouds on 5 cm voxels, for measuring the overlap a candidate makes.
-struct OverlapCheck {
-    p: Vec<[f32; 3]>,
-    q: Vec<[f32; 3]>,
-}
-
-/// [`OverlapCheck`]'s clouds with their neighbour indices, built once for all candidates.
-struct IndexedOverlap<'a> {
-    check: &'a OverlapCheck,
-    p: NeighbourIndex<'a>,
-    q: NeighbourIndex<'a>,
-}
-
-impl OverlapCheck {
-    fn new(p: &PointCloud, q: &PointCloud) -> OverlapCheck {
-        OverlapCheck { p: voxel_downsample(p, 0.05).points, q: voxel_downsample(q, 0.05).points }
-    }
-
-    fn indexed(&self) -> IndexedOverlap<'_> {
-        IndexedOverlap { check: self, p: NeighbourIndex::new(&self.p), q: NeighbourIndex::new(&self.q) }
-    }
-}
-
-impl IndexedOverlap<'_> {
-    /// The mean of P's fraction of points within 7.5 cm of Q under `t` and Q's of P.
-    fn overlap(&self, t: &Rigid) -> f64 {
-        let frac = |src: &[[f32; 3]], dst: &NeighbourIndex, t: &Rigid| {
-            t.apply_all(src).iter().filter(|x| dst.has_within(x, 0.075)).count() as f64 / src.len().max(1) as f64
-        };
-        (frac(&self.check.p, &self.q, t) + frac(&self.check.q, &self.p, &t.inverse())) / 2.0
-    }
+/// RANSAC's best hypothesis within the rotation prior, when it is not its best overall.
+fn prior_candidate(o: &RansacOutcome) -> Option<Rigid> {
+    let p = o.within_prior.as_ref()?;
+    (o.best.as_ref().map(|b| b.transform) != Some(p.transform)).then_some(p.transform)
 }
 
 /// RANSAC hypotheses over the FPFH matches (a few hundred to a few thousand matches).
@@ -422,16 +495,16 @@ fn most_overlapping(cloud: FpfhCloud, net_points: &[[f32; 3]], scores: &[f64], k
 
 /// The comparison of results measured on the same correspondences: the network's estimate is
 /// kept unless a candidate has a strictly higher fitness, or unless it is not `allowed` (then the
-/// first candidate replaces it, and later ones must beat that). Returns the kept result and
-/// whether it is a candidate.
-fn choose(network: RegistrationResult, allowed: bool, candidates: Vec<RegistrationResult>) -> (RegistrationResult, bool) {
-    let (mut best, mut best_allowed, mut replaced) = (network, allowed, false);
-    for candidate in candidates {
+/// first candidate replaces it, and later ones must beat that). Returns the kept result, whether
+/// it is a candidate, and which.
+fn choose(network: RegistrationResult, allowed: bool, candidates: Vec<RegistrationResult>) -> (RegistrationResult, bool, Option<usize>) {
+    let (mut best, mut best_allowed, mut index) = (network, allowed, None);
+    for (k, candidate) in candidates.into_iter().enumerate() {
         if !best_allowed || candidate.is_better_than(&best) {
-            (best, best_allowed, replaced) = (candidate, true, true);
+            (best, best_allowed, index) = (candidate, true, Some(k));
         }
     }
-    (best, replaced)
+    (best, index.is_some(), index)
 }
 
 #[cfg(test)]
@@ -447,11 +520,11 @@ mod tests {
     fn a_candidate_must_beat_the_network_unless_the_network_turns_too_far() {
         // Ties keep the network's estimate; a strictly better candidate replaces it.
         assert!(!choose(result(0.4, 0.0), true, vec![result(0.4, 1.0)]).1);
-        let (kept, replaced) = choose(result(0.4, 0.0), true, vec![result(0.3, 1.0), result(0.5, 2.0)]);
+        let (kept, replaced, _) = choose(result(0.4, 0.0), true, vec![result(0.3, 1.0), result(0.5, 2.0)]);
         assert!(replaced && kept.transform.translation.x == 2.0);
         // An estimate outside the allowed rotations gives way to the first candidate, however
         // poor; a later one must beat that candidate.
-        let (kept, replaced) = choose(result(0.9, 0.0), false, vec![result(0.1, 1.0), result(0.1, 2.0)]);
+        let (kept, replaced, _) = choose(result(0.9, 0.0), false, vec![result(0.1, 1.0), result(0.1, 2.0)]);
         assert!(replaced && kept.transform.translation.x == 1.0);
         assert!(!choose(result(0.9, 0.0), false, Vec::new()).1);
     }

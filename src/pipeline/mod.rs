@@ -5,13 +5,17 @@
 //!
 //! - `estimate`: the pipeline's options, the candidates, the choice among them, ICP, and the
 //!   overlap after registration
+//! - `inputs`: the checks a pair's clouds pass first (usable points, voxel averaging)
 //! - `picture`: the picture of a pair's estimate, as a PNG
 //! - `report`: the report of a pair's estimate (`register --json`, the Python package)
+//! - `verification`: the evidence about a candidate, apart from the matches that proposed it
 //! - `units`: the clouds' length unit (detected or given), metres inside, T in the clouds' unit
 
 pub mod estimate;
+pub mod inputs;
 pub mod picture;
 pub mod report;
 pub mod units;
+pub mod verification;
 
 pub use estimate::{register_pair, PairResult, PipelineOptions};

@@ -16,6 +16,7 @@ impl Selection {
             Selection::PerSet => "per-set",
             Selection::Balanced => "balanced",
             Selection::Overlap => "overlap",
+            Selection::Verified => "verified",
         }
     }
 }
@@ -30,6 +31,8 @@ pub fn report_json(r: &PairResult, units: &UnitsUsed, opts: &PipelineOptions) ->
         "t": [m[0][3], m[1][3], m[2][3]],
         "units": units,
         "max_rotation_deg": opts.max_rotation,
+        "rotation_prior_deg": (opts.rotation_prior < opts.max_rotation).then_some(opts.rotation_prior),
+        "candidates": r.candidates.iter().map(|c| json!({"source": c.source, "kept": c.kept, "evidence": c.evidence})).collect::<Vec<_>>(),
         "selection": opts.selection.name(),
         "network_T": units.to_own_unit(&reg.transform).to_rows(),
         "direction": reg.chosen,
@@ -37,6 +40,8 @@ pub fn report_json(r: &PairResult, units: &UnitsUsed, opts: &PipelineOptions) ->
         "estimated_overlap": {"p": r.estimated_overlap().0, "q": r.estimated_overlap().1,
             "from": if r.overlap.is_some() { "after registration" } else { "stage 2" }},
         "confidence": r.confidence,
+        "confidence_calibrated": r.calibrated,
+        "likely_wrong": r.likely_wrong(),
         "directions": reg.directions,
         "refine": r.refined.as_ref().map(|x| json!({"method": "icp", "fitness": x.fitness, "rmse": x.rmse})),
         "timings_s": {"total": r.seconds_total, "prepare": r.seconds_prepare, "further_samples": r.seconds_samples, "network": &reg.timings, "fpfh_features": r.seconds_fpfh, "robust": r.seconds_robust, "icp": r.seconds_icp, "overlap_after": r.seconds_overlap},

@@ -68,6 +68,9 @@ pub struct Ransac {
     pub inlier_distance: f64,
     pub sampling: Sampling,
     pub max_rotation: MaxRotation,
+    /// A rotation prior: beside the best hypothesis, also the best one within it (a candidate of
+    /// its own, not a filter; see [`ransac_with_prior`]).
+    pub prior: Option<MaxRotation>,
     pub refinement: Refinement,
 }
 
@@ -80,6 +83,7 @@ impl Ransac {
             inlier_distance,
             sampling: Sampling::Uniform,
             max_rotation: MaxRotation::default(),
+            prior: None,
             refinement: Refinement::ReweightedKabsch { kernel: GemanMcClure { scale: inlier_distance }, iterations: 5 },
         }
     }
@@ -100,9 +104,9 @@ impl Ransac {
 const RANSAC_CHUNKS: u64 = 8;
 
 /// Iterations an all-inlier sample of 3 needs at inlier fraction `fitness` to be drawn with
-/// probability `confidence` (infinite at confidence 1).
+/// probability `confidence` (infinite at confidence 1 or fitness 0).
 fn needed_iterations(fitness: f64, confidence: f64) -> f64 {
-    if confidence >= 1.0 {
+    if confidence >= 1.0 || fitness <= 0.0 {
         return f64::INFINITY;
     }
     if fitness >= 1.0 {
@@ -114,9 +118,23 @@ fn needed_iterations(fitness: f64, confidence: f64) -> f64 {
 /// The best hypothesis, refined; `None` with fewer than 3 correspondences or when every
 /// hypothesis is rejected. Scores are [`Correspondences::inlier_fraction`].
 pub fn ransac(c: &Correspondences, r: &Ransac) -> Option<RegistrationResult> {
+    ransac_with_prior(c, r).best
+}
+
+/// RANSAC's results: the best hypothesis, and with a rotation prior the best within it, each
+/// refined.
+#[derive(Debug, Clone, Default)]
+pub struct RansacOutcome {
+    pub best: Option<RegistrationResult>,
+    pub within_prior: Option<RegistrationResult>,
+}
+
+/// [`ransac`] that also returns the best hypothesis within the settings' rotation prior (from
+/// the same hypotheses: it costs no more samples; the early stop waits for both).
+pub fn ransac_with_prior(c: &Correspondences, r: &Ransac) -> RansacOutcome {
     let n = c.len();
     if n < 3 || r.inlier_distance.is_nan() || r.inlier_distance <= 0.0 {
-        return None;
+        return RansacOutcome::default();
     }
     let uniform = |rng: &mut Rng| {
         let (a, b, d) = (rng.index(n), rng.index(n), rng.index(n));
@@ -130,7 +148,7 @@ pub fn ransac(c: &Correspondences, r: &Ransac) -> Option<RegistrationResult> {
             let partners: Vec<Vec<usize>> = (0..n).map(|i| (0..n).filter(|&j| comp[i * n + j]).collect()).collect();
             let seeds: Vec<usize> = (0..n).filter(|&i| partners[i].len() >= 2).collect();
             if seeds.is_empty() {
-                return ransac(c, &Ransac { sampling: Sampling::Uniform, ..*r });
+                return ransac_with_prior(c, &Ransac { sampling: Sampling::Uniform, ..*r });
             }
             run(c, r, |rng, third| {
                 let a = seeds[rng.index(seeds.len())];
@@ -143,23 +161,24 @@ pub fn ransac(c: &Correspondences, r: &Ransac) -> Option<RegistrationResult> {
     }
 }
 
+/// The best hypothesis of a chunk, and the best within the rotation prior.
+type ChunkBest = (Option<(Rigid, f64)>, Option<(Rigid, f64)>);
+
 /// The loop shared by the samplers: `sample` proposes three correspondences (or none), given a
-/// generator and a scratch buffer; the best hypothesis (ties: the earliest chunk) is refined.
-fn run(
-    c: &Correspondences,
-    r: &Ransac,
-    sample: impl Fn(&mut Rng, &mut Vec<usize>) -> Option<[usize; 3]> + Sync,
-) -> Option<RegistrationResult> {
+/// generator and a scratch buffer; the best hypothesis (ties: the earliest chunk), and the best
+/// within the prior, are refined.
+fn run(c: &Correspondences, r: &Ransac, sample: impl Fn(&mut Rng, &mut Vec<usize>) -> Option<[usize; 3]> + Sync) -> RansacOutcome {
     use rayon::prelude::*;
     let per_chunk = r.criteria.max_iterations.div_ceil(RANSAC_CHUNKS as usize);
     let scorer = InlierScorer::new(c);
     // Open3D's distance checker: each of the sample's three lands within the inlier distance.
     let distance_checked = matches!(r.sampling, Sampling::Open3d(_));
     let max2 = r.inlier_distance * r.inlier_distance;
-    let best_of_chunk = |chunk: u64| -> Option<(Rigid, f64)> {
+    let better = |best: &Option<(Rigid, f64)>, score: f64| best.as_ref().is_none_or(|b| score > b.1);
+    let best_of_chunk = |chunk: u64| -> ChunkBest {
         let mut rng = Rng::new(r.criteria.seed.wrapping_mul(RANSAC_CHUNKS).wrapping_add(chunk));
         let mut scratch = Vec::new();
-        let mut best: Option<(Rigid, f64)> = None;
+        let (mut best, mut best_prior): ChunkBest = (None, None);
         let mut needed = f64::INFINITY;
         for k in 0..per_chunk {
             if (k as f64) * RANSAC_CHUNKS as f64 >= needed {
@@ -171,26 +190,47 @@ fn run(
                 continue;
             }
             let score = scorer.fraction(&t, r.inlier_distance);
-            if best.as_ref().is_none_or(|b| score > b.1) {
-                best = Some((t, score));
-                needed = needed_iterations(score, r.criteria.confidence);
+            let mut improved = false;
+            if r.prior.is_some_and(|p| p.allows(&t)) && better(&best_prior, score) {
+                (best_prior, improved) = (Some((t, score)), true);
+            }
+            if better(&best, score) {
+                (best, improved) = (Some((t, score)), true);
+            }
+            if improved {
+                // Open3D's rule on the best; with a prior, on the best within it (never better
+                // than the best), so that the stop waits for both.
+                let weakest = match r.prior {
+                    None => best.as_ref().map_or(0.0, |b| b.1),
+                    Some(_) => best_prior.as_ref().map_or(0.0, |b| b.1),
+                };
+                needed = needed_iterations(weakest, r.criteria.confidence);
             }
         }
-        best
+        (best, best_prior)
     };
-    let chunks: Vec<Option<(Rigid, f64)>> = (0..RANSAC_CHUNKS).into_par_iter().map(best_of_chunk).collect();
-    let (t, _) = chunks.into_iter().flatten().fold(None, |acc: Option<(Rigid, f64)>, b| match acc {
-        Some(a) if a.1 >= b.1 => Some(a),
-        _ => Some(b),
-    })?;
-    let refined = match r.refinement {
-        Refinement::None => t,
-        Refinement::ReweightedKabsch { kernel, iterations } => reweighted_kabsch(t, c, &kernel, iterations),
-        Refinement::InlierRefit => inlier_refit(c, t, r.inlier_distance),
+    let chunks: Vec<ChunkBest> = (0..RANSAC_CHUNKS).into_par_iter().map(best_of_chunk).collect();
+    let fold = |items: Vec<Option<(Rigid, f64)>>| {
+        items.into_iter().flatten().fold(None, |acc: Option<(Rigid, f64)>, b| match acc {
+            Some(a) if a.1 >= b.1 => Some(a),
+            _ => Some(b),
+        })
     };
-    // The refinement may not leave the allowed rotations either.
-    let kept = if r.max_rotation.allows(&refined) { refined } else { t };
-    Some(c.evaluate(kept, r.inlier_distance))
+    let (bests, priors): (Vec<_>, Vec<_>) = chunks.into_iter().unzip();
+    let finish = |t: Rigid, allowed: MaxRotation| {
+        let refined = match r.refinement {
+            Refinement::None => t,
+            Refinement::ReweightedKabsch { kernel, iterations } => reweighted_kabsch(t, c, &kernel, iterations),
+            Refinement::InlierRefit => inlier_refit(c, t, r.inlier_distance),
+        };
+        // The refinement may not leave the allowed rotations either.
+        let kept = if allowed.allows(&refined) && r.max_rotation.allows(&refined) { refined } else { t };
+        c.evaluate(kept, r.inlier_distance)
+    };
+    RansacOutcome {
+        best: fold(bests).map(|(t, _)| finish(t, r.max_rotation)),
+        within_prior: r.prior.and_then(|p| fold(priors).map(|(t, _)| finish(t, p))),
+    }
 }
 
 /// One Kabsch fit on the inliers of `t`, kept unless it explains fewer correspondences.

@@ -1,0 +1,230 @@
+"""The verifier: which of a pair's candidate transforms is right, and how sure that is.
+
+`imlove eval` writes each pair's robust candidates with their evidence: the match sets' inlier
+fractions and counts, each set measured on its own; the overlap the candidate makes of the clouds
+at 7.5 and 2.5 cm; the agreement of normals and colours where they meet; the spread of the
+inliers; how many other candidates agree with it; the pooled matches' fraction, and whether it is
+the highest of the pair's (the pooled rule's choice). Not its rotation, so that the clouds' frame does
+not matter. This module turns the evidence into features, fits a logistic regression
+P(right | features) over every validation domain together, and measures it:
+
+  python -m imlove.verifier OUT/DOMAIN ... [--rust]
+
+Each argument is an eval output folder (or its pairs.jsonl); its domain is the folder's name.
+It prints, per domain, the recall of the kept candidate (what the run chose), of the verifier's
+choice fitted on the other domains only (leave one domain out: every run of the same split, e.g.
+its moved copy, is left out too) and on all, of the best candidate
+(the ceiling), and the verifier's AUROC as a confidence; with --rust, the fitted weights as the
+Rust constants of src/pipeline/verification.rs.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+#: The features, in the order of the weights (src/pipeline/verification.rs computes the same).
+FEATURES = [
+    "learned",
+    "fpfh",
+    "log_learned_inliers",
+    "log_fpfh_inliers",
+    "overlap",
+    "tight_overlap",
+    "sharpness",
+    "normal_agreement",
+    "colour_difference",
+    "inlier_spread",
+    "inlier_thickness",
+    "agreement",
+    "pooled",
+    "pooled_best",
+]
+
+#: Features a pair may lack (clouds without colour): filled with the fit's mean, so that they
+#: weigh nothing.
+OPTIONAL = {"colour_difference"}
+
+#: Two candidates agree when they differ by less than this rotation (degrees) and translation (m).
+AGREE_DEG, AGREE_M = 10.0, 0.2
+#: Registration recall's thresholds.
+RRE_DEG, RTE_M = 15.0, 0.3
+#: L2 penalty of the fit (on standardised features).
+L2 = 1e-2
+
+
+def success(errors: dict) -> bool:
+    return errors["rre_deg"] < RRE_DEG and errors["rte_m"] < RTE_M
+
+
+def relative_motion(a, b) -> tuple[float, float]:
+    """Rotation angle (degrees) and translation distance between two 4x4 transforms."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    r = a[:3, :3].T @ b[:3, :3]
+    angle = math.degrees(math.acos(max(-1.0, min(1.0, (np.trace(r) - 1.0) / 2.0))))
+    return angle, float(np.linalg.norm(a[:3, 3] - b[:3, 3]))
+
+
+def agrees(a, b) -> bool:
+    angle, distance = relative_motion(a, b)
+    return angle < AGREE_DEG and distance < AGREE_M
+
+
+def features(candidates: list[dict]) -> np.ndarray:
+    """One row of FEATURES per candidate of a pair."""
+    rows = []
+    for i, c in enumerate(candidates):
+        e = c["evidence"]
+        agree = sum(
+            1
+            for j, o in enumerate(candidates)
+            if j != i and agrees(c["transform"], o["transform"])
+        )
+        ov = e["overlap"]
+        rows.append([
+            e.get("learned") or 0.0,
+            e.get("fpfh") or 0.0,
+            math.log1p(e.get("learned_inliers") or 0),
+            math.log1p(e.get("fpfh_inliers") or 0),
+            ov,
+            e["tight_overlap"],
+            e["tight_overlap"] / ov if ov > 0 else 0.0,
+            e["normal_agreement"],
+            np.nan if e.get("colour_difference") is None else e["colour_difference"],
+            e["inlier_spread"],
+            e["inlier_thickness"],
+            float(agree),
+            e["pooled"],
+            float(e["pooled"] >= max(o["evidence"]["pooled"] for o in candidates)),
+        ])
+    return np.asarray(rows, float)
+
+
+def read_domain(path: Path) -> list[dict]:
+    """The records with candidates of one eval output (folder or pairs.jsonl)."""
+    f = path / "pairs.jsonl" if path.is_dir() else path
+    recs = [json.loads(line) for line in f.read_text().splitlines() if line.strip()]
+    return [r for r in recs if r.get("candidates")]
+
+
+Model = tuple[np.ndarray, float, np.ndarray, np.ndarray]
+
+
+def fit(x: np.ndarray, y: np.ndarray, l2: float = L2, steps: int = 50) -> Model:
+    """Logistic regression by Newton's method on standardised features: (w, b, mean, scale) with
+    P(y=1 | x) = sigmoid(((x - mean) / scale) @ w + b)."""
+    mean = np.nanmean(x, 0)
+    x = np.where(np.isnan(x), mean, x)
+    scale = x.std(0)
+    scale[scale == 0] = 1.0
+    z = np.hstack([(x - mean) / scale, np.ones((len(x), 1))])
+    w = np.zeros(z.shape[1])
+    reg = np.full(z.shape[1], l2 * len(x))
+    reg[-1] = 0.0
+    for _ in range(steps):
+        p = 1.0 / (1.0 + np.exp(-(z @ w)))
+        grad = z.T @ (p - y) + reg * w
+        hess = (z * (p * (1 - p))[:, None]).T @ z + np.diag(reg)
+        step = np.linalg.solve(hess, grad)
+        w -= step
+        if np.abs(step).max() < 1e-10:
+            break
+    return w[:-1], float(w[-1]), mean, scale
+
+
+def probability(x: np.ndarray, model) -> np.ndarray:
+    w, b, mean, scale = model
+    x = np.where(np.isnan(x), mean, x)
+    return 1.0 / (1.0 + np.exp(-(((x - mean) / scale) @ w + b)))
+
+
+def auroc(pos: list[float], neg: list[float]) -> float | None:
+    """P(a positive scores above a negative), ties counting half."""
+    if not pos or not neg:
+        return None
+    pos_a, neg_a = np.asarray(pos)[:, None], np.asarray(neg)[None, :]
+    return float(((pos_a > neg_a).sum() + 0.5 * (pos_a == neg_a).sum()) / (len(pos) * len(neg)))
+
+
+def choose(recs: list[dict], model) -> list[tuple[bool, float]]:
+    """Per pair: whether the verifier's choice is right, and its probability."""
+    out = []
+    for r in recs:
+        p = probability(features(r["candidates"]), model)
+        k = int(np.argmax(p))
+        out.append((success(r["candidates"][k]["errors"]), float(p[k])))
+    return out
+
+
+def stack(domains: dict[str, list[dict]]) -> tuple[np.ndarray, np.ndarray]:
+    xs, ys = [], []
+    for recs in domains.values():
+        for r in recs:
+            xs.append(features(r["candidates"]))
+            ys.extend(float(success(c["errors"])) for c in r["candidates"])
+    return np.vstack(xs), np.asarray(ys)
+
+
+def report(domains: dict[str, list[dict]]) -> tuple[str, object]:
+    """The per-domain table and the model fitted on every domain."""
+    full = fit(*stack(domains))
+    lines = [f"{'domain':28s} {'pairs':>5s} {'kept':>6s} {'lodo':>6s} {'all':>6s} {'best':>6s} {'auroc':>6s}"]
+    pooled = []
+    for name, recs in domains.items():
+        # Leave out every copy of the split (e.g. moved/X with X): they are the same pairs.
+        others = {k: v for k, v in domains.items() if split_of(k) != split_of(name)}
+        lodo = choose(recs, fit(*stack(others))) if others else []
+        mine = choose(recs, full)
+        pooled.extend(lodo)
+        kept = np.mean([success(r["errors"]) for r in recs])
+        best = np.mean([any(success(c["errors"]) for c in r["candidates"]) for r in recs])
+        a = auroc([p for ok, p in lodo if ok], [p for ok, p in lodo if not ok])
+        pct = lambda v: f"{100 * v:6.1f}"  # noqa: E731
+        lines.append(
+            f"{name:28s} {len(recs):5d} {pct(kept)} {pct(np.mean([ok for ok, _ in lodo]))} "
+            f"{pct(np.mean([ok for ok, _ in mine]))} {pct(best)} "
+            + (f"{a:6.3f}" if a is not None else "     -")
+        )
+    a = auroc([p for ok, p in pooled if ok], [p for ok, p in pooled if not ok])
+    lines.append(f"leave-one-domain-out AUROC over all pairs: {a:.3f}" if a is not None else "")
+    return "\n".join(lines), full
+
+
+def split_of(name: str) -> str:
+    """The split a run is of: its folder's name (runs of one split in several settings share it)."""
+    return name.rsplit("/", 1)[-1]
+
+
+def rust_constants(model) -> str:
+    w, b, mean, scale = model
+    arr = lambda v: "[" + ", ".join(f"{x:.6}" for x in v) + "]"  # noqa: E731
+    return "\n".join([
+        f"const MEAN: [f64; {len(mean)}] = {arr(mean)};",
+        f"const SCALE: [f64; {len(scale)}] = {arr(scale)};",
+        f"const WEIGHTS: [f64; {len(w)}] = {arr(w)};",
+        f"const BIAS: f64 = {b:.6};",
+    ])
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m imlove.verifier", description=__doc__.split("\n\n")[0])
+    ap.add_argument("runs", nargs="+", type=Path, help="eval output folders (domain = folder name)")
+    ap.add_argument("--rust", action="store_true", help="print the weights fitted on every run as Rust constants")
+    args = ap.parse_args(argv)
+    domains = {}
+    for p in args.runs:
+        name = (p if p.is_dir() else p.parent).name
+        if p.is_dir() and p.parent.name not in ("", "."):
+            name = f"{p.parent.name}/{name}"
+        domains[name] = read_domain(p)
+    table, full = report(domains)
+    print(table)
+    if args.rust:
+        print(rust_constants(full))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,352 @@
+//! Verification: what a candidate transform makes of evidence other than the matches that
+//! proposed it. Each match set is measured on its own (so that a large set of wrong matches cannot
+//! outvote a small right one), and the clouds themselves are measured: how much of each lies
+//! near the other under the candidate, at a loose and a tight distance.
+
+use serde::{Deserialize, Serialize};
+
+use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+
+use crate::geometry::neighbours::NeighbourIndex;
+use crate::geometry::normals::estimate_normals;
+use crate::geometry::sampling::voxel_downsample;
+use crate::geometry::se3::{rotation_angle_deg, RigidExt};
+use crate::geometry::{PointCloud, Rigid};
+use crate::registration::correspondences::Correspondences;
+
+/// Voxel size (metres) of the clouds the overlap is measured on.
+const CHECK_VOXEL: f32 = 0.05;
+/// A point is in the overlap when the other cloud has a point this near (metres), loosely...
+const LOOSE: f32 = 0.075;
+/// ...and tightly.
+const TIGHT: f32 = 0.025;
+
+/// The evidence about one candidate.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Evidence {
+    /// Weighted fraction of the pooled matches (learned and FPFH) within the inlier distance.
+    pub pooled: f64,
+    /// Fraction of the learned matches within the inlier distance, and their number (`None`
+    /// without learned matches).
+    pub learned: Option<f64>,
+    pub learned_inliers: Option<usize>,
+    /// The same for the FPFH matches.
+    pub fpfh: Option<f64>,
+    pub fpfh_inliers: Option<usize>,
+    /// The mean of P's and Q's fractions of 5 cm voxel points within 7.5 cm of the other cloud.
+    pub overlap: f64,
+    /// The same within 2.5 cm.
+    pub tight_overlap: f64,
+    /// Over the points within 2.5 cm of the other cloud: the mean |cos| of the angle between a
+    /// point's normal and its nearest neighbour's (normals unoriented; 0 without such points).
+    pub normal_agreement: f64,
+    /// Over the same points: the mean absolute colour difference (0-1 per channel), when both
+    /// clouds have colours.
+    pub colour_difference: Option<f64>,
+    /// The spread of the pooled inliers (their P points): the square roots of the largest and
+    /// smallest eigenvalues of their covariance (metres); a wrong candidate's inliers often lie
+    /// on one plane.
+    pub inlier_spread: f64,
+    pub inlier_thickness: f64,
+    /// The candidate's rotation angle (degrees).
+    pub rotation_deg: f64,
+}
+
+/// The clouds on 5 cm voxels, for measuring the overlap a candidate makes.
+pub struct OverlapCheck {
+    p: PointCloud,
+    q: PointCloud,
+}
+
+/// [`OverlapCheck`]'s clouds with their neighbour indices, built once for all candidates.
+pub struct IndexedOverlap<'a> {
+    check: &'a OverlapCheck,
+    p: NeighbourIndex<'a>,
+    q: NeighbourIndex<'a>,
+    /// Unoriented normals of the voxel points.
+    normals_p: Vec<Vector3<f64>>,
+    normals_q: Vec<Vector3<f64>>,
+}
+
+/// What one direction of the overlap measure counts.
+#[derive(Default)]
+struct OverlapCounts {
+    points: usize,
+    loose: usize,
+    tight: usize,
+    normal_cos: f64,
+    colour: f64,
+}
+
+impl OverlapCounts {
+    fn add(&mut self, o: &OverlapCounts) {
+        self.points += o.points;
+        self.loose += o.loose;
+        self.tight += o.tight;
+        self.normal_cos += o.normal_cos;
+        self.colour += o.colour;
+    }
+}
+
+/// The neighbours a voxel point's normal is estimated over.
+const NORMAL_NEIGHBOURS: usize = 10;
+
+impl OverlapCheck {
+    pub fn new(p: &PointCloud, q: &PointCloud) -> OverlapCheck {
+        OverlapCheck { p: voxel_downsample(p, CHECK_VOXEL), q: voxel_downsample(q, CHECK_VOXEL) }
+    }
+
+    pub fn indexed(&self) -> IndexedOverlap<'_> {
+        let (p, q) = (NeighbourIndex::new(&self.p.points), NeighbourIndex::new(&self.q.points));
+        let (normals_p, normals_q) = rayon::join(
+            || estimate_normals(&self.p.points, &p, NORMAL_NEIGHBOURS),
+            || estimate_normals(&self.q.points, &q, NORMAL_NEIGHBOURS),
+        );
+        IndexedOverlap { check: self, p, q, normals_p, normals_q }
+    }
+}
+
+impl IndexedOverlap<'_> {
+    /// The mean of P's fraction of points within `LOOSE` of Q under `t` and Q's of P.
+    pub fn overlap(&self, t: &Rigid) -> f64 {
+        self.measure(t).0
+    }
+
+    /// Under `t`: the loose and tight overlaps, the normal agreement and the colour difference
+    /// ([`Evidence`]'s fields).
+    fn measure(&self, t: &Rigid) -> (f64, f64, f64, Option<f64>) {
+        let (p, q) = (&self.check.p, &self.check.q);
+        let mut c = self.counts(p, &self.normals_p, q, &self.q, &self.normals_q, t);
+        let (lp, tp) = (c.loose as f64 / c.points.max(1) as f64, c.tight as f64 / c.points.max(1) as f64);
+        let back = self.counts(q, &self.normals_q, p, &self.p, &self.normals_p, &t.inverse());
+        let (lq, tq) = (back.loose as f64 / back.points.max(1) as f64, back.tight as f64 / back.points.max(1) as f64);
+        c.add(&back);
+        let tight = c.tight.max(1) as f64;
+        let colour = (p.colors.is_some() && q.colors.is_some()).then(|| c.colour / tight);
+        ((lp + lq) / 2.0, (tp + tq) / 2.0, c.normal_cos / tight, colour)
+    }
+
+    /// `src` moved by `t` against `dst`.
+    fn counts(
+        &self,
+        src: &PointCloud,
+        src_normals: &[Vector3<f64>],
+        dst: &PointCloud,
+        dst_index: &NeighbourIndex,
+        dst_normals: &[Vector3<f64>],
+        t: &Rigid,
+    ) -> OverlapCounts {
+        let mut c = OverlapCounts { points: src.points.len(), ..OverlapCounts::default() };
+        for (i, x) in t.apply_all(&src.points).iter().enumerate() {
+            let Some((j, d2)) = dst_index.nearest(x) else { continue };
+            c.loose += usize::from(d2 <= LOOSE * LOOSE);
+            if d2 > TIGHT * TIGHT {
+                continue;
+            }
+            c.tight += 1;
+            c.normal_cos += (t.rotation * src_normals[i]).dot(&dst_normals[j]).abs();
+            if let (Some(a), Some(b)) = (&src.colors, &dst.colors) {
+                c.colour += (0..3).map(|k| (a[i][k] as f64 - b[j][k] as f64).abs()).sum::<f64>() / (3.0 * 255.0);
+            }
+        }
+        c
+    }
+}
+
+/// The match sets a candidate is measured on.
+pub struct MatchSets<'a> {
+    pub pooled: &'a Correspondences,
+    pub learned: Option<&'a Correspondences>,
+    pub fpfh: Option<&'a Correspondences>,
+    pub inlier_distance: f64,
+}
+
+impl MatchSets<'_> {
+    /// The evidence about `t`.
+    pub fn evidence(&self, t: &Rigid, clouds: &IndexedOverlap) -> Evidence {
+        let d = self.inlier_distance;
+        let of = |m: Option<&Correspondences>| m.map(|m| (m.inlier_fraction(t, d), m.evaluate(*t, d).correspondences.len()));
+        let (learned, fpfh) = (of(self.learned), of(self.fpfh));
+        let (overlap, tight_overlap, normal_agreement, colour_difference) = clouds.measure(t);
+        let inliers = self.pooled.evaluate(*t, d).correspondences;
+        let (inlier_spread, inlier_thickness) = spread(inliers.iter().map(|&i| self.pooled.src[i]));
+        Evidence {
+            pooled: self.pooled.inlier_fraction(t, d),
+            learned: learned.map(|x| x.0),
+            learned_inliers: learned.map(|x| x.1),
+            fpfh: fpfh.map(|x| x.0),
+            fpfh_inliers: fpfh.map(|x| x.1),
+            overlap,
+            tight_overlap,
+            normal_agreement,
+            colour_difference,
+            inlier_spread,
+            inlier_thickness,
+            rotation_deg: rotation_angle_deg(&t.rotation),
+        }
+    }
+}
+
+/// The square roots of the largest and smallest eigenvalues of the points' covariance (0 for
+/// fewer than 3 points).
+fn spread(points: impl Iterator<Item = [f64; 3]>) -> (f64, f64) {
+    let pts: Vec<Vector3<f64>> = points.map(Vector3::from).collect();
+    if pts.len() < 3 {
+        return (0.0, 0.0);
+    }
+    let mean = pts.iter().sum::<Vector3<f64>>() / pts.len() as f64;
+    let cov = pts.iter().fold(Matrix3::zeros(), |acc, x| acc + (x - mean) * (x - mean).transpose()) / pts.len() as f64;
+    let eig = SymmetricEigen::new(cov).eigenvalues;
+    (eig.max().max(0.0).sqrt(), eig.min().max(0.0).sqrt())
+}
+
+/// Two candidates agree when they differ by less than this rotation (degrees)...
+const AGREE_DEG: f64 = 10.0;
+/// ...and this translation (metres).
+const AGREE_M: f64 = 0.2;
+
+/// The verifier's features: a logistic regression's inputs, in the order of its weights
+/// (`python -m imlove.verifier` computes the same ones from `eval`'s records and fits them).
+pub const FEATURES: usize = 14;
+
+/// The features of each of a pair's candidates (`NaN` for a missing colour difference).
+pub fn features(candidates: &[(Rigid, Evidence)]) -> Vec<[f64; FEATURES]> {
+    let best_pooled = candidates.iter().map(|c| c.1.pooled).fold(f64::NEG_INFINITY, f64::max);
+    candidates
+        .iter()
+        .enumerate()
+        .map(|(i, (t, e))| {
+            let agree = candidates.iter().enumerate().filter(|&(j, (o, _))| j != i && agrees(t, o)).count();
+            let count = |n: Option<usize>| (n.unwrap_or(0) as f64).ln_1p();
+            [
+                e.learned.unwrap_or(0.0),
+                e.fpfh.unwrap_or(0.0),
+                count(e.learned_inliers),
+                count(e.fpfh_inliers),
+                e.overlap,
+                e.tight_overlap,
+                if e.overlap > 0.0 { e.tight_overlap / e.overlap } else { 0.0 },
+                e.normal_agreement,
+                e.colour_difference.unwrap_or(f64::NAN),
+                e.inlier_spread,
+                e.inlier_thickness,
+                agree as f64,
+                e.pooled,
+                if e.pooled >= best_pooled { 1.0 } else { 0.0 },
+            ]
+        })
+        .collect()
+}
+
+fn agrees(a: &Rigid, b: &Rigid) -> bool {
+    (a.rotation.inverse() * b.rotation).angle().to_degrees() < AGREE_DEG && (a.translation.vector - b.translation.vector).norm() < AGREE_M
+}
+
+/// The verifier: P(a candidate is right | its features), a logistic regression on standardised
+/// features fitted over every validation domain together.
+pub struct Verifier {
+    pub mean: [f64; FEATURES],
+    pub scale: [f64; FEATURES],
+    pub weights: [f64; FEATURES],
+    pub bias: f64,
+}
+
+impl Verifier {
+    /// The probability that the candidate with these features is right.
+    pub fn probability(&self, x: &[f64; FEATURES]) -> f64 {
+        let z: f64 = (0..FEATURES)
+            .map(|k| {
+                let v = if x[k].is_nan() { self.mean[k] } else { x[k] };
+                (v - self.mean[k]) / self.scale[k] * self.weights[k]
+            })
+            .sum::<f64>()
+            + self.bias;
+        1.0 / (1.0 + (-z).exp())
+    }
+}
+
+/// The shipped verifier, fitted by `python -m imlove.verifier --rust` on the default model's
+/// candidates over every validation domain, unmoved and moved (`scripts/verifier.sh` makes them;
+/// docs/results.md, "Verification", has the numbers).
+pub const VERIFIER: Verifier = Verifier {
+    mean: [
+        0.0474253, 0.0629968, 1.66533, 1.88271, 0.252254, 0.0929375, 0.306338, 0.710995, 0.177713, 0.325852, 0.0474075, 0.231252,
+        0.0558804, 0.201254,
+    ],
+    scale: [
+        0.0652031, 0.132471, 1.43881, 1.75098, 0.170171, 0.117263, 0.16757, 0.192224, 0.102025, 0.260587, 0.0517002, 0.648023, 0.0977054,
+        0.400938,
+    ],
+    weights: [
+        0.0549462, 0.214604, 0.165289, 0.188835, 0.0836409, 0.260103, 0.435978, 0.562921, -0.512034, -0.0154636, 0.888415, 1.24568,
+        0.207358, 0.6877,
+    ],
+    bias: -1.97087,
+};
+
+/// An estimate whose verified confidence is below this is likely wrong: `register` warns, and
+/// `eval` reports how many registered pairs stay above it and how many failures fall below.
+pub const LIKELY_WRONG_BELOW: f64 = 0.5;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::se3::{axis_angle, rigid};
+
+    /// A corner of a room: floor and two walls, 2 cm apart.
+    fn corner() -> PointCloud {
+        let mut pts = Vec::new();
+        for i in 0..60 {
+            for j in 0..60 {
+                let (a, b) = (i as f32 * 0.02, j as f32 * 0.02);
+                pts.extend([[a, b, 0.0], [a, 0.0, b], [0.0, a, b]]);
+            }
+        }
+        PointCloud::new(pts)
+    }
+
+    #[test]
+    fn the_right_transform_makes_more_overlap_than_a_wrong_one() {
+        let p = corner();
+        let truth = rigid(axis_angle([0.0, 0.0, 1.0], 0.4), Vector3::new(0.3, -0.2, 0.1));
+        let q = PointCloud::new(truth.apply_all(&p.points));
+        let check = OverlapCheck::new(&p, &q);
+        let clouds = check.indexed();
+        let (ov, tight, normals, colour) = clouds.measure(&truth);
+        assert!(ov > 0.99 && tight > 0.9 && normals > 0.95 && colour.is_none(), "{ov} {tight} {normals}");
+        let wrong = truth * rigid(axis_angle([0.0, 0.0, 1.0], 0.5), Vector3::new(0.2, 0.0, 0.0));
+        let (ov_w, tight_w, _, _) = clouds.measure(&wrong);
+        assert!(ov_w < 0.6 && tight_w < ov_w && tight_w < 0.5 * tight, "{ov_w} {tight_w}");
+    }
+
+    #[test]
+    fn features_count_agreeing_candidates() {
+        let e = Evidence {
+            pooled: 0.1,
+            learned: Some(0.1),
+            learned_inliers: Some(20),
+            fpfh: None,
+            fpfh_inliers: None,
+            overlap: 0.2,
+            tight_overlap: 0.1,
+            normal_agreement: 0.9,
+            colour_difference: None,
+            inlier_spread: 0.5,
+            inlier_thickness: 0.1,
+            rotation_deg: 3.0,
+        };
+        let at = |x: f64| Rigid::translation(x, 0.0, 0.0);
+        let f = features(&[(at(0.0), e), (at(0.1), e), (at(1.0), e)]);
+        assert_eq!([f[0][11], f[1][11], f[2][11]], [1.0, 1.0, 0.0]);
+        assert_eq!((f[0][12], f[0][13]), (0.1, 1.0));
+        assert!((f[0][2] - 21f64.ln()).abs() < 1e-12 && f[0][3] == 0.0 && (f[0][6] - 0.5).abs() < 1e-12);
+        assert!(f[0][8].is_nan());
+        // A missing feature weighs nothing: the probability is that of its mean.
+        let v = Verifier { mean: [0.5; FEATURES], scale: [2.0; FEATURES], weights: [1.0; FEATURES], bias: 0.0 };
+        let mut at_mean = f[0];
+        at_mean[8] = 0.5;
+        assert_eq!(v.probability(&f[0]), v.probability(&at_mean));
+        let zero = Verifier { weights: [0.0; FEATURES], ..v };
+        assert_eq!(zero.probability(&f[0]), 0.5);
+    }
+}

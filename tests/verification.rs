@@ -1,0 +1,48 @@
+//! The verified selection's confidence: `register` trusts the shipped example's estimate and
+//! warns, in one line on stderr and in `--json`, when P is registered to a cloud of noise.
+
+mod common;
+
+use common::*;
+use imlove::geometry::PointCloud;
+use imlove::io::ply::write_ply;
+use imlove::rng::Rng;
+
+fn register_json(q: &std::path::Path, extra: &[&str]) -> (serde_json::Value, String) {
+    let e = example();
+    let (p, img) = (e.join("P.ply"), e.join("I.png"));
+    let mut args = vec!["register", p.to_str().unwrap(), q.to_str().unwrap(), img.to_str().unwrap(), "--json"];
+    args.extend_from_slice(extra);
+    let o = imlove(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    (serde_json::from_slice(&o.stdout).unwrap(), stderr(&o))
+}
+
+#[test]
+fn a_likely_wrong_estimate_is_flagged_and_a_right_one_is_not() {
+    let (right, log) = register_json(&example().join("Q.ply"), &[]);
+    assert_eq!(right["likely_wrong"], false, "{right}");
+    assert_eq!(right["confidence_calibrated"], true);
+    assert!(right["confidence"].as_f64().unwrap() > 0.9);
+    assert!(!log.contains("warning"), "{log}");
+    // Exactly one candidate is kept, and the confidence is the verifier's for it.
+    let kept: Vec<_> = right["candidates"].as_array().unwrap().iter().filter(|c| c["kept"] == true).collect();
+    assert_eq!(kept.len(), 1);
+
+    // Q: 20 000 points of uniform noise in a 3 m box in front of the sensor (no true alignment).
+    let dir = tempfile::tempdir().unwrap();
+    let mut rng = Rng::new(1);
+    let pts = (0..20_000).map(|_| [0.0, 0.0, 3.0].map(|centre| (centre + rng.range(-1.5, 1.5)) as f32)).collect();
+    let noise = dir.path().join("noise.ply");
+    write_ply(&noise, &PointCloud::new(pts)).unwrap();
+    let (wrong, log) = register_json(&noise, &[]);
+    assert_eq!(wrong["likely_wrong"], true, "{wrong}");
+    assert!(wrong["confidence"].as_f64().unwrap() < 0.5);
+    let warnings: Vec<&str> = log.lines().filter(|l| l.starts_with("warning:")).collect();
+    assert_eq!(warnings.len(), 1, "{log}");
+    assert!(warnings[0].contains("likely wrong") && warnings[0].contains("noise.ply"), "{log}");
+    // The pooled rule's score is no probability: no verdict.
+    let (pooled, log) = register_json(&noise, &["--selection", "pooled"]);
+    assert!(pooled["likely_wrong"].is_null() && pooled["confidence_calibrated"] == false);
+    assert!(!log.contains("warning"), "{log}");
+}
