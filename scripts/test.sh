@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # Every check: formatting, clippy (no warnings, no function over 100 lines) and ruff, then the Rust
-# suite (unit, integration, parity against the exported graphs) and the Python suite (index
-# rules, export parity, a tiny training run). Needs scripts/setup.sh first; the real-data tests
-# read ../shared/data (see README, "Data").
+# suite (unit, integration, parity against the exported graphs) and the Python suites (index
+# rules, export parity, a tiny training run; pyimlove against the CLI). Needs scripts/setup.sh
+# first; the real-data tests read ../shared/data (see README, "Data").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export IMLOVE_BIN="$PWD/target/release/imlove"
 cargo fmt --check
-cargo clippy --all-targets --release --locked -- -D warnings -W clippy::too_many_lines
+cargo clippy --workspace --all-targets --release --locked -- -D warnings -W clippy::too_many_lines
 .venv/bin/python -m ruff check python
 cargo test --release --locked
 # parity of every other shipped model with a fixture (the default model's ran above; `imlove
@@ -17,4 +17,4 @@ for m in models/*/parity; do
   [ "$(dirname "$m")" = "models/$DEFAULT" ] && continue
   IMLOVE_PARITY_MODEL=$(dirname "$m") cargo test --release --locked --test parity
 done
-.venv/bin/python -m pytest -q python/tests
+.venv/bin/python -m pytest -q python/tests python/pyimlove/tests
