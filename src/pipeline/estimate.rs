@@ -226,8 +226,9 @@ pub fn register_pair(
     let robust = opts.estimator == Estimator::Robust;
     let seconds_prepare = t0.elapsed().as_secs_f64();
     // 2. The network's registration. Meanwhile, on other threads (they need nothing of the
-    // network's): the further samples for the matches, and the FPFH features of both 5 cm voxel
-    // clouds with, unless the network's overlap guides them, their matches.
+    // network's): the further samples for the matches, the FPFH features of both 5 cm voxel
+    // clouds with, unless the network's overlap guides them, their matches, and the clouds the
+    // candidates are verified on.
     let fpfh_wanted = robust && matches!(opts.features, Features::Fpfh | Features::Both);
     let guided = opts.overlap_guide < 1.0;
     let (registration, side, seconds_samples) = std::thread::scope(|s| {
@@ -238,6 +239,7 @@ pub fn register_pair(
             })
         });
         let fpfh = fpfh_wanted.then(|| s.spawn(|| fpfh_side(p, q, guided)));
+        let clouds = robust.then(|| s.spawn(|| OverlapCheck::new(p, q)));
         let mut seconds_samples = 0.0;
         let extra = || {
             let Some(samples) = samples else { return Vec::new() };
@@ -247,8 +249,10 @@ pub fn register_pair(
         };
         let colors = (sp.colors.as_deref(), sq.colors.as_deref());
         let registration = register(graphs, &sp.points, &sq.points, colors, tensor.as_deref(), None, extra);
-        (registration, fpfh.map(|h| h.join().expect("the FPFH thread does not panic")), seconds_samples)
+        let fpfh = fpfh.map(|h| h.join().expect("the FPFH thread does not panic"));
+        (registration, (fpfh, clouds.map(|h| h.join().expect("the overlap check's thread does not panic"))), seconds_samples)
     });
+    let (side, clouds) = side;
     let registration = registration?;
     // 3. The kept estimate among the candidates.
     let t1 = Instant::now();
@@ -258,7 +262,6 @@ pub fn register_pair(
         FpfhWork::Features(fp, fq) => Some(guided_fpfh_matches(fp, fq, &registration, &sp.points, &sq.points, opts.overlap_guide)),
         FpfhWork::Missing => None,
     });
-    let clouds = robust.then(|| OverlapCheck::new(p, q));
     let kept = if robust { choose_estimate(&registration, fpfh.as_ref(), clouds.as_ref(), opts) } else { None };
     let calibrated = kept.is_some() && opts.selection == Selection::Verified;
     let (network_t, confidence, robust_kept, candidates) = match kept {
@@ -393,7 +396,10 @@ fn choose_estimate(
     // The evidence about every candidate, the network's first.
     let sets = MatchSets { pooled: yardstick, learned: learned.then_some(&reg.matches), fpfh, inlier_distance: INLIER_DISTANCE };
     let evidence: Vec<Evidence> = match &indexed {
-        Some(clouds) => all.iter().map(|(_, t)| sets.evidence(t, clouds)).collect(),
+        Some(clouds) => {
+            use rayon::prelude::*;
+            all.par_iter().map(|(_, t)| sets.evidence(t, clouds)).collect()
+        }
         None => Vec::new(),
     };
     let mut measured: Vec<RegistrationResult> = match opts.selection {
@@ -410,18 +416,22 @@ fn choose_estimate(
     let network = measured.remove(0);
     let allowed = max_rotation.allows(&network.transform);
     let (kept, replaced, index) = choose(network, allowed, measured);
-    let candidates = all
-        .iter()
+    Some(Choice { kept, replaced, candidates: candidates_of(&all, evidence, index) })
+}
+
+/// The candidates (the network's first) with their evidence; `kept` is the index of the kept one
+/// among the others (`None`: the network's).
+fn candidates_of(all: &[(CandidateSource, Rigid)], evidence: Vec<Evidence>, kept: Option<usize>) -> Vec<Candidate> {
+    all.iter()
         .zip(evidence)
         .enumerate()
         .map(|(k, (&(source, transform), evidence))| Candidate {
             source,
             transform,
             evidence,
-            kept: if k == 0 { index.is_none() } else { index == Some(k - 1) },
+            kept: if k == 0 { kept.is_none() } else { kept == Some(k - 1) },
         })
-        .collect();
-    Some(Choice { kept, replaced, candidates })
+        .collect()
 }
 
 /// RANSAC's best hypothesis within the rotation prior, when it is not its best overall.

@@ -52,10 +52,13 @@ pub struct Evidence {
     pub rotation_deg: f64,
 }
 
-/// The clouds on 5 cm voxels, for measuring the overlap a candidate makes.
+/// The clouds on 5 cm voxels with their unoriented normals, for measuring the overlap a candidate
+/// makes (built while the network runs).
 pub struct OverlapCheck {
     p: PointCloud,
     q: PointCloud,
+    normals_p: Vec<Vector3<f64>>,
+    normals_q: Vec<Vector3<f64>>,
 }
 
 /// [`OverlapCheck`]'s clouds with their neighbour indices, built once for all candidates.
@@ -63,9 +66,6 @@ pub struct IndexedOverlap<'a> {
     check: &'a OverlapCheck,
     p: NeighbourIndex<'a>,
     q: NeighbourIndex<'a>,
-    /// Unoriented normals of the voxel points.
-    normals_p: Vec<Vector3<f64>>,
-    normals_q: Vec<Vector3<f64>>,
 }
 
 /// What one direction of the overlap measure counts.
@@ -93,16 +93,17 @@ const NORMAL_NEIGHBOURS: usize = 10;
 
 impl OverlapCheck {
     pub fn new(p: &PointCloud, q: &PointCloud) -> OverlapCheck {
-        OverlapCheck { p: voxel_downsample(p, CHECK_VOXEL), q: voxel_downsample(q, CHECK_VOXEL) }
+        let with_normals = |c: &PointCloud| {
+            let c = voxel_downsample(c, CHECK_VOXEL);
+            let normals = estimate_normals(&c.points, &NeighbourIndex::new(&c.points), NORMAL_NEIGHBOURS);
+            (c, normals)
+        };
+        let ((p, normals_p), (q, normals_q)) = rayon::join(|| with_normals(p), || with_normals(q));
+        OverlapCheck { p, q, normals_p, normals_q }
     }
 
     pub fn indexed(&self) -> IndexedOverlap<'_> {
-        let (p, q) = (NeighbourIndex::new(&self.p.points), NeighbourIndex::new(&self.q.points));
-        let (normals_p, normals_q) = rayon::join(
-            || estimate_normals(&self.p.points, &p, NORMAL_NEIGHBOURS),
-            || estimate_normals(&self.q.points, &q, NORMAL_NEIGHBOURS),
-        );
-        IndexedOverlap { check: self, p, q, normals_p, normals_q }
+        IndexedOverlap { check: self, p: NeighbourIndex::new(&self.p.points), q: NeighbourIndex::new(&self.q.points) }
     }
 }
 
@@ -116,9 +117,10 @@ impl IndexedOverlap<'_> {
     /// ([`Evidence`]'s fields).
     fn measure(&self, t: &Rigid) -> (f64, f64, f64, Option<f64>) {
         let (p, q) = (&self.check.p, &self.check.q);
-        let mut c = self.counts(p, &self.normals_p, q, &self.q, &self.normals_q, t);
+        let (np, nq) = (&self.check.normals_p, &self.check.normals_q);
+        let mut c = self.counts(p, np, q, &self.q, nq, t);
         let (lp, tp) = (c.loose as f64 / c.points.max(1) as f64, c.tight as f64 / c.points.max(1) as f64);
-        let back = self.counts(q, &self.normals_q, p, &self.p, &self.normals_p, &t.inverse());
+        let back = self.counts(q, nq, p, &self.p, np, &t.inverse());
         let (lq, tq) = (back.loose as f64 / back.points.max(1) as f64, back.tight as f64 / back.points.max(1) as f64);
         c.add(&back);
         let tight = c.tight.max(1) as f64;
