@@ -61,6 +61,10 @@ pub struct Args {
     /// and the pair), the ground truth following it: clouds that are not in their sensor's frame.
     #[arg(long = "move", value_name = "SEED")]
     pub move_seed: Option<u64>,
+    /// Cut P and Q to the points the ground truth puts in the image's frustum before registering:
+    /// the ceiling of knowing where the photo looks (triplets with labels, and sequences).
+    #[arg(long)]
+    pub oracle_frustum: bool,
     #[arg(long, value_enum, default_value_t = MethodArg::Imlove)]
     pub method: MethodArg,
     /// The image each pair is registered with (the image ablation).
@@ -185,6 +189,7 @@ fn plan(a: &Args) -> anyhow::Result<EvalPlan> {
         jobs: a.jobs as usize,
         units: a.pipeline.units.into(),
         move_seed: a.move_seed,
+        oracle_frustum: a.oracle_frustum,
     })
 }
 

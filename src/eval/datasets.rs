@@ -63,6 +63,9 @@ pub struct PairData {
     /// Ground-truth overlap ratio: the smaller of P's and Q's (PREDATOR's, 0.05 m; plain pairs
     /// without a meta.json: P's).
     pub overlap: f64,
+    /// Per point of P and of Q: 1 where the ground truth puts it in the image's frustum (triplets
+    /// with their labels, and sequences).
+    pub frustum: Option<(Vec<u8>, Vec<u8>)>,
 }
 
 enum Job {
@@ -207,12 +210,14 @@ impl Dataset {
                     Some(m) => m.overlap.p.min(m.overlap.q),
                     None => overlap_ratio(&p, &q, &gt),
                 };
-                Ok(PairData { p, q, image, gt, overlap })
+                let labels = |name: &str| crate::io::npy::read::<u8>(&d.join(name)).ok().map(|(v, _)| v);
+                let frustum = labels("P_frustum.npy").zip(labels("Q_frustum.npy"));
+                Ok(PairData { p, q, image, gt, overlap, frustum })
             }
             Job::Sequence(s, f) => {
                 let t = build(&self.sequences[*s], &self.protocol, *f)?;
                 let overlap = ratio(&t.p_overlap).min(ratio(&t.q_overlap));
-                Ok(PairData { p: t.p, q: t.q, image: t.image, gt: t.gt, overlap })
+                Ok(PairData { p: t.p, q: t.q, image: t.image, gt: t.gt, overlap, frustum: Some((t.p_frustum, t.q_frustum)) })
             }
         }
     }
@@ -293,4 +298,52 @@ pub fn reduce_overlap(pair: &mut PairData, target: f64, seed: u64) -> std::resul
     let index = NeighbourIndex::new(&pair.q.points);
     pair.overlap = ratio(&overlap_labels(&pair.p.points, &pair.gt, &index, OVERLAP_RADIUS));
     Ok(())
+}
+
+/// `pair`'s clouds cut to the points the ground truth puts in the image's frustum (the oracle of
+/// where the photo looks); an error without labels or when they do not fit the clouds.
+pub fn cut_to_true_frustum(pair: &mut PairData) -> std::result::Result<(), String> {
+    let (lp, lq) = pair.frustum.as_ref().ok_or("no frustum labels for this pair (P_frustum.npy, Q_frustum.npy)")?;
+    let cut = |c: &PointCloud, l: &[u8]| -> std::result::Result<PointCloud, String> {
+        if l.len() != c.len() {
+            return Err(format!("{} frustum labels for {} points", l.len(), c.len()));
+        }
+        let keep: Vec<usize> = (0..c.len()).filter(|&i| l[i] == 1).collect();
+        let points = keep.iter().map(|&i| c.points[i]).collect();
+        Ok(match &c.colors {
+            Some(col) => PointCloud::with_colors(points, keep.iter().map(|&i| col[i]).collect()),
+            None => PointCloud::new(points),
+        })
+    };
+    let (p, q) = (cut(&pair.p, lp)?, cut(&pair.q, lq)?);
+    (pair.p, pair.q) = (p, q);
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_oracle_keeps_the_labelled_points_with_their_colours() {
+        let cloud =
+            |n: usize| PointCloud::with_colors((0..n).map(|i| [i as f32, 0.0, 1.0]).collect(), (0..n).map(|i| [i as u8; 3]).collect());
+        let mut pair = PairData {
+            p: cloud(4),
+            q: cloud(3),
+            image: RgbImage::new(1, 1),
+            gt: Rigid::identity(),
+            overlap: 0.1,
+            frustum: Some((vec![0, 1, 1, 0], vec![1, 0, 1])),
+        };
+        cut_to_true_frustum(&mut pair).unwrap();
+        assert_eq!(pair.p.points, vec![[1.0, 0.0, 1.0], [2.0, 0.0, 1.0]]);
+        assert_eq!(pair.p.colors, Some(vec![[1; 3], [2; 3]]));
+        assert_eq!(pair.q.points, vec![[0.0, 0.0, 1.0], [2.0, 0.0, 1.0]]);
+        // Labels that do not fit the clouds, or none, are an error.
+        pair.frustum = Some((vec![1; 5], vec![1; 2]));
+        assert!(cut_to_true_frustum(&mut pair).unwrap_err().contains("5 frustum labels for 2 points"));
+        pair.frustum = None;
+        assert!(cut_to_true_frustum(&mut pair).unwrap_err().contains("no frustum labels"));
+    }
 }

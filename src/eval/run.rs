@@ -7,7 +7,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use crate::eval::datasets::{reduce_overlap, sample_overlap_labels, Dataset, ImageSource};
+use crate::eval::datasets::{cut_to_true_frustum, reduce_overlap, sample_overlap_labels, Dataset, ImageSource};
 use crate::eval::metrics::{pair_errors, MaskCounts};
 use crate::eval::records::{CandidateRecord, PairRecord};
 use crate::geometry::se3::{random_rigid, rigid_from_matrix, RigidExt};
@@ -15,6 +15,7 @@ use crate::geometry::units::{scaled, Unit};
 use crate::geometry::Rigid;
 use crate::model::{Graphs, ModelError};
 use crate::pipeline::estimate::Candidate;
+use crate::pipeline::inputs::usable_cloud;
 use crate::pipeline::picture::{picture_of, picture_path, save_picture};
 use crate::pipeline::units::{resolve_units, UnitChoice};
 use crate::pipeline::{register_pair, PipelineOptions};
@@ -58,6 +59,9 @@ pub struct EvalPlan {
     /// Move each P by a random rigid motion (any rotation, up to 1 m on each axis) seeded by this
     /// and the pair's index, the ground truth following it: clouds not in their sensor's frame.
     pub move_seed: Option<u64>,
+    /// Cut P and Q to the points the ground truth puts in the image's frustum before registering
+    /// (the oracle of where the photo looks; the recorded overlap stays the uncut pair's).
+    pub oracle_frustum: bool,
 }
 
 /// The largest translation (metres, per axis) of `--move`.
@@ -139,6 +143,12 @@ impl MethodRun {
             reduce_overlap(&mut pair, target, i as u64)?;
         }
         rec.overlap = Some(pair.overlap);
+        if plan.oracle_frustum {
+            cut_to_true_frustum(&mut pair)?;
+            for (name, cloud) in [("P", &pair.p), ("Q", &pair.q)] {
+                usable_cloud(Path::new(name), cloud.clone()).map_err(|e| format!("in the true frustum: {e}"))?;
+            }
+        }
         if let Some(seed) = plan.move_seed {
             let m = random_rigid(&mut Rng::new(seed.wrapping_mul(1_000_003).wrapping_add(i as u64)), MOVE_TRANSLATION);
             pair.p.points = m.apply_all(&pair.p.points);

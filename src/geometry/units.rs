@@ -62,6 +62,9 @@ impl UnitEvidence {
     /// The extent and spacing of `cloud` (at least two points).
     pub fn of(cloud: &PointCloud) -> UnitEvidence {
         let n = cloud.len();
+        if n == 0 {
+            return UnitEvidence { extent: 0.0, spacing: 0.0 };
+        }
         let mut diag2 = 0.0;
         for k in 0..3 {
             let mut c: Vec<f32> = cloud.points.iter().map(|p| p[k]).collect();
@@ -165,5 +168,10 @@ mod tests {
         assert_eq!(e.unit(), Unit::M, "{e:?}");
         let c = scaled(&room(0.05, Unit::M), 1000.0);
         assert_eq!(UnitEvidence::of(&c).unit(), Unit::Mm);
+    }
+
+    #[test]
+    fn an_empty_cloud_has_no_extent_and_no_spacing() {
+        assert_eq!(UnitEvidence::of(&PointCloud::new(Vec::new())), UnitEvidence { extent: 0.0, spacing: 0.0 });
     }
 }
