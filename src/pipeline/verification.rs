@@ -167,13 +167,14 @@ impl MatchSets<'_> {
     /// The evidence about `t`.
     pub fn evidence(&self, t: &Rigid, clouds: &IndexedOverlap) -> Evidence {
         let d = self.inlier_distance;
-        let of = |m: Option<&Correspondences>| m.map(|m| (m.inlier_fraction(t, d), m.evaluate(*t, d).correspondences.len()));
+        // One pass a set: its inlier fraction (the result's fitness) and its inliers.
+        let of = |m: Option<&Correspondences>| m.map(|m| m.evaluate(*t, d)).map(|r| (r.fitness, r.correspondences.len()));
         let (learned, fpfh) = (of(self.learned), of(self.fpfh));
         let (overlap, tight_overlap, normal_agreement, colour_difference) = clouds.measure(t);
-        let inliers = self.pooled.evaluate(*t, d).correspondences;
-        let (inlier_spread, inlier_thickness) = spread(inliers.iter().map(|&i| self.pooled.src[i]));
+        let pooled = self.pooled.evaluate(*t, d);
+        let (inlier_spread, inlier_thickness) = spread(pooled.correspondences.iter().map(|&i| self.pooled.src[i]));
         Evidence {
-            pooled: self.pooled.inlier_fraction(t, d),
+            pooled: pooled.fitness,
             learned: learned.map(|x| x.0),
             learned_inliers: learned.map(|x| x.1),
             fpfh: fpfh.map(|x| x.0),
