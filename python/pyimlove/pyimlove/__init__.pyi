@@ -4,10 +4,11 @@ the library's `PipelineOptions::default()`: `default_options()` gives them."""
 
 from concurrent.futures import Executor
 from os import PathLike
-from typing import Any, Dict, Iterable, List, Literal, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, Iterable, List, Literal, Optional, Sequence, Tuple, TypedDict, Union
 
 import numpy as np
 import numpy.typing as npt
+from typing_extensions import Unpack
 
 from ._core import DEFAULT_MODEL as DEFAULT_MODEL
 from ._core import MIN_POINTS as MIN_POINTS
@@ -17,6 +18,8 @@ from ._core import ModelError as ModelError
 from ._core import __version__ as __version__
 from ._core import read_image as read_image
 from ._core import read_ply as read_ply
+from ._result import Masks as Masks
+from ._result import Result as Result
 
 _Path = Union[str, PathLike[str]]
 # An N x 3 array, a (points, colours) pair (colours: N x 3 uint8, or floats in 0..1), an object with
@@ -27,25 +30,22 @@ Image = Union[npt.NDArray[np.uint8], Any, _Path]
 
 DEFAULT_THREADS: int
 
-class Masks:
-    points: npt.NDArray[np.float32]
-    frustum: npt.NDArray[np.float64]
-    overlap: npt.NDArray[np.float64]
+class Options(TypedDict, total=False):
+    """`register`'s keyword options: the CLI's register options in snake_case, with its defaults."""
 
-class Result:
-    T: npt.NDArray[np.float64]
-    R: npt.NDArray[np.float64]
-    t: npt.NDArray[np.float64]
-    confidence: float
-    estimated_overlap: Tuple[float, float]
-    units: str
-    p_masks: Masks
-    q_masks: Masks
-    timings: Dict[str, Any]
-    seconds: float
-    dropped: Tuple[int, int]
-    report: Dict[str, Any]
-    def to_json(self, indent: int = 2) -> str: ...
+    voxel: float
+    estimator: Literal["robust", "soft"]
+    refine: Literal["none", "icp"]
+    icp_voxel: float
+    ransac_iterations: int
+    ransac_confidence: float
+    max_rotation: float
+    rotation_prior: float
+    match_samples: int
+    features: Literal["both", "learned", "fpfh"]
+    selection: Literal["pooled", "per-set", "balanced", "overlap", "verified"]
+    overlap_guide: float
+    units: Literal["auto", "m", "cm", "mm"]
 
 def default_model_dir() -> str: ...
 def default_options() -> Dict[str, Any]: ...
@@ -65,20 +65,7 @@ class Registrar:
         p: Cloud,
         q: Cloud,
         image: Image,
-        *,
-        voxel: float = ...,
-        estimator: Literal["robust", "soft"] = ...,
-        refine: Literal["none", "icp"] = ...,
-        icp_voxel: float = ...,
-        ransac_iterations: int = ...,
-        ransac_confidence: float = ...,
-        max_rotation: float = ...,
-        rotation_prior: float = ...,
-        match_samples: int = ...,
-        features: Literal["both", "learned", "fpfh"] = ...,
-        selection: Literal["pooled", "per-set", "balanced", "overlap", "verified"] = ...,
-        overlap_guide: float = ...,
-        units: Literal["auto", "m", "cm", "mm"] = ...,
+        **options: Unpack[Options],
     ) -> Result: ...
     def register_many(
         self,
@@ -87,20 +74,7 @@ class Registrar:
         executor: Optional[Executor] = None,
         progress: bool = True,
         errors: Literal["raise", "return"] = "raise",
-        *,
-        voxel: float = ...,
-        estimator: Literal["robust", "soft"] = ...,
-        refine: Literal["none", "icp"] = ...,
-        icp_voxel: float = ...,
-        ransac_iterations: int = ...,
-        ransac_confidence: float = ...,
-        max_rotation: float = ...,
-        rotation_prior: float = ...,
-        match_samples: int = ...,
-        features: Literal["both", "learned", "fpfh"] = ...,
-        selection: Literal["pooled", "per-set", "balanced", "overlap", "verified"] = ...,
-        overlap_guide: float = ...,
-        units: Literal["auto", "m", "cm", "mm"] = ...,
+        **options: Unpack[Options],
     ) -> List[Union[Result, BaseException]]: ...
 
 def register(
@@ -110,17 +84,5 @@ def register(
     *,
     model: Optional[_Path] = None,
     threads: int = 2,
-    voxel: float = ...,
-    estimator: Literal["robust", "soft"] = ...,
-    refine: Literal["none", "icp"] = ...,
-    icp_voxel: float = ...,
-    ransac_iterations: int = ...,
-    ransac_confidence: float = ...,
-    max_rotation: float = ...,
-    rotation_prior: float = ...,
-    match_samples: int = ...,
-    features: Literal["both", "learned", "fpfh"] = ...,
-    selection: Literal["pooled", "per-set", "balanced", "overlap", "verified"] = ...,
-    overlap_guide: float = ...,
-    units: Literal["auto", "m", "cm", "mm"] = ...,
+    **options: Unpack[Options],
 ) -> Result: ...

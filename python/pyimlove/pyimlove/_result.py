@@ -32,7 +32,8 @@ class Result:
     R: np.ndarray
     t: np.ndarray
     confidence: float
-    """The fraction of the pooled matches within 10 cm under the kept estimate."""
+    """With the verified selection (the default), the probability that T is right (below 0.5,
+    `report["likely_wrong"]`); with the other rules, the kept candidate's score under the rule."""
     estimated_overlap: Tuple[float, float]
     """The fractions of P's and of Q's network points predicted in the overlap."""
     units: str

@@ -84,11 +84,13 @@ def test_the_options_are_the_librarys_and_the_stubs_name_them_all():
     # every option of the library's PipelineOptions is taken (`units` is the pair's, not the pipeline's)
     assert set(pyimlove._core.LIBRARY_OPTION_FIELDS) == set(pyimlove.OPTION_NAMES) - {"units"}
     stub = ast.parse(open(os.path.join(os.path.dirname(pyimlove.__file__), "__init__.pyi")).read())
+    # the stub's Options names every option, and the three register functions take them
+    options = next(n for n in stub.body if isinstance(n, ast.ClassDef) and n.name == "Options")
+    assert [n.target.id for n in options.body if isinstance(n, ast.AnnAssign)] == pyimlove.OPTION_NAMES
     funcs = [n for n in ast.walk(stub) if isinstance(n, ast.FunctionDef) and n.name in ("register", "register_many")]
     assert len(funcs) == 3
     for f in funcs:
-        named = [a.arg for a in f.args.kwonlyargs if a.arg not in ("model", "threads")]
-        assert named == pyimlove.OPTION_NAMES, f.name
+        assert f.args.kwarg is not None and ast.unparse(f.args.kwarg.annotation) == "Unpack[Options]", f.name
     named = set()
     for s in stub.body:
         if isinstance(s, ast.ImportFrom):
@@ -113,3 +115,4 @@ def test_a_one_line_python_c_registers_the_demo_from_arrays(cli_report):
             "np.asarray(pyimlove.read_image(d + 'I.png'))); print(repr(r.T.tolist()))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, check=True).stdout
     assert ast.literal_eval(out.strip()) == cli_report["T"]
+
