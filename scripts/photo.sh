@@ -1,21 +1,29 @@
 #!/usr/bin/env bash
-# Where the photo pays: on the very-low-overlap validation splits (kitchen, TUM, synthetic rooms;
+# Where the photo pays: on the very-low-overlap splits (kitchen, TUM, synthetic rooms;
 # scripts/make_domains.sh), the default with the pair's own image, with another pair's image
-# (--image other-pair), model B (no image branch), and the oracle of where the photo looks (P and
-# Q cut to the ground truth's frustum of the image, --oracle-frustum): the ceiling the photo's
-# estimated frustum can reach.
-# Usage: scripts/photo.sh [OUT]      (about 8 minutes on 2 cores)
+# (--image other-pair), without the photo-pose candidate (--photo-pose false), model B (no image
+# branch; the photo-pose candidate still uses the photo), model B without the photo-pose candidate
+# (no use of the photo at all), and the oracle of where the photo looks (P and Q cut to the ground
+# truth's frustum of the image, --oracle-frustum).
+# Usage: scripts/photo.sh [OUT] [val|test]      (val: about 12 minutes on 2 cores; test: about 10)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-out/photo}
+case "${2:-val}" in
+  val) SPLITS=(redkitchen-vlow-val tum-rpy-vlow-val synth-vlow-val) ;;
+  test) SPLITS=(tum-rpy-vlow-test synth-vlow-test) ;;  # frames 850-999 of the kitchen give no very-low-overlap split
+  *) echo "usage: scripts/photo.sh [OUT] [val|test]" >&2; exit 2 ;;
+esac
 B=./target/release/imlove
-for s in redkitchen-vlow-val tum-rpy-vlow-val synth-vlow-val; do
+for s in "${SPLITS[@]}"; do
   D=data/$s; O=$OUT/$s
   E="$B -q eval --dataset triplets --root $D --jobs 2 --threads 1 --resume"
   $E --output "$O/default" >/dev/null
   $E --image other-pair --label "other pair's image" --output "$O/other-image" >/dev/null
-  $E --model models/imlove-kitchen-b --label "B (no image)" --output "$O/b" >/dev/null
+  $E --photo-pose false --label "no photo pose" --output "$O/no-photo-pose" >/dev/null
+  $E --model models/imlove-kitchen-b --label "B (no image branch)" --output "$O/b" >/dev/null
+  $E --model models/imlove-kitchen-b --photo-pose false --label "B, no photo pose" --output "$O/b-no-photo" >/dev/null
   $E --oracle-frustum --label "oracle frustum" --output "$O/oracle" >/dev/null
   echo "== $s: $(ls "$D" | grep -c _) triplets"
-  $B eval --compare "$O/default" "$O/other-image" "$O/b" "$O/oracle"
+  $B eval --compare "$O/default" "$O/other-image" "$O/no-photo-pose" "$O/b" "$O/b-no-photo" "$O/oracle"
 done

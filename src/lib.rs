@@ -10,6 +10,7 @@
 //! - `pipeline`: the estimate for a pair, the one place where candidates are made and one is
 //!   chosen; the picture of a result
 //! - `network`: the paper's network at inference, one file per stage
+//! - `photo`: where the photo was taken (its pose in each cloud from keypoint matches)
 //! - `registration`: classical registration (correspondences, checkers, robust kernel, RANSAC,
 //!   feature matches, FPFH registration)
 //! - `model`: ONNX Runtime, the model manifest and contract, the graphs' sessions, the default
@@ -30,6 +31,7 @@ pub mod geometry;
 pub mod io;
 pub mod model;
 pub mod network;
+pub mod photo;
 pub mod pipeline;
 pub mod registration;
 pub mod render;

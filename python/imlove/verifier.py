@@ -42,11 +42,12 @@ FEATURES = [
     "agreement",
     "pooled",
     "pooled_best",
+    "log_photo_support",
 ]
 
 #: Features a pair may lack (clouds without colour): filled with the fit's mean, so that they
 #: weigh nothing.
-OPTIONAL = {"colour_difference"}
+OPTIONAL = {"colour_difference", "log_photo_support"}
 
 #: Two candidates agree when they differ by less than this rotation (degrees) and translation (m).
 AGREE_DEG, AGREE_M = 10.0, 0.2
@@ -99,6 +100,7 @@ def features(candidates: list[dict]) -> np.ndarray:
             float(agree),
             e["pooled"],
             float(e["pooled"] >= max(o["evidence"]["pooled"] for o in candidates)),
+            np.nan if e.get("photo_support") is None else math.log1p(e["photo_support"]),
         ])
     return np.asarray(rows, float)
 

@@ -105,6 +105,16 @@ pub struct PipelineArgs {
     /// part in the FPFH matches).
     #[arg(long, default_value_t = 1.0, value_parser = parse_fraction)]
     pub overlap_guide: f64,
+    /// Where the photo looks, as more candidates: FPFH matching and RANSAC again among each
+    /// cloud's points whose stage-1 probability of lying in the image's frustum is at least this
+    /// (0 = none; the uncut clouds' candidates stay, and the verifier chooses among all).
+    #[arg(long, default_value_t = 0.0, value_parser = parse_probability)]
+    pub frustum_cut: f64,
+    /// Where the photo was taken, as a candidate: the photo's pose in each cloud (its keypoints
+    /// matched with the cloud's colours seen from its sensor), composed into T. Needs clouds with
+    /// colours, each a single view in its sensor's frame; otherwise the output says why not.
+    #[arg(long, default_value_t = true, action = clap::ArgAction::Set, value_name = "BOOL")]
+    pub photo_pose: bool,
     /// The clouds' length unit: detected from each cloud's extent and point spacing (`auto`), or
     /// given. The pipeline works in metres; T is given in the clouds' own unit.
     #[arg(long, value_enum, default_value_t = UnitsArg::Auto)]
@@ -129,6 +139,11 @@ impl From<UnitsArg> for UnitChoice {
             UnitsArg::Mm => UnitChoice::Given(Unit::Mm),
         }
     }
+}
+
+/// A number in [0, 1].
+fn parse_probability(s: &str) -> Result<f64, String> {
+    s.trim().parse::<f64>().ok().filter(|x| (0.0..=1.0).contains(x)).ok_or(format!("'{s}' is not a probability in [0, 1]"))
 }
 
 /// A number in (0, 1].
@@ -167,6 +182,8 @@ impl From<&PipelineArgs> for PipelineOptions {
                 SelectionArg::Verified => Selection::Verified,
             },
             overlap_guide: a.overlap_guide,
+            frustum_cut: a.frustum_cut,
+            photo_pose: a.photo_pose,
         }
     }
 }

@@ -12,6 +12,7 @@ use imlove::geometry::PointCloud;
 use imlove::io::image::read_rgb;
 use imlove::io::matrix::format_rigid_short;
 use imlove::io::ply::write_ply_with_scalars;
+use imlove::pipeline::estimate::CandidateSource;
 use imlove::pipeline::inputs::check_voxelised;
 use imlove::pipeline::picture::{picture_of, save_picture};
 use imlove::pipeline::report::report_json;
@@ -117,6 +118,23 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
         r.confidence,
         r.seconds_total * 1e3
     ));
+    match &r.photo {
+        Some(Ok(c)) => {
+            let kept = r.candidates.iter().any(|c| c.kept && c.source == CandidateSource::PhotoPose);
+            let s = &c.summary;
+            log.info(format!(
+                "photo pose: field of view {:.0} degrees, {} of {} matches in P and {} of {} in Q{}",
+                s.fov_deg,
+                s.inliers_p,
+                s.matches_p,
+                s.inliers_q,
+                s.matches_q,
+                if kept { "; its T was kept" } else { "" }
+            ));
+        }
+        Some(Err(why)) => log.info(format!("photo pose: none ({why}); the other candidates only")),
+        None => {}
+    }
     if r.likely_wrong() == Some(true) {
         log.warn(format!(
             "{} to {}: the estimate is likely wrong (confidence {:.2} < {LIKELY_WRONG_BELOW}): check it, or give a better image or a rotation prior",

@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::eval::metrics::{auroc, summarise, MaskCounts, PairErrors, Recall, Summary};
+use crate::photo::PhotoSummary;
 use crate::pipeline::estimate::CandidateSource;
 use crate::pipeline::verification::Evidence;
 
@@ -39,6 +40,18 @@ pub struct PairRecord {
     /// and the confidence are chosen on).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub candidates: Option<Vec<CandidateRecord>>,
+    /// With the photo-pose candidate asked for: what it rests on, or why there is none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub photo: Option<PhotoRecord>,
+}
+
+/// The photo-pose candidate of a pair: its summary, or why there is none.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct PhotoRecord {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub found: Option<PhotoSummary>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub skipped: Option<String>,
 }
 
 /// One candidate of a pair: where it came from, its errors against the ground truth, whether it
@@ -219,6 +232,7 @@ mod tests {
             calibrated: false,
             overlap_masks: None,
             candidates: None,
+            photo: None,
         }
     }
 

@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use crate::eval::datasets::{cut_to_true_frustum, reduce_overlap, sample_overlap_labels, Dataset, ImageSource};
 use crate::eval::metrics::{pair_errors, MaskCounts};
-use crate::eval::records::{CandidateRecord, PairRecord};
+use crate::eval::records::{CandidateRecord, PairRecord, PhotoRecord};
 use crate::geometry::se3::{random_rigid, rigid_from_matrix, RigidExt};
 use crate::geometry::units::{scaled, Unit};
 use crate::geometry::Rigid;
@@ -112,6 +112,7 @@ impl MethodRun {
             calibrated: false,
             overlap_masks: None,
             candidates: None,
+            photo: None,
         };
         let mut extra_seconds = None;
         let outcome = self.estimate(plan, dataset, i, &mut rec, &mut extra_seconds);
@@ -182,6 +183,10 @@ impl MethodRun {
                     evidence: c.evidence,
                 };
                 rec.candidates = (!r.candidates.is_empty()).then(|| r.candidates.iter().map(candidate).collect());
+                rec.photo = r.photo.as_ref().map(|p| match p {
+                    Ok(c) => PhotoRecord { found: Some(c.summary), skipped: None },
+                    Err(why) => PhotoRecord { found: None, skipped: Some(why.to_string()) },
+                });
                 if let Some(dir) = &plan.render_dir {
                     let img = picture_of(&r, &pair.p, &pair.q, Some((&rec.name, &pair.gt)));
                     save_picture(&picture_path(dir, &rec.name), &img).map_err(|e| e.to_string())?;

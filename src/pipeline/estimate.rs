@@ -22,6 +22,8 @@ use crate::registration::dense::interpolate;
 use crate::registration::fpfh::{fpfh_cloud, fpfh_matches, FpfhCloud, FpfhOptions};
 use crate::registration::ransac::{ransac, ransac_with_prior, Ransac, RansacCriteria, RansacOutcome, Sampling};
 
+use crate::photo::{photo_candidate, PhotoCandidate, PhotoSkip};
+
 use super::verification::{features, Evidence, MatchSets, OverlapCheck, LIKELY_WRONG_BELOW, VERIFIER};
 
 /// How the final transform is estimated from the network's correspondences.
@@ -100,6 +102,15 @@ pub struct PipelineOptions {
     /// predicted overlap (the network's stage-1 x stage-2 score carried to every point); 1 = all
     /// points, the network plays no part in the matches.
     pub overlap_guide: f64,
+    /// Where the photo looks, as an extra source of candidates: FPFH matching is run a second
+    /// time among each cloud's 5 cm voxel points whose stage-1 frustum probability (carried from
+    /// the network's points) is at least this (at least [`MIN_GUIDED_POINTS`] of them), and its
+    /// RANSAC gives candidates beside the uncut clouds'. 0 = no such candidates.
+    pub frustum_cut: f64,
+    /// Where the photo was taken, as a candidate: the photo's pose in each cloud from keypoint
+    /// matches with the cloud's colours seen from its sensor, composed into T
+    /// ([`crate::photo`]; clouds with colours, each a single view in its sensor's frame).
+    pub photo_pose: bool,
 }
 
 impl Default for PipelineOptions {
@@ -118,6 +129,8 @@ impl Default for PipelineOptions {
             features: Features::Both,
             selection: Selection::Verified,
             overlap_guide: 1.0,
+            frustum_cut: 0.0,
+            photo_pose: true,
         }
     }
 }
@@ -138,6 +151,12 @@ pub struct PairResult {
     /// The robust estimator's candidates, the network's estimate first, each with its evidence
     /// (empty with the soft estimator or too few matches).
     pub candidates: Vec<Candidate>,
+    /// With [`PipelineOptions::frustum_cut`]: how many of P's and Q's 5 cm voxel points the
+    /// estimated frustum kept for the frustum candidates' matches.
+    pub frustum_points: Option<(usize, usize)>,
+    /// With [`PipelineOptions::photo_pose`] and an image: the photo-pose candidate, or why there
+    /// is none.
+    pub photo: Option<Result<PhotoCandidate, PhotoSkip>>,
     pub refined: Option<IcpResult>,
     /// The after-registration overlap head's probabilities under `transform` (models with it).
     pub overlap: Option<AlignedOverlap>,
@@ -194,6 +213,12 @@ pub enum CandidateSource {
     Fpfh,
     /// Its best hypothesis within the rotation prior.
     FpfhPrior,
+    /// RANSAC over the FPFH matches among the points in the estimated frustum of the photo.
+    FpfhFrustum,
+    /// Its best hypothesis within the rotation prior.
+    FpfhFrustumPrior,
+    /// The photo's poses in P and in Q, composed.
+    PhotoPose,
 }
 
 /// One candidate of the robust estimator.
@@ -231,6 +256,7 @@ pub fn register_pair(
     // candidates are verified on.
     let fpfh_wanted = robust && matches!(opts.features, Features::Fpfh | Features::Both);
     let guided = opts.overlap_guide < 1.0;
+    let keep_features = guided || opts.frustum_cut > 0.0;
     let (registration, side, seconds_samples) = std::thread::scope(|s| {
         let samples = robust.then(|| {
             s.spawn(|| {
@@ -238,8 +264,12 @@ pub fn register_pair(
                 (further_samples(&sp, &sq, n, opts.match_samples), t.elapsed().as_secs_f64())
             })
         });
-        let fpfh = fpfh_wanted.then(|| s.spawn(|| fpfh_side(p, q, guided)));
+        let fpfh = fpfh_wanted.then(|| s.spawn(move || fpfh_side(p, q, guided, keep_features)));
         let clouds = robust.then(|| s.spawn(|| OverlapCheck::new(p, q)));
+        let photo = match image {
+            Some(img) if robust && opts.photo_pose => Some(s.spawn(move || photo_candidate(p, q, img, opts.voxel))),
+            _ => None,
+        };
         let mut seconds_samples = 0.0;
         let extra = || {
             let Some(samples) = samples else { return Vec::new() };
@@ -250,19 +280,37 @@ pub fn register_pair(
         let colors = (sp.colors.as_deref(), sq.colors.as_deref());
         let registration = register(graphs, &sp.points, &sq.points, colors, tensor.as_deref(), None, extra);
         let fpfh = fpfh.map(|h| h.join().expect("the FPFH thread does not panic"));
-        (registration, (fpfh, clouds.map(|h| h.join().expect("the overlap check's thread does not panic"))), seconds_samples)
+        let photo = photo.map(|h| h.join().expect("the photo's thread does not panic"));
+        (registration, (fpfh, clouds.map(|h| h.join().expect("the overlap check's thread does not panic")), photo), seconds_samples)
     });
-    let (side, clouds) = side;
+    let (side, clouds, photo) = side;
     let registration = registration?;
     // 3. The kept estimate among the candidates.
     let t1 = Instant::now();
     let seconds_fpfh = side.as_ref().map_or(0.0, |s| s.seconds);
-    let fpfh = side.and_then(|s| match s.work {
-        FpfhWork::Matches(m) => Some(m),
-        FpfhWork::Features(fp, fq) => Some(guided_fpfh_matches(fp, fq, &registration, &sp.points, &sq.points, opts.overlap_guide)),
-        FpfhWork::Missing => None,
+    let (fpfh, features) = match side.map(|s| s.work) {
+        Some(FpfhWork::Matched { matches, features }) => (Some(matches), features),
+        Some(FpfhWork::Features(fp, fq)) => {
+            let (gp, gq) = (
+                most_overlapping(&fp, &sp.points, &registration.overlap_score_p, Keep::Fraction(opts.overlap_guide)),
+                most_overlapping(&fq, &sq.points, &registration.overlap_score_q, Keep::Fraction(opts.overlap_guide)),
+            );
+            (Some(fpfh_matches(&gp, &gq)), Some((fp, fq)))
+        }
+        Some(FpfhWork::Missing) | None => (None, None),
+    };
+    // Where the photo looks: the FPFH matches among the points stage 1 puts in its frustum.
+    let in_frustum = features.filter(|_| opts.frustum_cut > 0.0).map(|(fp, fq)| {
+        let keep = Keep::AtLeast(opts.frustum_cut);
+        let cp = most_overlapping(&fp, &sp.points, &registration.frustum_prob_p, keep);
+        let cq = most_overlapping(&fq, &sq.points, &registration.frustum_prob_q, keep);
+        ((cp.points.len(), cq.points.len()), fpfh_matches(&cp, &cq))
     });
-    let kept = if robust { choose_estimate(&registration, fpfh.as_ref(), clouds.as_ref(), opts) } else { None };
+    let frustum_points = in_frustum.as_ref().map(|f| f.0);
+    let frustum_matches = in_frustum.map(|f| f.1);
+    let found = photo.as_ref().and_then(|r| r.as_ref().ok());
+    let kept =
+        if robust { choose_estimate(&registration, fpfh.as_ref(), frustum_matches.as_ref(), found, clouds.as_ref(), opts) } else { None };
     let calibrated = kept.is_some() && opts.selection == Selection::Verified;
     let (network_t, confidence, robust_kept, candidates) = match kept {
         Some(Choice { kept, replaced, candidates }) => (kept.transform, kept.fitness, replaced, candidates),
@@ -289,6 +337,8 @@ pub fn register_pair(
         seconds_overlap,
         transform,
         candidates,
+        frustum_points,
+        photo,
         robust_kept,
         calibrated,
         confidence,
@@ -320,6 +370,8 @@ struct Choice {
 fn choose_estimate(
     reg: &Registration,
     fpfh: Option<&Correspondences>,
+    frustum: Option<&Correspondences>,
+    photo: Option<&PhotoCandidate>,
     clouds: Option<&OverlapCheck>,
     opts: &PipelineOptions,
 ) -> Option<Choice> {
@@ -359,6 +411,7 @@ fn choose_estimate(
     let hard = if learned { ransac_with_prior(&reg.matches, &on_matches) } else { RansacOutcome::default() };
     let on_fpfh = Ransac { criteria: RansacCriteria { max_iterations: FPFH_RANSAC_ITERATIONS, ..on_matches.criteria }, ..on_matches };
     let classical = fpfh.map_or_else(RansacOutcome::default, |f| ransac_with_prior(f, &on_fpfh));
+    let cut = frustum.map_or_else(RansacOutcome::default, |f| ransac_with_prior(f, &on_fpfh));
     // The match sets on their own, for the rules that weigh each set apart from its size.
     let mut sets: Vec<&Correspondences> = [learned.then_some(&reg.matches), fpfh].into_iter().flatten().filter(|m| m.len() >= 3).collect();
     if sets.is_empty() {
@@ -390,6 +443,9 @@ fn choose_estimate(
         (CandidateSource::Fpfh, classical.best.as_ref().map(|r| r.transform)),
         (CandidateSource::LearnedPrior, prior_candidate(&hard)),
         (CandidateSource::FpfhPrior, prior_candidate(&classical)),
+        (CandidateSource::FpfhFrustum, cut.best.as_ref().map(|r| r.transform)),
+        (CandidateSource::FpfhFrustumPrior, prior_candidate(&cut)),
+        (CandidateSource::PhotoPose, photo.map(|c| c.transform)),
     ];
     let mut all = vec![(CandidateSource::Network, reg.transform)];
     all.extend(proposed.into_iter().filter_map(|(s, t)| t.map(|t| (s, t))));
@@ -398,7 +454,7 @@ fn choose_estimate(
     let evidence: Vec<Evidence> = match &indexed {
         Some(clouds) => {
             use rayon::prelude::*;
-            all.par_iter().map(|(_, t)| sets.evidence(t, clouds)).collect()
+            all.par_iter().map(|(_, t)| Evidence { photo_support: photo.map(|c| c.support(t)), ..sets.evidence(t, clouds) }).collect()
         }
         None => Vec::new(),
     };
@@ -447,10 +503,11 @@ const FPFH_RANSAC_ITERATIONS: usize = 10_000;
 /// guide's fraction.
 const MIN_GUIDED_POINTS: usize = 300;
 
-/// What the FPFH thread hands back: the matches, or (when the network's overlap is to guide
-/// them) the features to match later; `Missing` when either cloud has no features.
+/// What the FPFH thread hands back: the matches (with the features, when the frustum candidates
+/// need them), or (when the network's overlap is to guide them) the features to match later;
+/// `Missing` when either cloud has no features.
 enum FpfhWork {
-    Matches(Correspondences),
+    Matched { matches: Correspondences, features: Option<(FpfhCloud, FpfhCloud)> },
     Features(FpfhCloud, FpfhCloud),
     Missing,
 }
@@ -461,42 +518,43 @@ struct FpfhSide {
 }
 
 /// The FPFH features of both clouds with [`FpfhOptions::default`] and, unless `guided`, their
-/// mutual matches.
-fn fpfh_side(p: &PointCloud, q: &PointCloud, guided: bool) -> FpfhSide {
+/// mutual matches (and the features too when `keep_features`).
+fn fpfh_side(p: &PointCloud, q: &PointCloud, guided: bool, keep_features: bool) -> FpfhSide {
     let t0 = Instant::now();
     let opts = FpfhOptions::default();
     let (fp, fq) = rayon::join(|| fpfh_cloud(p, &opts), || fpfh_cloud(q, &opts));
     let work = match (fp, fq) {
         (Ok(fp), Ok(fq)) if guided => FpfhWork::Features(fp, fq),
-        (Ok(fp), Ok(fq)) => FpfhWork::Matches(fpfh_matches(&fp, &fq)),
+        (Ok(fp), Ok(fq)) => {
+            let matches = fpfh_matches(&fp, &fq);
+            FpfhWork::Matched { matches, features: keep_features.then_some((fp, fq)) }
+        }
         _ => FpfhWork::Missing,
     };
     FpfhSide { work, seconds: t0.elapsed().as_secs_f64() }
 }
 
-/// FPFH mutual matches between the 5 cm voxel clouds, each cloud first reduced to the
-/// `keep` fraction of its points with the highest predicted overlap: the network's overlap
-/// score of its points ([`Registration::overlap_score_p`]) carried to every voxel point by
-/// [`interpolate`].
-fn guided_fpfh_matches(
-    fp: FpfhCloud,
-    fq: FpfhCloud,
-    reg: &Registration,
-    p_points: &[[f32; 3]],
-    q_points: &[[f32; 3]],
-    keep: f64,
-) -> Correspondences {
-    let fp = most_overlapping(fp, p_points, &reg.overlap_score_p, keep);
-    let fq = most_overlapping(fq, q_points, &reg.overlap_score_q, keep);
-    fpfh_matches(&fp, &fq)
+/// Which of a cloud's points [`most_overlapping`] keeps.
+#[derive(Clone, Copy, Debug)]
+enum Keep {
+    /// This fraction of them, the highest scores.
+    Fraction(f64),
+    /// Those scoring at least this.
+    AtLeast(f64),
 }
 
-/// The `keep` fraction (at least [`MIN_GUIDED_POINTS`]) of `cloud`'s points with the highest
-/// score interpolated from the network points' `scores`; ties keep the earlier point.
-fn most_overlapping(cloud: FpfhCloud, net_points: &[[f32; 3]], scores: &[f64], keep: f64) -> FpfhCloud {
+/// The points of `cloud` (with their features) that `keep` selects by the score interpolated from
+/// the network points' `scores` ([`interpolate`]), and at least [`MIN_GUIDED_POINTS`] of them,
+/// the highest; ties keep the earlier point, and the kept points stay in their order.
+fn most_overlapping(cloud: &FpfhCloud, net_points: &[[f32; 3]], scores: &[f64], keep: Keep) -> FpfhCloud {
     let dense = interpolate(net_points, scores, &cloud.points);
-    let k = ((cloud.points.len() as f64 * keep).ceil() as usize).max(MIN_GUIDED_POINTS).min(cloud.points.len());
-    let mut order: Vec<usize> = (0..cloud.points.len()).collect();
+    let n = cloud.points.len();
+    let wanted = match keep {
+        Keep::Fraction(f) => (n as f64 * f).ceil() as usize,
+        Keep::AtLeast(s) => dense.iter().filter(|&&d| d >= s).count(),
+    };
+    let k = wanted.max(MIN_GUIDED_POINTS).min(n);
+    let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&a, &b| dense[b].total_cmp(&dense[a]).then(a.cmp(&b)));
     order.truncate(k);
     order.sort_unstable();
@@ -524,6 +582,23 @@ mod tests {
     fn result(fitness: f64, x: f64) -> RegistrationResult {
         let transform = Rigid::translation(x, 0.0, 0.0);
         RegistrationResult { transform, fitness, inlier_rmse: 0.0, correspondences: Vec::new() }
+    }
+
+    #[test]
+    fn the_frustum_cut_keeps_the_points_above_it_and_at_least_the_minimum() {
+        // 1000 voxel points on a line; the network's points score 1 on the first half, 0 beyond.
+        let cloud = FpfhCloud { points: (0..1000).map(|i| [i as f64 * 0.01, 0.0, 0.0]).collect(), features: vec![[0.0; 33]; 1000] };
+        let net: Vec<[f32; 3]> = (0..100).map(|i| [i as f32 * 0.1, 0.0, 0.0]).collect();
+        let scores: Vec<f64> = (0..100).map(|i| if i < 50 { 1.0 } else { 0.0 }).collect();
+        let kept = most_overlapping(&cloud, &net, &scores, Keep::AtLeast(0.5));
+        assert!((480..=520).contains(&kept.points.len()), "{} points", kept.points.len());
+        assert!(kept.points.iter().all(|p| p[0] < 5.2));
+        // Nothing above the cut: the minimum, the highest scores first.
+        let kept = most_overlapping(&cloud, &net, &scores, Keep::AtLeast(2.0));
+        assert_eq!(kept.points.len(), MIN_GUIDED_POINTS);
+        assert!(kept.points.iter().all(|p| p[0] < 5.2));
+        // A quarter is 250 points, under the minimum of 300.
+        assert_eq!(most_overlapping(&cloud, &net, &scores, Keep::Fraction(0.25)).points.len(), MIN_GUIDED_POINTS);
     }
 
     #[test]

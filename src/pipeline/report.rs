@@ -32,6 +32,11 @@ pub fn report_json(r: &PairResult, units: &UnitsUsed, opts: &PipelineOptions) ->
         "units": units,
         "max_rotation_deg": opts.max_rotation,
         "rotation_prior_deg": (opts.rotation_prior < opts.max_rotation).then_some(opts.rotation_prior),
+        "frustum": r.frustum_points.map(|(p, q)| json!({"from": "stage 1", "at_least": opts.frustum_cut, "points_p": p, "points_q": q})),
+        "photo_pose": r.photo.as_ref().map(|p| match p {
+            Ok(c) => json!({"found": true, "candidate": c.summary}),
+            Err(why) => json!({"found": false, "why": why.to_string()}),
+        }),
         "candidates": r.candidates.iter().map(|c| json!({"source": c.source, "kept": c.kept, "evidence": c.evidence})).collect::<Vec<_>>(),
         "selection": opts.selection.name(),
         "network_T": units.to_own_unit(&reg.transform).to_rows(),

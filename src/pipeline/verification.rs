@@ -50,6 +50,10 @@ pub struct Evidence {
     pub inlier_thickness: f64,
     /// The candidate's rotation angle (degrees).
     pub rotation_deg: f64,
+    /// With a photo-pose candidate: how far the photo supports this candidate
+    /// ([`crate::photo::PhotoCandidate::support`]); `None` without one.
+    #[serde(default)]
+    pub photo_support: Option<usize>,
 }
 
 /// The clouds on 5 cm voxels with their unoriented normals, for measuring the overlap a candidate
@@ -186,6 +190,7 @@ impl MatchSets<'_> {
             inlier_spread,
             inlier_thickness,
             rotation_deg: rotation_angle_deg(&t.rotation),
+            photo_support: None,
         }
     }
 }
@@ -210,7 +215,7 @@ const AGREE_M: f64 = 0.2;
 
 /// The verifier's features: a logistic regression's inputs, in the order of its weights
 /// (`python -m imlove.verifier` computes the same ones from `eval`'s records and fits them).
-pub const FEATURES: usize = 14;
+pub const FEATURES: usize = 15;
 
 /// The features of each of a pair's candidates (`NaN` for a missing colour difference).
 pub fn features(candidates: &[(Rigid, Evidence)]) -> Vec<[f64; FEATURES]> {
@@ -236,6 +241,7 @@ pub fn features(candidates: &[(Rigid, Evidence)]) -> Vec<[f64; FEATURES]> {
                 agree as f64,
                 e.pooled,
                 if e.pooled >= best_pooled { 1.0 } else { 0.0 },
+                e.photo_support.map_or(f64::NAN, |n| (n as f64).ln_1p()),
             ]
         })
         .collect()
@@ -273,18 +279,18 @@ impl Verifier {
 /// docs/results.md, "Verification", has the numbers).
 pub const VERIFIER: Verifier = Verifier {
     mean: [
-        0.0474253, 0.0629968, 1.66533, 1.88271, 0.252254, 0.0929375, 0.306338, 0.710995, 0.177713, 0.325852, 0.0474075, 0.231252,
-        0.0558804, 0.201254,
+        0.0445071, 0.0622827, 1.55308, 1.80274, 0.239445, 0.0878567, 0.293955, 0.687598, 0.175267, 0.300551, 0.045334, 0.278744, 0.0543979,
+        0.178744, 0.563692,
     ],
     scale: [
-        0.0652031, 0.132471, 1.43881, 1.75098, 0.170171, 0.117263, 0.16757, 0.192224, 0.102025, 0.260587, 0.0517002, 0.648023, 0.0977054,
-        0.400938,
+        0.0658349, 0.134645, 1.46887, 1.79446, 0.177873, 0.116885, 0.169673, 0.220321, 0.108491, 0.262654, 0.0524815, 0.764289, 0.0995486,
+        0.383138, 0.854697,
     ],
     weights: [
-        0.0549462, 0.214604, 0.165289, 0.188835, 0.0836409, 0.260103, 0.435978, 0.562921, -0.512034, -0.0154636, 0.888415, 1.24568,
-        0.207358, 0.6877,
+        0.119847, 0.189008, 0.0528772, 0.148589, 0.0587987, 0.263557, 0.322233, 0.630531, -0.528145, -0.0419104, 0.833314, 1.31997,
+        0.205854, 0.612379, 0.487653,
     ],
-    bias: -1.97087,
+    bias: -1.74757,
 };
 
 /// An estimate whose verified confidence is below this is likely wrong: `register` warns, and
@@ -337,6 +343,7 @@ mod tests {
             inlier_spread: 0.5,
             inlier_thickness: 0.1,
             rotation_deg: 3.0,
+            photo_support: None,
         };
         let at = |x: f64| Rigid::translation(x, 0.0, 0.0);
         let f = features(&[(at(0.0), e), (at(0.1), e), (at(1.0), e)]);

@@ -45,6 +45,8 @@ class Options(TypedDict, total=False):
     features: Literal["both", "learned", "fpfh"]
     selection: Literal["pooled", "per-set", "balanced", "overlap", "verified"]
     overlap_guide: float
+    frustum_cut: float
+    photo_pose: bool
     units: Literal["auto", "m", "cm", "mm"]
 
 def default_model_dir() -> str: ...

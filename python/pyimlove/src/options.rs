@@ -43,6 +43,8 @@ pub const NAMES: &[&str] = &[
     "features",
     "selection",
     "overlap_guide",
+    "frustum_cut",
+    "photo_pose",
     "units",
 ];
 
@@ -89,6 +91,11 @@ fn integer(key: &str, value: &Bound<'_, PyAny>, range: std::ops::RangeInclusive<
     x.filter(|x| range.contains(x)).ok_or_else(|| ImloveError::new_err(format!("{key}: {} is not {what}", short_repr(value))))
 }
 
+fn boolean(key: &str, value: &Bound<'_, PyAny>) -> PyResult<bool> {
+    let x: Option<bool> = if value.is_instance_of::<pyo3::types::PyBool>() { value.extract().ok() } else { None };
+    x.ok_or_else(|| ImloveError::new_err(format!("{key}: {} is not True or False", short_repr(value))))
+}
+
 /// `options` (name -> value) over the defaults.
 pub fn parse(options: Option<&Bound<'_, PyDict>>) -> PyResult<Options> {
     let mut o = Options::default();
@@ -111,6 +118,8 @@ pub fn parse(options: Option<&Bound<'_, PyDict>>) -> PyResult<Options> {
             "features" => p.features = choice(&key, v, FEATURES)?,
             "selection" => p.selection = choice(&key, v, SELECTIONS)?,
             "overlap_guide" => p.overlap_guide = number(&key, v, fraction, "a fraction in (0, 1]")?,
+            "frustum_cut" => p.frustum_cut = number(&key, v, |x| (0.0..=1.0).contains(&x), "a probability in [0, 1]")?,
+            "photo_pose" => p.photo_pose = boolean(&key, v)?,
             "units" => o.units = choice(&key, v, UNITS)?,
             _ => return Err(PyTypeError::new_err(format!("unknown option '{key}' (the options: {})", NAMES.join(", ")))),
         }
@@ -141,6 +150,8 @@ pub fn defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("features", name_of(FEATURES, p.features))?;
     d.set_item("selection", name_of(SELECTIONS, p.selection))?;
     d.set_item("overlap_guide", p.overlap_guide)?;
+    d.set_item("frustum_cut", p.frustum_cut)?;
+    d.set_item("photo_pose", p.photo_pose)?;
     d.set_item("units", name_of(UNITS, o.units))?;
     Ok(d)
 }

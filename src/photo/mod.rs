@@ -1,0 +1,16 @@
+//! Where the photo was taken: the photo's pose in each cloud from 2D-3D matches, and the
+//! candidate T the two poses compose to (it needs no overlap between P and Q, only that the photo
+//! shows part of each).
+//!
+//! - `render`: a single-view cloud's colours seen from its sensor, with the point under each pixel
+//! - `keypoints`: AKAZE keypoints and descriptors (the `akaze` crate), matched by ratio test
+//! - `pose`: the photo's pose in a cloud by P3P (`lambda-twist`) in ARRSAC (`arrsac`), over a range
+//!   of fields of view (the photo's focal length is unknown; principal point at its centre)
+//! - `candidate`: both poses at the field of view that suits both, composed into T
+
+pub mod candidate;
+pub mod keypoints;
+pub mod pose;
+pub mod render;
+
+pub use candidate::{photo_candidate, PhotoCandidate, PhotoSkip, PhotoSummary};

@@ -1,0 +1,67 @@
+//! Where the photo was taken: the photo-pose candidate on the shipped example's P, with the photo
+//! rendered from P's own sensor and Q = P moved by a known motion, recovers that motion; a cloud
+//! that is not a single view in its sensor's frame gives no candidate, with the reason.
+
+use std::path::Path;
+
+use image::RgbImage;
+use imlove::geometry::se3::RigidExt;
+use imlove::geometry::{PointCloud, Rigid};
+use imlove::io::ply::read_ply;
+use imlove::photo::render::render_from_sensor;
+use imlove::photo::{photo_candidate, PhotoSkip};
+use nalgebra::{Translation3, UnitQuaternion};
+
+fn example_p() -> PointCloud {
+    read_ply(Path::new("examples/synthetic-room/P.ply")).expect("the shipped example")
+}
+
+/// P's colours seen from its sensor, as a 640 x 480 photo.
+fn photo_of(p: &PointCloud) -> RgbImage {
+    let view = render_from_sensor(&p.points, p.colors.as_ref().expect("colours"), 0.025, 640, 480).expect("a single view");
+    RgbImage::from_fn(640, 480, |x, y| {
+        let g = view.gray[view.index(x as usize, y as usize)];
+        image::Rgb([g, g, g])
+    })
+}
+
+fn moved(p: &PointCloud, m: &Rigid) -> PointCloud {
+    PointCloud { points: m.apply_all(&p.points), colors: p.colors.clone() }
+}
+
+#[test]
+fn the_photo_pose_candidate_recovers_a_known_motion() {
+    let p = example_p();
+    let photo = photo_of(&p);
+    // Q: P turned 6 degrees about the vertical and moved 10 cm, still in front of its sensor.
+    let m = Rigid::from_parts(Translation3::new(0.1, 0.0, 0.05), UnitQuaternion::from_euler_angles(0.0, 6f64.to_radians(), 0.0));
+    let q = moved(&p, &m);
+    let c = photo_candidate(&p, &q, &photo, 0.025).expect("a photo-pose candidate");
+    let d = m.inverse() * c.transform;
+    assert!(
+        d.rotation.angle().to_degrees() < 2.0 && d.translation.vector.norm() < 0.05,
+        "T off the motion by {:.2} deg, {:.3} m ({:?})",
+        d.rotation.angle().to_degrees(),
+        d.translation.vector.norm(),
+        c.summary
+    );
+    assert!(c.summary.inliers_p >= 20 && c.summary.inliers_q >= 10, "{:?}", c.summary);
+    // The candidate's support is its smaller inlier count (the poses carried through its own T
+    // give back each other), and the photo does not support the identity.
+    let own = c.support(&c.transform);
+    assert_eq!(own, c.summary.inliers_p.min(c.summary.inliers_q));
+    assert!(c.support(&Rigid::identity()) < own / 2, "identity {} vs own {own}", c.support(&Rigid::identity()));
+}
+
+#[test]
+fn a_cloud_not_in_its_sensors_frame_gives_no_candidate_and_says_why() {
+    let p = example_p();
+    let photo = photo_of(&p);
+    let turned =
+        moved(&p, &Rigid::from_parts(Translation3::new(0.0, 0.0, -3.0), UnitQuaternion::from_euler_angles(0.0, std::f64::consts::PI, 0.0)));
+    let err = photo_candidate(&turned, &p, &photo, 0.025).unwrap_err();
+    assert_eq!(err, PhotoSkip::NotSensorView("P"));
+    assert_eq!(err.to_string(), "P is not a single view in its sensor's frame");
+    let grey = PointCloud { points: p.points.clone(), colors: None };
+    assert_eq!(photo_candidate(&p, &grey, &photo, 0.025).unwrap_err(), PhotoSkip::NoColours("Q"));
+}
