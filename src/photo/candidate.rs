@@ -61,7 +61,7 @@ pub fn photo_candidate(p: &PointCloud, q: &PointCloud, image: &RgbImage, voxel: 
     let (width, height) = (photo.width() as usize, photo.height() as usize);
     let gray: Vec<u8> = photo.pixels().map(|px| luminance(px.0)).collect();
     let views = [("P", p), ("Q", q)];
-    let mut found: Vec<Result<(Keypoints, Vec<[f64; 3]>), PhotoSkip>> = Vec::new();
+    let mut found: Vec<Result<ViewKeypoints, PhotoSkip>> = Vec::new();
     let mut photo_keys = Keypoints::default();
     rayon::join(
         || photo_keys = Keypoints::detect(&gray, width, height, |_, _| true),
@@ -113,14 +113,11 @@ impl PhotoCandidate {
     }
 }
 
+/// A cloud's keypoints in its view from its sensor, with the point seen at each.
+type ViewKeypoints = (Keypoints, Vec<[f64; 3]>);
+
 /// A cloud's view from its sensor: its keypoints where a point is seen, with those points.
-fn view_keypoints(
-    name: &'static str,
-    cloud: &PointCloud,
-    voxel: f32,
-    width: usize,
-    height: usize,
-) -> Result<(Keypoints, Vec<[f64; 3]>), PhotoSkip> {
+fn view_keypoints(name: &'static str, cloud: &PointCloud, voxel: f32, width: usize, height: usize) -> Result<ViewKeypoints, PhotoSkip> {
     let down = voxel_downsample(cloud, voxel);
     let colors = down.colors.as_ref().ok_or(PhotoSkip::NoColours(name))?;
     let view = render_from_sensor(&down.points, colors, voxel, width, height).ok_or(PhotoSkip::NotSensorView(name))?;

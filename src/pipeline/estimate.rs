@@ -288,26 +288,8 @@ pub fn register_pair(
     // 3. The kept estimate among the candidates.
     let t1 = Instant::now();
     let seconds_fpfh = side.as_ref().map_or(0.0, |s| s.seconds);
-    let (fpfh, features) = match side.map(|s| s.work) {
-        Some(FpfhWork::Matched { matches, features }) => (Some(matches), features),
-        Some(FpfhWork::Features(fp, fq)) => {
-            let (gp, gq) = (
-                most_overlapping(&fp, &sp.points, &registration.overlap_score_p, Keep::Fraction(opts.overlap_guide)),
-                most_overlapping(&fq, &sq.points, &registration.overlap_score_q, Keep::Fraction(opts.overlap_guide)),
-            );
-            (Some(fpfh_matches(&gp, &gq)), Some((fp, fq)))
-        }
-        Some(FpfhWork::Missing) | None => (None, None),
-    };
-    // Where the photo looks: the FPFH matches among the points stage 1 puts in its frustum.
-    let in_frustum = features.filter(|_| opts.frustum_cut > 0.0).map(|(fp, fq)| {
-        let keep = Keep::AtLeast(opts.frustum_cut);
-        let cp = most_overlapping(&fp, &sp.points, &registration.frustum_prob_p, keep);
-        let cq = most_overlapping(&fq, &sq.points, &registration.frustum_prob_q, keep);
-        ((cp.points.len(), cq.points.len()), fpfh_matches(&cp, &cq))
-    });
-    let frustum_points = in_frustum.as_ref().map(|f| f.0);
-    let frustum_matches = in_frustum.map(|f| f.1);
+    let FpfhSets { all: fpfh, in_frustum: frustum_matches, frustum_points } =
+        fpfh_sets(side.map(|s| s.work), &registration, &sp.points, &sq.points, opts);
     let found = photo.as_ref().and_then(|r| r.as_ref().ok());
     let kept =
         if robust { choose_estimate(&registration, fpfh.as_ref(), frustum_matches.as_ref(), found, clouds.as_ref(), opts) } else { None };
@@ -353,6 +335,37 @@ pub fn register_pair(
         seconds_icp,
         registration,
     })
+}
+
+/// The FPFH match sets: all of them (or those the overlap guide keeps), and those among the points
+/// stage 1 puts in the photo's frustum (with [`PipelineOptions::frustum_cut`]; how many points of
+/// P and Q it kept).
+struct FpfhSets {
+    all: Option<Correspondences>,
+    in_frustum: Option<Correspondences>,
+    frustum_points: Option<(usize, usize)>,
+}
+
+fn fpfh_sets(work: Option<FpfhWork>, reg: &Registration, p_points: &[[f32; 3]], q_points: &[[f32; 3]], opts: &PipelineOptions) -> FpfhSets {
+    let (all, features) = match work {
+        Some(FpfhWork::Matched { matches, features }) => (Some(matches), features),
+        Some(FpfhWork::Features(fp, fq)) => {
+            let keep = Keep::Fraction(opts.overlap_guide);
+            let (gp, gq) =
+                (most_overlapping(&fp, p_points, &reg.overlap_score_p, keep), most_overlapping(&fq, q_points, &reg.overlap_score_q, keep));
+            (Some(fpfh_matches(&gp, &gq)), Some((fp, fq)))
+        }
+        Some(FpfhWork::Missing) | None => (None, None),
+    };
+    // Where the photo looks: the FPFH matches among the points stage 1 puts in its frustum.
+    let cut = features.filter(|_| opts.frustum_cut > 0.0).map(|(fp, fq)| {
+        let keep = Keep::AtLeast(opts.frustum_cut);
+        let cp = most_overlapping(&fp, p_points, &reg.frustum_prob_p, keep);
+        let cq = most_overlapping(&fq, q_points, &reg.frustum_prob_q, keep);
+        ((cp.points.len(), cq.points.len()), fpfh_matches(&cp, &cq))
+    });
+    let frustum_points = cut.as_ref().map(|c| c.0);
+    FpfhSets { all, in_frustum: cut.map(|c| c.1), frustum_points }
 }
 
 /// The robust estimator's choice: the kept result, whether a candidate replaced the network's
