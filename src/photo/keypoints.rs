@@ -15,6 +15,10 @@ pub struct Keypoints {
 /// the very-low-overlap validation splits).
 const THRESHOLD: f64 = 0.0005;
 
+/// AKAZE's scale space needs pictures at least this many pixels on their shorter side (smaller ones
+/// give no keypoints; the crate would index an empty scale space).
+const MIN_SIDE: usize = 40;
+
 /// A match is kept when its nearest descriptor is nearer than this fraction of the second.
 const RATIO: f64 = 0.8;
 
@@ -22,6 +26,9 @@ impl Keypoints {
     /// The keypoints of the grey `width` x `height` picture `gray`, those for which `keep`
     /// holds (for a rendered view: a point is seen there).
     pub fn detect(gray: &[u8], width: usize, height: usize, keep: impl Fn(f32, f32) -> bool) -> Keypoints {
+        if width.min(height) < MIN_SIDE {
+            return Keypoints::default();
+        }
         let Some(img) = GrayImage::from_raw(width as u32, height as u32, gray.to_vec()) else {
             return Keypoints::default();
         };
@@ -78,6 +85,12 @@ pub fn ratio_matches(from: &Keypoints, to: &Keypoints) -> Vec<(usize, usize)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_picture_too_small_for_the_scale_space_has_no_keypoints() {
+        assert!(Keypoints::detect(&[90; 32 * 32], 32, 32, |_, _| true).is_empty());
+        assert!(Keypoints::detect(&[90; 39 * 200], 200, 39, |_, _| true).is_empty());
+    }
 
     #[test]
     fn a_shifted_picture_matches_itself_at_the_shift() {
