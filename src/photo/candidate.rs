@@ -5,8 +5,8 @@ use image::RgbImage;
 use rayon::prelude::*;
 
 use super::keypoints::{ratio_matches, Keypoints};
-use super::pose::{camera_pose, focal_for, reprojection_error, CameraPose, PixelMatch, REPROJECTION_PX};
-use super::render::render_from_sensor;
+use super::pose::{camera_pose, focal_for, inliers, CameraPose, PixelMatch};
+use super::render::{luminance, render_from_sensor};
 use crate::geometry::sampling::voxel_downsample;
 use crate::geometry::{PointCloud, Rigid};
 
@@ -104,11 +104,8 @@ impl PhotoCandidate {
     pub fn support(&self, t: &Rigid) -> usize {
         let (f, cx, cy) = self.camera;
         let [(mp, pp), (mq, pq)] = &self.sides;
-        let count = |pose: Rigid, matches: &[PixelMatch]| {
-            matches.iter().filter(|m| reprojection_error(&pose, m, f, cx, cy) < REPROJECTION_PX).count()
-        };
-        let in_q = count(pp.camera_from_cloud * t.inverse(), mq);
-        let in_p = count(pq.camera_from_cloud * t, mp);
+        let in_q = inliers(&(pp.camera_from_cloud * t.inverse()), mq, f, cx, cy);
+        let in_p = inliers(&(pq.camera_from_cloud * t), mp, f, cx, cy);
         in_p.min(in_q)
     }
 }
@@ -124,10 +121,6 @@ fn view_keypoints(name: &'static str, cloud: &PointCloud, voxel: f32, width: usi
     let keys = Keypoints::detect(&view.gray, width, height, |x, y| view.point_at(x, y).is_some());
     let points = keys.points.iter().map(|k| view.point_at(k[0], k[1]).map_or([0.0; 3], |i| down.points[i].map(f64::from))).collect();
     Ok((keys, points))
-}
-
-fn luminance([r, g, b]: [u8; 3]) -> u8 {
-    (0.299 * f32::from(r) + 0.587 * f32::from(g) + 0.114 * f32::from(b)).round() as u8
 }
 
 /// `image`, reduced to [`MAX_WIDTH`] when wider.

@@ -61,8 +61,12 @@ pub fn camera_pose(matches: &[PixelMatch], focal: f64, cx: f64, cy: f64, seed: u
     let t = iso.translation.vector;
     let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
     let camera_from_cloud = Rigid::from_parts(Translation3::new(t[0], t[1], t[2]), rotation);
-    let inliers = matches.iter().filter(|m| reprojection_error(&camera_from_cloud, m, focal, cx, cy) < REPROJECTION_PX).count();
-    Some(CameraPose { camera_from_cloud, inliers })
+    Some(CameraPose { camera_from_cloud, inliers: inliers(&camera_from_cloud, matches, focal, cx, cy) })
+}
+
+/// How many of `matches` `pose` reprojects within [`REPROJECTION_PX`].
+pub fn inliers(pose: &Rigid, matches: &[PixelMatch], focal: f64, cx: f64, cy: f64) -> usize {
+    matches.iter().filter(|m| reprojection_error(pose, m, focal, cx, cy) < REPROJECTION_PX).count()
 }
 
 /// The distance (pixels) between `m`'s pixel and its point projected by `pose`; infinite behind

@@ -25,7 +25,7 @@ pub const MIN_IN_FRONT: f64 = 0.95;
 const SPLAT_GROWTH: f32 = 1.2;
 
 impl Rendering {
-    /// The grey level at pixel (x, y).
+    /// The position of pixel (x, y) in `gray` and `point`.
     pub fn index(&self, x: usize, y: usize) -> usize {
         y * self.width + x
     }
@@ -39,6 +39,11 @@ impl Rendering {
         let i = self.point[self.index(x as usize, y as usize)];
         (i != u32::MAX).then_some(i as usize)
     }
+}
+
+/// The grey level of an 8-bit colour (ITU-R BT.601 weights), for the views and the photo alike.
+pub fn luminance([r, g, b]: [u8; 3]) -> u8 {
+    (0.299 * f32::from(r) + 0.587 * f32::from(g) + 0.114 * f32::from(b)).round() as u8
 }
 
 /// Renders `points` (with their `colors`, averaged on voxels of `voxel` metres) from the origin
@@ -66,7 +71,7 @@ pub fn render_from_sensor(points: &[[f32; 3]], colors: &[[u8; 3]], voxel: f32, w
         let r = (f * voxel / 2.0 / z * SPLAT_GROWTH).round().max(1.0) as isize;
         let (u0, v0) = (u as isize, v as isize);
         let [cr, cg, cb] = colors[i];
-        let g = (0.299 * f32::from(cr) + 0.587 * f32::from(cg) + 0.114 * f32::from(cb)).round() as u8;
+        let g = luminance([cr, cg, cb]);
         for py in (v0 - r).max(0)..(v0 + r + 1).min(height as isize) {
             for px in (u0 - r).max(0)..(u0 + r + 1).min(width as isize) {
                 let at = py as usize * width + px as usize;
