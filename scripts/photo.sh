@@ -3,7 +3,9 @@
 # scripts/make_domains.sh), the default with the pair's own image, with another pair's image
 # (--image other-pair), without the photo-pose candidate (--photo-pose false), model B (no image
 # branch; the photo-pose candidate still uses the photo), model B without the photo-pose candidate
-# (no use of the photo at all), and the oracle of where the photo looks (P and Q cut to the ground
+# (no use of the photo at all), the clouds without their colours (--no-colours: no photo pose, the
+# model's colour input zero; with the default model and with the geometry-only imlove-kitchen,
+# the paper's setting), and the oracle of where the photo looks (P and Q cut to the ground
 # truth's frustum of the image, --oracle-frustum).
 # Usage: scripts/photo.sh [OUT] [val|test]      (val: about 12 minutes on 2 cores; test: about 10)
 set -euo pipefail
@@ -23,7 +25,9 @@ for s in "${SPLITS[@]}"; do
   $E --photo-pose false --label "no photo pose" --output "$O/no-photo-pose" >/dev/null
   $E --model models/imlove-kitchen-b --label "B (no image branch)" --output "$O/b" >/dev/null
   $E --model models/imlove-kitchen-b --photo-pose false --label "B, no photo pose" --output "$O/b-no-photo" >/dev/null
+  $E --no-colours --label "no colours" --output "$O/no-colours" >/dev/null
+  $E --no-colours --model models/imlove-kitchen --label "geometry model, no colours" --output "$O/geometry" >/dev/null
   $E --oracle-frustum --label "oracle frustum" --output "$O/oracle" >/dev/null
   echo "== $s: $(ls "$D" | grep -c _) triplets"
-  $B eval --compare "$O/default" "$O/other-image" "$O/no-photo-pose" "$O/b" "$O/b-no-photo" "$O/oracle"
+  $B eval --compare "$O/default" "$O/other-image" "$O/no-photo-pose" "$O/b" "$O/b-no-photo" "$O/no-colours" "$O/geometry" "$O/oracle"
 done

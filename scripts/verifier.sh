@@ -1,10 +1,14 @@
 #!/usr/bin/env bash
-# The verifier's data and fit: the default pipeline on every validation split, with the clouds as
-# they are and moved by random rigid motions (--move 1), each pair's candidates and their evidence
-# in the records; then `python -m imlove.verifier` over all of them (leave-one-domain-out and
-# all-domain recall and AUROC, and the weights of src/pipeline/verification.rs). The candidates
-# and their evidence do not depend on the selection rule, so a rerun reproduces the fit.
-# Usage: scripts/verifier.sh [OUT]      (about 10 minutes on 2 cores)
+# The verifier's data and fit: the default pipeline with the photo pose always computed
+# (--photo-gate 1) on every validation split, with the clouds as they are and moved by random
+# rigid motions (--move 1), each pair's candidates and their evidence in the records; then
+# `python -m imlove.verifier` over all of them (leave-one-domain-out and all-domain recall and
+# confidence AUROC, the weights of src/pipeline/verification.rs, and what each photo gate would
+# register). The candidates and their evidence do not depend on the selection rule, so a rerun
+# reproduces the fit. Last, the default
+# itself (the photo pose only where the estimate without it is unsure) on the same pairs, and the
+# shipped confidence's AUROC over all of them as `imlove eval --compare` reports it.
+# Usage: scripts/verifier.sh [OUT]      (about 15 minutes on 2 cores)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-out/verifier}
@@ -12,7 +16,16 @@ B=./target/release/imlove
 VAL=(redkitchen-low-val redkitchen-vlow-val tum-rpy-low-val tum-rpy-vlow-val livingroom-val synth-low-val synth-vlow-val)
 for s in "${VAL[@]}"; do
   E="$B -q eval --dataset triplets --root data/$s --jobs 2 --threads 1 --resume"
-  $E --output "$OUT/unmoved/$s" >/dev/null
-  $E --move 1 --label "moved" --output "$OUT/moved/$s" >/dev/null
+  $E --photo-gate 1 --output "$OUT/unmoved/$s" >/dev/null
+  $E --photo-gate 1 --move 1 --label "moved" --output "$OUT/moved/$s" >/dev/null
 done
-.venv/bin/python -m imlove.verifier "$OUT"/unmoved/* "$OUT"/moved/* --rust
+.venv/bin/python -m imlove.verifier "$OUT"/unmoved/* "$OUT"/moved/* --rust --gates 0.5,0.8,0.9,0.95,0.98,0.99
+for s in "${VAL[@]}"; do
+  E="$B -q eval --dataset triplets --root data/$s --jobs 2 --threads 1 --resume"
+  $E --output "$OUT/default/$s" >/dev/null
+  $E --move 1 --label "moved" --output "$OUT/default-moved/$s" >/dev/null
+done
+cat "$OUT"/default/*/pairs.jsonl > "$OUT/all-val-default.jsonl"
+cat "$OUT"/default-moved/*/pairs.jsonl > "$OUT/all-val-default-moved.jsonl"
+echo "== every validation split, as they are and moved: the default"
+$B eval --compare "$OUT/all-val-default.jsonl" "$OUT/all-val-default-moved.jsonl"

@@ -6,7 +6,10 @@ at 7.5 and 2.5 cm; the agreement of normals and colours where they meet; the spr
 inliers; how many other candidates agree with it; the pooled matches' fraction, and whether it is
 the highest of the pair's (the pooled rule's choice). Not its rotation, so that the clouds' frame does
 not matter. This module turns the evidence into features, fits a logistic regression
-P(right | features) over every validation domain together, and measures it:
+P(right | features) over every validation domain together (the verifier, which chooses among a
+pair's candidates), then a second one on the chosen candidates alone, their features and the
+verifier's logit (the confidence, which says how sure the choice is across pairs), and measures
+both:
 
   python -m imlove.verifier OUT/DOMAIN ... [--rust]
 
@@ -14,8 +17,8 @@ Each argument is an eval output folder (or its pairs.jsonl); its domain is the f
 It prints, per domain, the recall of the kept candidate (what the run chose), of the verifier's
 choice fitted on the other domains only (leave one domain out: every run of the same split, e.g.
 its moved copy, is left out too) and on all, of the best candidate
-(the ceiling), and the verifier's AUROC as a confidence; with --rust, the fitted weights as the
-Rust constants of src/pipeline/verification.rs.
+(the ceiling), and the confidence's AUROC (both models fitted on the other domains); with --rust,
+the fitted weights as the Rust constants of src/pipeline/verification.rs.
 """
 from __future__ import annotations
 
@@ -118,7 +121,9 @@ Model = tuple[np.ndarray, float, np.ndarray, np.ndarray]
 def fit(x: np.ndarray, y: np.ndarray, l2: float = L2, steps: int = 50) -> Model:
     """Logistic regression by Newton's method on standardised features: (w, b, mean, scale) with
     P(y=1 | x) = sigmoid(((x - mean) / scale) @ w + b)."""
-    mean = np.nanmean(x, 0)
+    # A feature missing everywhere (e.g. no photo in any pair) weighs nothing: mean 0, scale 1.
+    all_missing = np.isnan(x).all(0)
+    mean = np.where(all_missing, 0.0, np.nanmean(np.where(all_missing, 0.0, x), 0))
     x = np.where(np.isnan(x), mean, x)
     scale = x.std(0)
     scale[scale == 0] = 1.0
@@ -161,6 +166,41 @@ def choose(recs: list[dict], model) -> list[tuple[bool, float]]:
     return out
 
 
+#: The verifier's probability is clipped to [LOGIT_CLIP, 1 - LOGIT_CLIP] before its logit.
+LOGIT_CLIP = 1e-9
+
+
+def logit(p: float) -> float:
+    p = min(max(p, LOGIT_CLIP), 1.0 - LOGIT_CLIP)
+    return math.log(p / (1.0 - p))
+
+
+def chosen(recs: list[dict], model) -> tuple[np.ndarray, np.ndarray]:
+    """The confidence's rows: per pair, the verifier's choice's features and logit, and whether
+    it is right."""
+    xs, ys = [], []
+    for r in recs:
+        x = features(r["candidates"])
+        p = probability(x, model)
+        k = int(np.argmax(p))
+        xs.append(np.append(x[k], logit(float(p[k]))))
+        ys.append(float(success(r["candidates"][k]["errors"])))
+    return np.asarray(xs), np.asarray(ys)
+
+
+def fit_both(domains: dict[str, list[dict]]) -> tuple[Model, Model]:
+    """The verifier fitted on every candidate of `domains`, and the confidence on its choices."""
+    verifier = fit(*stack(domains))
+    rows = [chosen(recs, verifier) for recs in domains.values()]
+    return verifier, fit(np.vstack([x for x, _ in rows]), np.concatenate([y for _, y in rows]))
+
+
+def confident(recs: list[dict], models: tuple[Model, Model]) -> list[tuple[bool, float]]:
+    """Per pair: whether the verifier's choice is right, and the confidence in it."""
+    x, y = chosen(recs, models[0])
+    return list(zip((bool(v) for v in y), (float(p) for p in probability(x, models[1]))))
+
+
 def stack(domains: dict[str, list[dict]]) -> tuple[np.ndarray, np.ndarray]:
     xs, ys = [], []
     for recs in domains.values():
@@ -171,15 +211,15 @@ def stack(domains: dict[str, list[dict]]) -> tuple[np.ndarray, np.ndarray]:
 
 
 def report(domains: dict[str, list[dict]]) -> tuple[str, object]:
-    """The per-domain table and the model fitted on every domain."""
-    full = fit(*stack(domains))
+    """The per-domain table and the models fitted on every domain."""
+    full = fit_both(domains)
     lines = [f"{'domain':28s} {'pairs':>5s} {'kept':>6s} {'lodo':>6s} {'all':>6s} {'best':>6s} {'auroc':>6s}"]
     pooled = []
     for name, recs in domains.items():
         # Leave out every copy of the split (e.g. moved/X with X): they are the same pairs.
         others = {k: v for k, v in domains.items() if split_of(k) != split_of(name)}
-        lodo = choose(recs, fit(*stack(others))) if others else []
-        mine = choose(recs, full)
+        lodo = confident(recs, fit_both(others)) if others else []
+        mine = choose(recs, full[0])
         pooled.extend(lodo)
         kept = np.mean([success(r["errors"]) for r in recs])
         best = np.mean([any(success(c["errors"]) for c in r["candidates"]) for r in recs])
@@ -191,8 +231,34 @@ def report(domains: dict[str, list[dict]]) -> tuple[str, object]:
             + (f"{a:6.3f}" if a is not None else "     -")
         )
     a = auroc([p for ok, p in pooled if ok], [p for ok, p in pooled if not ok])
-    lines.append(f"leave-one-domain-out AUROC over all pairs: {a:.3f}" if a is not None else "")
+    lines.append(f"leave-one-domain-out confidence AUROC over all pairs: {a:.3f}" if a is not None else "")
     return "\n".join(lines), full
+
+
+def without_photo(candidates: list[dict]) -> list[dict]:
+    """A pair's candidates as the pipeline first judges them under a photo gate: no photo-pose
+    candidate, no photo support."""
+    return [
+        {**c, "evidence": {**c["evidence"], "photo_support": None}}
+        for c in candidates
+        if c["source"] != "photo-pose"
+    ]
+
+
+def gate_table(domains: dict[str, list[dict]], models: tuple[Model, Model], gates: list[float]) -> str:
+    """Per domain and gate: RR% when the photo pose is computed only where the confidence without
+    it is under the gate, and the % of pairs it is computed on (records made with it always)."""
+    lines = [f"{'photo gate: RR% / computed%':28s} " + " ".join(f"{g:>10g}" for g in gates)]
+    for name, recs in domains.items():
+        first = confident([{"candidates": without_photo(r["candidates"])} for r in recs], models)
+        always = confident(recs, models)
+        cells = []
+        for g in gates:
+            ok = [a if conf < g else f for (f, conf), (a, _) in zip(first, always)]
+            computed = sum(conf < g for _, conf in first)
+            cells.append(f"{100 * np.mean(ok):5.1f}/{100 * computed / len(recs):3.0f}")
+        lines.append(f"{name:28s} " + " ".join(f"{c:>10s}" for c in cells))
+    return "\n".join(lines)
 
 
 def split_of(name: str) -> str:
@@ -200,21 +266,24 @@ def split_of(name: str) -> str:
     return name.rsplit("/", 1)[-1]
 
 
-def rust_constants(model) -> str:
-    w, b, mean, scale = model
+def rust_constants(models: tuple[Model, Model]) -> str:
     arr = lambda v: "[" + ", ".join(f"{x:.6}" for x in v) + "]"  # noqa: E731
-    return "\n".join([
-        f"const MEAN: [f64; {len(mean)}] = {arr(mean)};",
-        f"const SCALE: [f64; {len(scale)}] = {arr(scale)};",
-        f"const WEIGHTS: [f64; {len(w)}] = {arr(w)};",
-        f"const BIAS: f64 = {b:.6};",
-    ])
+    out = []
+    names = (("VERIFIER", "FEATURES"), ("CONFIDENCE", "CONFIDENCE_FEATURES"))
+    for (name, n), (w, b, mean, scale) in zip(names, models):
+        out.append(
+            f"pub const {name}: Logistic<{n}> = Logistic {{ mean: {arr(mean)}, scale: {arr(scale)}, "
+            f"weights: {arr(w)}, bias: {b:.6} }};"
+        )
+    return "\n".join(out)
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m imlove.verifier", description=__doc__.split("\n\n")[0])
     ap.add_argument("runs", nargs="+", type=Path, help="eval output folders (domain = folder name)")
     ap.add_argument("--rust", action="store_true", help="print the weights fitted on every run as Rust constants")
+    ap.add_argument("--gates", type=lambda v: [float(x) for x in v.split(",")], default=None,
+                    help="comma-separated photo gates to tabulate (records made with --photo-gate 1)")
     args = ap.parse_args(argv)
     domains = {}
     for p in args.runs:
@@ -224,6 +293,8 @@ def main(argv=None):
         domains[name] = read_domain(p)
     table, full = report(domains)
     print(table)
+    if args.gates:
+        print(gate_table(domains, full, args.gates))
     if args.rust:
         print(rust_constants(full))
 

@@ -53,3 +53,38 @@ def test_the_fit_separates_what_the_features_separate_and_ignores_missing_values
 def test_auroc_counts_ties_half():
     assert V.auroc([0.9, 0.5], [0.5, 0.1]) == (1 + 1 + 0.5 + 1) / 4
     assert V.auroc([0.5], []) is None
+
+
+def test_the_confidence_is_fitted_on_the_verifiers_choices():
+    # Per pair: a right candidate with more overlap and a wrong one; the last pairs' right one is
+    # not chosen (the verifier cannot tell), so the confidence has failures to learn from.
+    rng = np.random.default_rng(1)
+    recs = []
+    for i in range(60):
+        good = candidate([0, 0, 0], overlap=0.3 + 0.1 * rng.random(), rre=2.0)
+        bad = candidate([1, 0, 0], overlap=0.1 * rng.random(), rre=40.0)
+        recs.append({"candidates": [good, bad] if i < 40 else [candidate([0, 0, 0], overlap=0.0, rre=2.0), bad]})
+    verifier, conf = V.fit_both({"a": recs})
+    x, y = V.chosen(recs, verifier)
+    assert x.shape == (60, len(V.FEATURES) + 1) and y[:40].all()
+    p = V.probability(V.features(recs[0]["candidates"]), verifier)
+    assert p.argmax() == 0 and math.isclose(x[0, -1], math.log(p[0] / (1 - p[0])), rel_tol=1e-6), (x[0, -1], p)
+    scored = V.confident(recs, (verifier, conf))
+    assert [ok for ok, _ in scored] == [bool(v) for v in y]
+    assert V.logit(1.0) == V.logit(1.0 - V.LOGIT_CLIP) and math.isfinite(V.logit(0.0))
+
+
+def test_the_gate_table_takes_the_photo_only_under_the_gate():
+    # One pair: a wrong candidate and a right photo-pose one the photo supports. The verifier
+    # weighs only the photo support; the confidence is 0.5 whatever the candidate.
+    wrong = candidate([1, 0, 0], rre=40.0)
+    photo = {**candidate([0, 0, 0]), "source": "photo-pose"}
+    photo["evidence"] = {**photo["evidence"], "photo_support": 30}
+    wrong = {**wrong, "source": "fpfh", "evidence": {**wrong["evidence"], "photo_support": 0}}
+    n = len(V.FEATURES)
+    w = np.zeros(n)
+    w[V.FEATURES.index("log_photo_support")] = 1.0
+    verifier = (w, 0.0, np.zeros(n), np.ones(n))
+    conf = (np.zeros(n + 1), 0.0, np.zeros(n + 1), np.ones(n + 1))
+    table = V.gate_table({"d": [{"candidates": [wrong, photo]}]}, (verifier, conf), [0.4, 0.6])
+    assert table.splitlines()[1].split()[1:] == ["0.0/", "0", "100.0/100"]

@@ -65,6 +65,10 @@ pub struct Args {
     /// the ceiling of knowing where the photo looks (triplets with labels, and sequences).
     #[arg(long)]
     pub oracle_frustum: bool,
+    /// Register the clouds without their colours, as from a scanner that writes none (the
+    /// model's colour input is then zero, and the photo pose is skipped).
+    #[arg(long)]
+    pub no_colours: bool,
     #[arg(long, value_enum, default_value_t = MethodArg::Imlove)]
     pub method: MethodArg,
     /// The image each pair is registered with (the image ablation).
@@ -190,6 +194,7 @@ fn plan(a: &Args) -> anyhow::Result<EvalPlan> {
         units: a.pipeline.units.into(),
         move_seed: a.move_seed,
         oracle_frustum: a.oracle_frustum,
+        drop_colours: a.no_colours,
     })
 }
 

@@ -115,6 +115,11 @@ pub struct PipelineArgs {
     /// colours, each a single view in its sensor's frame; otherwise the output says why not.
     #[arg(long, default_value_t = true, action = clap::ArgAction::Set, value_name = "BOOL")]
     pub photo_pose: bool,
+    /// With the verified selection, the photo pose is computed only when the estimate without it
+    /// has a confidence under this (1 = always, beside the network; faster where the geometry is
+    /// sure).
+    #[arg(long, default_value_t = imlove::pipeline::estimate::PHOTO_GATE, value_parser = parse_probability, value_name = "C")]
+    pub photo_gate: f64,
     /// The clouds' length unit: detected from each cloud's extent and point spacing (`auto`), or
     /// given. The pipeline works in metres; T is given in the clouds' own unit.
     #[arg(long, value_enum, default_value_t = UnitsArg::Auto)]
@@ -184,6 +189,7 @@ impl From<&PipelineArgs> for PipelineOptions {
             overlap_guide: a.overlap_guide,
             frustum_cut: a.frustum_cut,
             photo_pose: a.photo_pose,
+            photo_gate: a.photo_gate,
         }
     }
 }

@@ -14,6 +14,7 @@ use imlove::io::matrix::format_rigid_short;
 use imlove::io::ply::write_ply_with_scalars;
 use imlove::pipeline::estimate::CandidateSource;
 use imlove::pipeline::inputs::check_voxelised;
+use imlove::pipeline::photo_path::NoPhotoPose;
 use imlove::pipeline::picture::{picture_of, save_picture};
 use imlove::pipeline::report::report_json;
 use imlove::pipeline::units::{in_metres, resolve_units, UnitsUsed};
@@ -132,6 +133,7 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
                 if kept { "; its T was kept" } else { "" }
             ));
         }
+        Some(Err(why @ NoPhotoPose::Sure { .. })) => log.info(format!("photo pose: {why}")),
         Some(Err(why)) => log.info(format!("photo pose: none ({why}); the other candidates only")),
         None => {}
     }

@@ -62,6 +62,8 @@ pub struct EvalPlan {
     /// Cut P and Q to the points the ground truth puts in the image's frustum before registering
     /// (the oracle of where the photo looks; the recorded overlap stays the uncut pair's).
     pub oracle_frustum: bool,
+    /// Register the clouds without their colours, as from a scanner that writes none.
+    pub drop_colours: bool,
 }
 
 /// The largest translation (metres, per axis) of `--move`.
@@ -144,6 +146,9 @@ impl MethodRun {
             reduce_overlap(&mut pair, target, i as u64)?;
         }
         rec.overlap = Some(pair.overlap);
+        if plan.drop_colours {
+            (pair.p.colors, pair.q.colors) = (None, None);
+        }
         if plan.oracle_frustum {
             cut_to_true_frustum(&mut pair)?;
             for (name, cloud) in [("P", &pair.p), ("Q", &pair.q)] {

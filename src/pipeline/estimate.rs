@@ -22,9 +22,10 @@ use crate::registration::dense::interpolate;
 use crate::registration::fpfh::{fpfh_cloud, fpfh_matches, FpfhCloud, FpfhOptions};
 use crate::registration::ransac::{ransac, ransac_with_prior, Ransac, RansacCriteria, RansacOutcome, Sampling};
 
-use crate::photo::{photo_candidate, PhotoCandidate, PhotoSkip};
+use crate::photo::{photo_candidate, PhotoCandidate};
 
-use super::verification::{features, Evidence, MatchSets, OverlapCheck, LIKELY_WRONG_BELOW, VERIFIER};
+use super::photo_path::{NoPhotoPose, PhotoPath};
+use super::verification::{confidence, features, Evidence, IndexedOverlap, MatchSets, OverlapCheck, LIKELY_WRONG_BELOW, VERIFIER};
 
 /// How the final transform is estimated from the network's correspondences.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -63,7 +64,8 @@ pub enum Selection {
     /// fractions of points within 7.5 cm of the other cloud.
     Overlap,
     /// By the verifier's probability that it is right, from every piece of evidence
-    /// ([`super::verification`]); the kept one's probability is the confidence.
+    /// ([`super::verification`]); the confidence is the calibrated one of the kept candidate
+    /// ([`super::verification::confidence`]).
     Verified,
 }
 
@@ -111,7 +113,15 @@ pub struct PipelineOptions {
     /// matches with the cloud's colours seen from its sensor, composed into T
     /// ([`crate::photo`]; clouds with colours, each a single view in its sensor's frame).
     pub photo_pose: bool,
+    /// With the verified selection, the photo-pose candidate is computed only when the estimate
+    /// without it has a confidence under this (1 = always, beside the network).
+    pub photo_gate: f64,
 }
+
+/// The default [`PipelineOptions::photo_gate`]: on every validation domain, each gate from 0.8 to
+/// 0.99 registers as many pairs as computing it always; at 0.95 it runs on at most 28% of the
+/// low-overlap and 62-88% of the very-low-overlap pairs (docs/results.md).
+pub const PHOTO_GATE: f64 = 0.95;
 
 impl Default for PipelineOptions {
     /// The defaults of `register` and `eval` (the CLI's flags default to these; a test checks).
@@ -131,6 +141,7 @@ impl Default for PipelineOptions {
             overlap_guide: 1.0,
             frustum_cut: 0.0,
             photo_pose: true,
+            photo_gate: PHOTO_GATE,
         }
     }
 }
@@ -140,7 +151,8 @@ pub struct PairResult {
     pub registration: Registration,
     /// Whether a robust estimate replaced the network's soft-SVD one.
     pub robust_kept: bool,
-    /// With the verified selection, the verifier's probability that the kept estimate is right;
+    /// With the verified selection, the calibrated probability that the kept estimate is right
+    /// ([`super::verification::confidence`]);
     /// with the other rules, the kept estimate's score under the rule (the pooled rule: the
     /// fraction of pooled descriptor matches within INLIER_DISTANCE); with the soft estimator, the
     /// soft correspondences' weighted inlier fraction.
@@ -155,8 +167,8 @@ pub struct PairResult {
     /// estimated frustum kept for the frustum candidates' matches.
     pub frustum_points: Option<(usize, usize)>,
     /// With [`PipelineOptions::photo_pose`] and an image: the photo-pose candidate, or why there
-    /// is none.
-    pub photo: Option<Result<PhotoCandidate, PhotoSkip>>,
+    /// is none (not needed, with the gate).
+    pub photo: Option<Result<PhotoCandidate, NoPhotoPose>>,
     pub refined: Option<IcpResult>,
     /// The after-registration overlap head's probabilities under `transform` (models with it).
     pub overlap: Option<AlignedOverlap>,
@@ -257,6 +269,8 @@ pub fn register_pair(
     let fpfh_wanted = robust && matches!(opts.features, Features::Fpfh | Features::Both);
     let guided = opts.overlap_guide < 1.0;
     let keep_features = guided || opts.frustum_cut > 0.0;
+    let photo_wanted = robust && opts.photo_pose;
+    let gated = opts.photo_gate < 1.0 && opts.selection == Selection::Verified;
     let (registration, side, seconds_samples) = std::thread::scope(|s| {
         let samples = robust.then(|| {
             s.spawn(|| {
@@ -267,7 +281,7 @@ pub fn register_pair(
         let fpfh = fpfh_wanted.then(|| s.spawn(move || fpfh_side(p, q, guided, keep_features)));
         let clouds = robust.then(|| s.spawn(|| OverlapCheck::new(p, q)));
         let photo = match image {
-            Some(img) if robust && opts.photo_pose => Some(s.spawn(move || photo_candidate(p, q, img, opts.voxel))),
+            Some(img) if photo_wanted && !gated => Some(s.spawn(move || photo_candidate(p, q, img, opts.voxel))),
             _ => None,
         };
         let mut seconds_samples = 0.0;
@@ -290,12 +304,19 @@ pub fn register_pair(
     let seconds_fpfh = side.as_ref().map_or(0.0, |s| s.seconds);
     let FpfhSets { all: fpfh, in_frustum: frustum_matches, frustum_points } =
         fpfh_sets(side.map(|s| s.work), &registration, &sp.points, &sq.points, opts);
-    let found = photo.as_ref().and_then(|r| r.as_ref().ok());
-    let kept =
-        if robust { choose_estimate(&registration, fpfh.as_ref(), frustum_matches.as_ref(), found, clouds.as_ref(), opts) } else { None };
+    let mut photo = match (photo, image) {
+        (Some(found), _) => PhotoPath::Ready(found.map_err(NoPhotoPose::from)),
+        (None, Some(image)) if photo_wanted => PhotoPath::Gated { p, q, image, voxel: opts.voxel, gate: opts.photo_gate },
+        _ => PhotoPath::Off,
+    };
+    let kept = if robust {
+        choose_estimate(&registration, fpfh.as_ref(), frustum_matches.as_ref(), &mut photo, clouds.as_ref(), opts)
+    } else {
+        None
+    };
     let calibrated = kept.is_some() && opts.selection == Selection::Verified;
     let (network_t, confidence, robust_kept, candidates) = match kept {
-        Some(Choice { kept, replaced, candidates }) => (kept.transform, kept.fitness, replaced, candidates),
+        Some(Choice { kept, replaced, confidence, candidates }) => (kept.transform, confidence, replaced, candidates),
         None => (registration.transform, registration.confidence, false, Vec::new()),
     };
     let seconds_robust = t1.elapsed().as_secs_f64();
@@ -320,7 +341,7 @@ pub fn register_pair(
         transform,
         candidates,
         frustum_points,
-        photo,
+        photo: photo.outcome(),
         robust_kept,
         calibrated,
         confidence,
@@ -373,18 +394,22 @@ fn fpfh_sets(work: Option<FpfhWork>, reg: &Registration, p_points: &[[f32; 3]], 
 struct Choice {
     kept: RegistrationResult,
     replaced: bool,
+    /// With the verified selection, [`confidence`] in the kept one; else its fitness.
+    confidence: f64,
     candidates: Vec<Candidate>,
 }
 
 /// The robust estimator's choice: every candidate is measured on one yardstick (by default the
 /// pooled matches, learned and FPFH; other rules: [`Selection`]), and one with a strictly higher
 /// fitness than the network's soft-SVD estimate replaces it (a network estimate outside the
-/// allowed rotations gives way to any candidate). `None` when there are fewer than 3 matches.
+/// allowed rotations gives way to any candidate). The photo-pose candidate joins them when it is
+/// ready, or (gated) when the verified choice without it is unsure. `None` when there are fewer
+/// than 3 matches.
 fn choose_estimate(
     reg: &Registration,
     fpfh: Option<&Correspondences>,
     frustum: Option<&Correspondences>,
-    photo: Option<&PhotoCandidate>,
+    photo: &mut PhotoPath,
     clouds: Option<&OverlapCheck>,
     opts: &PipelineOptions,
 ) -> Option<Choice> {
@@ -458,34 +483,65 @@ fn choose_estimate(
         (CandidateSource::FpfhPrior, prior_candidate(&classical)),
         (CandidateSource::FpfhFrustum, cut.best.as_ref().map(|r| r.transform)),
         (CandidateSource::FpfhFrustumPrior, prior_candidate(&cut)),
-        (CandidateSource::PhotoPose, photo.map(|c| c.transform)),
     ];
     let mut all = vec![(CandidateSource::Network, reg.transform)];
     all.extend(proposed.into_iter().filter_map(|(s, t)| t.map(|t| (s, t))));
-    // The evidence about every candidate, the network's first.
     let sets = MatchSets { pooled: yardstick, learned: learned.then_some(&reg.matches), fpfh, inlier_distance: INLIER_DISTANCE };
-    let evidence: Vec<Evidence> = match &indexed {
+    let judge = |all: &[(CandidateSource, Rigid)], photo: Option<&PhotoCandidate>| {
+        judge(all, photo, &sets, indexed.as_ref(), opts.selection, max_rotation, &measure)
+    };
+    if let Some(c) = photo.ready() {
+        all.push((CandidateSource::PhotoPose, c.transform));
+    }
+    let choice = judge(&all, photo.ready());
+    if opts.selection == Selection::Verified {
+        if let Some(c) = photo.when_unsure(choice.confidence) {
+            all.push((CandidateSource::PhotoPose, c.transform));
+            return Some(judge(&all, Some(c)));
+        }
+    }
+    Some(choice)
+}
+
+/// The choice among `all` candidates (the network's first): the evidence about each (with the
+/// photo's support when there is a photo-pose candidate), measured by the selection rule.
+fn judge(
+    all: &[(CandidateSource, Rigid)],
+    photo: Option<&PhotoCandidate>,
+    sets: &MatchSets,
+    indexed: Option<&IndexedOverlap>,
+    selection: Selection,
+    max_rotation: MaxRotation,
+    measure: &dyn Fn(Rigid) -> RegistrationResult,
+) -> Choice {
+    let yardstick = sets.pooled;
+    let evidence: Vec<Evidence> = match indexed {
         Some(clouds) => {
             use rayon::prelude::*;
             all.par_iter().map(|(_, t)| Evidence { photo_support: photo.map(|c| c.support(t)), ..sets.evidence(t, clouds) }).collect()
         }
         None => Vec::new(),
     };
-    let mut measured: Vec<RegistrationResult> = match opts.selection {
-        Selection::Verified => {
-            let with: Vec<(Rigid, Evidence)> = all.iter().map(|c| c.1).zip(evidence.iter().copied()).collect();
-            features(&with)
-                .iter()
-                .zip(&all)
-                .map(|(x, &(_, t))| RegistrationResult { fitness: VERIFIER.probability(x), ..yardstick.evaluate(t, INLIER_DISTANCE) })
-                .collect()
-        }
-        _ => all.iter().map(|&(_, t)| measure(t)).collect(),
+    let rows = (selection == Selection::Verified).then(|| {
+        let with: Vec<(Rigid, Evidence)> = all.iter().map(|c| c.1).zip(evidence.iter().copied()).collect();
+        features(&with)
+    });
+    let mut measured: Vec<RegistrationResult> = match &rows {
+        Some(rows) => rows
+            .iter()
+            .zip(all)
+            .map(|(x, &(_, t))| RegistrationResult { fitness: VERIFIER.probability(x), ..yardstick.evaluate(t, INLIER_DISTANCE) })
+            .collect(),
+        None => all.iter().map(|&(_, t)| measure(t)).collect(),
     };
     let network = measured.remove(0);
     let allowed = max_rotation.allows(&network.transform);
     let (kept, replaced, index) = choose(network, allowed, measured);
-    Some(Choice { kept, replaced, candidates: candidates_of(&all, evidence, index) })
+    let confidence = match &rows {
+        Some(rows) => confidence(&rows[index.map_or(0, |k| k + 1)], kept.fitness),
+        None => kept.fitness,
+    };
+    Choice { kept, replaced, confidence, candidates: candidates_of(all, evidence, index) }
 }
 
 /// The candidates (the network's first) with their evidence; `kept` is the index of the kept one

@@ -6,6 +6,7 @@
 //! - `estimate`: the pipeline's options, the candidates, the choice among them, ICP, and the
 //!   overlap after registration
 //! - `inputs`: the checks a pair's clouds pass first (usable points, voxel averaging)
+//! - `photo_path`: the photo-pose candidate, beside the network or only when the estimate is unsure
 //! - `picture`: the picture of a pair's estimate, as a PNG
 //! - `report`: the report of a pair's estimate (`register --json`, the Python package)
 //! - `verification`: the evidence about a candidate, apart from the matches that proposed it
@@ -13,6 +14,7 @@
 
 pub mod estimate;
 pub mod inputs;
+pub mod photo_path;
 pub mod picture;
 pub mod report;
 pub mod units;

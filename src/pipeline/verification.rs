@@ -251,19 +251,19 @@ fn agrees(a: &Rigid, b: &Rigid) -> bool {
     (a.rotation.inverse() * b.rotation).angle().to_degrees() < AGREE_DEG && (a.translation.vector - b.translation.vector).norm() < AGREE_M
 }
 
-/// The verifier: P(a candidate is right | its features), a logistic regression on standardised
-/// features fitted over every validation domain together.
-pub struct Verifier {
-    pub mean: [f64; FEATURES],
-    pub scale: [f64; FEATURES],
-    pub weights: [f64; FEATURES],
+/// A logistic regression on standardised features: P(right | x); a missing (NaN) feature takes
+/// its mean, so that it weighs nothing.
+pub struct Logistic<const N: usize> {
+    pub mean: [f64; N],
+    pub scale: [f64; N],
+    pub weights: [f64; N],
     pub bias: f64,
 }
 
-impl Verifier {
-    /// The probability that the candidate with these features is right.
-    pub fn probability(&self, x: &[f64; FEATURES]) -> f64 {
-        let z: f64 = (0..FEATURES)
+impl<const N: usize> Logistic<N> {
+    /// The probability that what has these features is right.
+    pub fn probability(&self, x: &[f64; N]) -> f64 {
+        let z: f64 = (0..N)
             .map(|k| {
                 let v = if x[k].is_nan() { self.mean[k] } else { x[k] };
                 (v - self.mean[k]) / self.scale[k] * self.weights[k]
@@ -274,10 +274,29 @@ impl Verifier {
     }
 }
 
-/// The shipped verifier, fitted by `python -m imlove.verifier --rust` on the default model's
-/// candidates over every validation domain, unmoved and moved (`scripts/verifier.sh` makes them;
-/// docs/results.md, "Verification", has the numbers).
-pub const VERIFIER: Verifier = Verifier {
+/// The confidence's features: the chosen candidate's [`FEATURES`] and the verifier's logit.
+pub const CONFIDENCE_FEATURES: usize = FEATURES + 1;
+
+/// The verifier's probability is clipped to [LOGIT_CLIP, 1 − LOGIT_CLIP] before its logit.
+const LOGIT_CLIP: f64 = 1e-9;
+
+/// The confidence in a pair's chosen candidate, with features `x` and the verifier's probability
+/// `p`: [`CONFIDENCE`], which says how sure the choice is across pairs (the verifier only ranks
+/// one pair's candidates).
+pub fn confidence(x: &[f64; FEATURES], p: f64) -> f64 {
+    let p = p.clamp(LOGIT_CLIP, 1.0 - LOGIT_CLIP);
+    let mut row = [0.0; CONFIDENCE_FEATURES];
+    row[..FEATURES].copy_from_slice(x);
+    row[FEATURES] = (p / (1.0 - p)).ln();
+    CONFIDENCE.probability(&row)
+}
+
+// The shipped models, fitted by `python -m imlove.verifier --rust` on the default model's
+// candidates over every validation domain, unmoved and moved (`scripts/verifier.sh` makes them;
+// docs/results.md, "Verification", has the numbers).
+
+/// The verifier: P(a candidate is right | its features), over every candidate of the domains.
+pub const VERIFIER: Logistic<FEATURES> = Logistic {
     mean: [
         0.0445071, 0.0622827, 1.55308, 1.80274, 0.239445, 0.0878567, 0.293955, 0.687598, 0.175267, 0.300551, 0.045334, 0.278744, 0.0543979,
         0.178744, 0.563692,
@@ -291,6 +310,23 @@ pub const VERIFIER: Verifier = Verifier {
         0.205854, 0.612379, 0.487653,
     ],
     bias: -1.74757,
+};
+/// The confidence: P(the chosen candidate is right | its features, the verifier's logit), over
+/// the verifier's choices.
+pub const CONFIDENCE: Logistic<CONFIDENCE_FEATURES> = Logistic {
+    mean: [
+        0.0724616, 0.159122, 2.11006, 3.64011, 0.353135, 0.198695, 0.522935, 0.886055, 0.119365, 0.4209, 0.0852873, 0.513966, 0.127927,
+        0.946927, 0.651651, 2.60836,
+    ],
+    scale: [
+        0.084739, 0.181307, 1.57997, 1.25429, 0.187682, 0.159277, 0.189134, 0.0841316, 0.0857006, 0.191457, 0.048281, 0.920636, 0.128127,
+        0.224178, 0.974659, 3.78925,
+    ],
+    weights: [
+        0.816803, 0.465074, 0.432264, 0.627127, -0.140612, 0.177449, 1.09582, 0.39065, -0.334786, -0.0278427, 1.00653, 0.316745, 0.548162,
+        -0.228721, 0.517991, 0.7067,
+    ],
+    bias: 3.82668,
 };
 
 /// An estimate whose verified confidence is below this is likely wrong: `register` warns, and
@@ -352,11 +388,24 @@ mod tests {
         assert!((f[0][2] - 21f64.ln()).abs() < 1e-12 && f[0][3] == 0.0 && (f[0][6] - 0.5).abs() < 1e-12);
         assert!(f[0][8].is_nan());
         // A missing feature weighs nothing: the probability is that of its mean.
-        let v = Verifier { mean: [0.5; FEATURES], scale: [2.0; FEATURES], weights: [1.0; FEATURES], bias: 0.0 };
+        let v = Logistic { mean: [0.5; FEATURES], scale: [2.0; FEATURES], weights: [1.0; FEATURES], bias: 0.0 };
         let mut at_mean = f[0];
         at_mean[8] = 0.5;
         assert_eq!(v.probability(&f[0]), v.probability(&at_mean));
-        let zero = Verifier { weights: [0.0; FEATURES], ..v };
+        let zero = Logistic { weights: [0.0; FEATURES], ..v };
         assert_eq!(zero.probability(&f[0]), 0.5);
+    }
+
+    #[test]
+    fn the_confidence_rises_with_the_verifiers_probability() {
+        // At the confidence's mean features, only the verifier's logit (the last slot) moves it.
+        let mut x = [0.0; FEATURES];
+        x.copy_from_slice(&CONFIDENCE.mean[..FEATURES]);
+        let c: Vec<f64> = [0.0, 0.1, 0.5, 0.9, 1.0].iter().map(|&p| confidence(&x, p)).collect();
+        assert!(c.windows(2).all(|w| w[0] < w[1]) && c[0] > 0.0 && c[4] < 1.0, "{c:?}");
+        // A missing feature takes its mean.
+        let mut missing = x;
+        missing[8] = f64::NAN;
+        assert_eq!(confidence(&missing, 0.7), confidence(&x, 0.7));
     }
 }

@@ -47,6 +47,7 @@ class Options(TypedDict, total=False):
     overlap_guide: float
     frustum_cut: float
     photo_pose: bool
+    photo_gate: float
     units: Literal["auto", "m", "cm", "mm"]
 
 def default_model_dir() -> str: ...

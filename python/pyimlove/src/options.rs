@@ -45,6 +45,7 @@ pub const NAMES: &[&str] = &[
     "overlap_guide",
     "frustum_cut",
     "photo_pose",
+    "photo_gate",
     "units",
 ];
 
@@ -120,6 +121,7 @@ pub fn parse(options: Option<&Bound<'_, PyDict>>) -> PyResult<Options> {
             "overlap_guide" => p.overlap_guide = number(&key, v, fraction, "a fraction in (0, 1]")?,
             "frustum_cut" => p.frustum_cut = number(&key, v, |x| (0.0..=1.0).contains(&x), "a probability in [0, 1]")?,
             "photo_pose" => p.photo_pose = boolean(&key, v)?,
+            "photo_gate" => p.photo_gate = number(&key, v, |x| (0.0..=1.0).contains(&x), "a probability in [0, 1]")?,
             "units" => o.units = choice(&key, v, UNITS)?,
             _ => return Err(PyTypeError::new_err(format!("unknown option '{key}' (the options: {})", NAMES.join(", ")))),
         }
@@ -152,6 +154,7 @@ pub fn defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("overlap_guide", p.overlap_guide)?;
     d.set_item("frustum_cut", p.frustum_cut)?;
     d.set_item("photo_pose", p.photo_pose)?;
+    d.set_item("photo_gate", p.photo_gate)?;
     d.set_item("units", name_of(UNITS, o.units))?;
     Ok(d)
 }
