@@ -1,5 +1,6 @@
 //! The verified selection's confidence: `register` trusts the shipped example's estimate and
-//! warns, in one line on stderr and in `--json`, when P is registered to a cloud of noise.
+//! warns, in one line on stderr and in `--json`, when P is registered to a cloud of noise; the
+//! photo pose is computed only where the estimate without it is unsure.
 
 mod common;
 
@@ -45,4 +46,26 @@ fn a_likely_wrong_estimate_is_flagged_and_a_right_one_is_not() {
     let (pooled, log) = register_json(&noise, &["--selection", "pooled"]);
     assert!(pooled["likely_wrong"].is_null() && pooled["confidence_calibrated"] == false);
     assert!(!log.contains("warning"), "{log}");
+}
+
+#[test]
+fn the_photo_pose_is_computed_only_where_the_estimate_is_unsure() {
+    // The shipped example is registered beyond the gate: its photo pose is not needed.
+    let (sure, log) = register_json(&example().join("Q.ply"), &[]);
+    let why = sure["photo_pose"]["why"].as_str().unwrap_or_default();
+    assert!(sure["photo_pose"]["found"] == false && why.starts_with("not needed"), "{}", sure["photo_pose"]);
+    assert!(log.contains("photo pose: not needed"), "{log}");
+    assert!(sure["candidates"].as_array().unwrap().iter().all(|c| c["source"] != "photo-pose"));
+    // With the gate at 1 it is always computed, and its candidate joins the others.
+    let (always, _) = register_json(&example().join("Q.ply"), &["--photo-gate", "1"]);
+    assert_eq!(always["photo_pose"]["found"], true, "{}", always["photo_pose"]);
+    assert!(always["candidates"].as_array().unwrap().iter().any(|c| c["source"] == "photo-pose"));
+    // An unsure estimate (Q: grey noise) computes it, and says why there is none.
+    let dir = tempfile::tempdir().unwrap();
+    let mut rng = Rng::new(2);
+    let pts = (0..20_000).map(|_| [0.0, 0.0, 3.0].map(|centre| (centre + rng.range(-1.5, 1.5)) as f32)).collect();
+    let noise = dir.path().join("noise.ply");
+    write_ply(&noise, &PointCloud::new(pts)).unwrap();
+    let (unsure, _) = register_json(&noise, &[]);
+    assert_eq!(unsure["photo_pose"]["why"], "Q has no colours", "{}", unsure["photo_pose"]);
 }
