@@ -93,11 +93,11 @@ pub struct PipelineArgs {
     #[arg(long, value_enum, default_value_t = FeaturesArg::Both)]
     pub features: FeaturesArg,
     /// How the robust estimator's candidates are compared: by the verifier's probability that
-    /// each is right, from evidence apart from the matches that proposed it (verified; its
-    /// probability is the confidence, calibrated on every validation domain), by the fraction of
-    /// the pooled matches they explain (pooled), by the highest fraction of one match set
-    /// (per-set), by the mean of the sets' fractions (balanced) or by the overlap they make of
-    /// the clouds (overlap).
+    /// each is right, from evidence apart from the matches that proposed it (verified; a second
+    /// model on the kept one gives the confidence, both fitted on every validation domain), by
+    /// the fraction of the pooled matches they explain (pooled), by the highest fraction of one
+    /// match set (per-set), by the mean of the sets' fractions (balanced) or by the overlap they
+    /// make of the clouds (overlap).
     #[arg(long, value_enum, default_value_t = SelectionArg::Verified)]
     pub selection: SelectionArg,
     /// With FPFH matches: the fraction of each cloud's 5 cm voxel points kept for matching, those

@@ -157,7 +157,7 @@ pub struct PairResult {
     /// fraction of pooled descriptor matches within INLIER_DISTANCE); with the soft estimator, the
     /// soft correspondences' weighted inlier fraction.
     pub confidence: f64,
-    /// Whether `confidence` is the verifier's probability.
+    /// Whether `confidence` is the calibrated probability (the verified selection's).
     pub calibrated: bool,
     pub transform: Rigid,
     /// The robust estimator's candidates, the network's estimate first, each with its evidence
