@@ -19,6 +19,16 @@ fn register_json(q: &std::path::Path, extra: &[&str]) -> (serde_json::Value, Str
     (serde_json::from_slice(&o.stdout).unwrap(), stderr(&o))
 }
 
+/// `dir/noise.ply`: 20 000 points of uniform noise in a 3 m box in front of the sensor, without
+/// colours (no true alignment with anything).
+fn noise_cloud(dir: &std::path::Path, seed: u64) -> std::path::PathBuf {
+    let mut rng = Rng::new(seed);
+    let pts = (0..20_000).map(|_| [0.0, 0.0, 3.0].map(|centre| (centre + rng.range(-1.5, 1.5)) as f32)).collect();
+    let noise = dir.join("noise.ply");
+    write_ply(&noise, &PointCloud::new(pts)).unwrap();
+    noise
+}
+
 #[test]
 fn a_likely_wrong_estimate_is_flagged_and_a_right_one_is_not() {
     let (right, log) = register_json(&example().join("Q.ply"), &[]);
@@ -30,12 +40,8 @@ fn a_likely_wrong_estimate_is_flagged_and_a_right_one_is_not() {
     let kept: Vec<_> = right["candidates"].as_array().unwrap().iter().filter(|c| c["kept"] == true).collect();
     assert_eq!(kept.len(), 1);
 
-    // Q: 20 000 points of uniform noise in a 3 m box in front of the sensor (no true alignment).
     let dir = tempfile::tempdir().unwrap();
-    let mut rng = Rng::new(1);
-    let pts = (0..20_000).map(|_| [0.0, 0.0, 3.0].map(|centre| (centre + rng.range(-1.5, 1.5)) as f32)).collect();
-    let noise = dir.path().join("noise.ply");
-    write_ply(&noise, &PointCloud::new(pts)).unwrap();
+    let noise = noise_cloud(dir.path(), 1);
     let (wrong, log) = register_json(&noise, &[]);
     assert_eq!(wrong["likely_wrong"], true, "{wrong}");
     assert!(wrong["confidence"].as_f64().unwrap() < 0.5);
@@ -62,10 +68,6 @@ fn the_photo_pose_is_computed_only_where_the_estimate_is_unsure() {
     assert!(always["candidates"].as_array().unwrap().iter().any(|c| c["source"] == "photo-pose"));
     // An unsure estimate (Q: grey noise) computes it, and says why there is none.
     let dir = tempfile::tempdir().unwrap();
-    let mut rng = Rng::new(2);
-    let pts = (0..20_000).map(|_| [0.0, 0.0, 3.0].map(|centre| (centre + rng.range(-1.5, 1.5)) as f32)).collect();
-    let noise = dir.path().join("noise.ply");
-    write_ply(&noise, &PointCloud::new(pts)).unwrap();
-    let (unsure, _) = register_json(&noise, &[]);
+    let (unsure, _) = register_json(&noise_cloud(dir.path(), 2), &[]);
     assert_eq!(unsure["photo_pose"]["why"], "Q has no colours", "{}", unsure["photo_pose"]);
 }

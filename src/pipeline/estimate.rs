@@ -488,7 +488,7 @@ fn choose_estimate(
     all.extend(proposed.into_iter().filter_map(|(s, t)| t.map(|t| (s, t))));
     let sets = MatchSets { pooled: yardstick, learned: learned.then_some(&reg.matches), fpfh, inlier_distance: INLIER_DISTANCE };
     let judge = |all: &[(CandidateSource, Rigid)], photo: Option<&PhotoCandidate>| {
-        judge(all, photo, &sets, indexed.as_ref(), opts.selection, max_rotation, &measure)
+        verdict(all, photo, &sets, indexed.as_ref(), opts.selection, max_rotation, &measure)
     };
     if let Some(c) = photo.ready() {
         all.push((CandidateSource::PhotoPose, c.transform));
@@ -505,7 +505,7 @@ fn choose_estimate(
 
 /// The choice among `all` candidates (the network's first): the evidence about each (with the
 /// photo's support when there is a photo-pose candidate), measured by the selection rule.
-fn judge(
+fn verdict(
     all: &[(CandidateSource, Rigid)],
     photo: Option<&PhotoCandidate>,
     sets: &MatchSets,
