@@ -119,8 +119,8 @@ pub struct PipelineOptions {
 }
 
 /// The default [`PipelineOptions::photo_gate`]: on every validation domain, each gate from 0.8 to
-/// 0.99 registers as many pairs as computing it always; at 0.95 it runs on at most 28% of the
-/// low-overlap and 62-88% of the very-low-overlap pairs (docs/results.md).
+/// 0.99 registers as many pairs as computing it always; at 0.95 it runs on 0-28% of the
+/// low-overlap pairs as they are and 71-77% of the very-low-overlap ones (docs/results.md).
 pub const PHOTO_GATE: f64 = 0.95;
 
 impl Default for PipelineOptions {
