@@ -156,16 +156,6 @@ def auroc(pos: list[float], neg: list[float]) -> float | None:
     return float(((pos_a > neg_a).sum() + 0.5 * (pos_a == neg_a).sum()) / (len(pos) * len(neg)))
 
 
-def choose(recs: list[dict], model) -> list[tuple[bool, float]]:
-    """Per pair: whether the verifier's choice is right, and its probability."""
-    out = []
-    for r in recs:
-        p = probability(features(r["candidates"]), model)
-        k = int(np.argmax(p))
-        out.append((success(r["candidates"][k]["errors"]), float(p[k])))
-    return out
-
-
 #: The verifier's probability is clipped to [LOGIT_CLIP, 1 - LOGIT_CLIP] before its logit.
 LOGIT_CLIP = 1e-9
 
@@ -219,7 +209,7 @@ def report(domains: dict[str, list[dict]]) -> tuple[str, object]:
         # Leave out every copy of the split (e.g. moved/X with X): they are the same pairs.
         others = {k: v for k, v in domains.items() if split_of(k) != split_of(name)}
         lodo = confident(recs, fit_both(others)) if others else []
-        mine = choose(recs, full[0])
+        _, mine = chosen(recs, full[0])
         pooled.extend(lodo)
         kept = np.mean([success(r["errors"]) for r in recs])
         best = np.mean([any(success(c["errors"]) for c in r["candidates"]) for r in recs])
@@ -227,7 +217,7 @@ def report(domains: dict[str, list[dict]]) -> tuple[str, object]:
         pct = lambda v: f"{100 * v:6.1f}"  # noqa: E731
         lines.append(
             f"{name:28s} {len(recs):5d} {pct(kept)} {pct(np.mean([ok for ok, _ in lodo]))} "
-            f"{pct(np.mean([ok for ok, _ in mine]))} {pct(best)} "
+            f"{pct(np.mean(mine))} {pct(best)} "
             + (f"{a:6.3f}" if a is not None else "     -")
         )
     a = auroc([p for ok, p in pooled if ok], [p for ok, p in pooled if not ok])

@@ -494,11 +494,10 @@ fn choose_estimate(
         all.push((CandidateSource::PhotoPose, c.transform));
     }
     let choice = judge(&all, photo.ready());
-    if opts.selection == Selection::Verified {
-        if let Some(c) = photo.when_unsure(choice.confidence) {
-            all.push((CandidateSource::PhotoPose, c.transform));
-            return Some(judge(&all, Some(c)));
-        }
+    // Gated paths exist only with the verified selection, whose confidence is calibrated.
+    if let Some(c) = photo.when_unsure(choice.confidence) {
+        all.push((CandidateSource::PhotoPose, c.transform));
+        return Some(judge(&all, Some(c)));
     }
     Some(choice)
 }
