@@ -10,7 +10,7 @@ use imlove::geometry::units::Unit;
 use imlove::geometry::Intrinsics;
 use imlove::io::sequence::{parse_intrinsics, Layout};
 use imlove::model::{default_model_dir, Graphs};
-use imlove::pipeline::estimate::{Estimator, Features, PipelineOptions, Refine, Selection};
+use imlove::pipeline::estimate::{Estimator, Features, PipelineOptions, Refine, Selection, SensorChoice};
 use imlove::pipeline::units::UnitChoice;
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -120,10 +120,24 @@ pub struct PipelineArgs {
     /// sure).
     #[arg(long, default_value_t = imlove::pipeline::estimate::PHOTO_GATE, value_parser = parse_probability, value_name = "C")]
     pub photo_gate: f64,
+    /// Where each cloud's sensor is: `auto` finds it where the cloud is not seen from the origin
+    /// looking along +z (moved, fused or exported clouds), registers in the found frames and as
+    /// given, and keeps the more confident estimate; `found` registers in the found frames alone;
+    /// `origin` takes the origin. The output says where a sensor was found.
+    #[arg(long, value_enum, default_value_t = SensorArg::Auto)]
+    pub sensor: SensorArg,
     /// The clouds' length unit: detected from each cloud's extent and point spacing (`auto`), or
     /// given. The pipeline works in metres; T is given in the clouds' own unit.
     #[arg(long, value_enum, default_value_t = UnitsArg::Auto)]
     pub units: UnitsArg,
+}
+
+/// `--sensor`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SensorArg {
+    Auto,
+    Found,
+    Origin,
 }
 
 /// `--units`.
@@ -190,6 +204,11 @@ impl From<&PipelineArgs> for PipelineOptions {
             frustum_cut: a.frustum_cut,
             photo_pose: a.photo_pose,
             photo_gate: a.photo_gate,
+            sensor: match a.sensor {
+                SensorArg::Auto => SensorChoice::Auto,
+                SensorArg::Found => SensorChoice::Found,
+                SensorArg::Origin => SensorChoice::Origin,
+            },
         }
     }
 }

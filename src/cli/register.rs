@@ -110,6 +110,25 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     if let Some(path) = &a.render {
         save_picture(path, &picture_of(&r, &p, &q, None))?;
     }
+    for (name, s) in [("P", &r.sensors.p), ("Q", &r.sensors.q)] {
+        if s.estimated {
+            let c = units.to_own_unit(&s.pose).translation.vector;
+            log.info(format!(
+                "{name} is not in its sensor's frame (it is not seen from the origin): its sensor was found at ({:.2}, {:.2}, {:.2}), seeing {:.0}% of it",
+                c.x,
+                c.y,
+                c.z,
+                100.0 * s.seen
+            ));
+        }
+    }
+    if let Some(t) = r.sensors.trial {
+        let (kept, other) = if t.keeps_found() { ("found", "given") } else { ("given", "found") };
+        log.info(format!(
+            "registered in the sensor frames found (confidence {:.2}) and as given (confidence {:.2}): kept the {kept} frames' estimate over the {other}",
+            t.found, t.given
+        ));
+    }
     let reg = &r.registration;
     log.info(format!(
         "direction {:?}, estimated overlap P {:.2} Q {:.2}, confidence {:.2}, {:.0} ms",

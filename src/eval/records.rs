@@ -43,6 +43,22 @@ pub struct PairRecord {
     /// With the photo-pose candidate asked for: what it rests on, or why there is none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub photo: Option<PhotoRecord>,
+    /// Where a cloud's sensor was found (it was not in its sensor's frame): which, and which
+    /// frames the kept estimate was made in.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensors: Option<SensorRecord>,
+}
+
+/// The sensor frames of a pair whose P or Q was not in its sensor's frame.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SensorRecord {
+    /// Whether P's and Q's sensors were found (else taken at the origin).
+    pub found: [bool; 2],
+    /// Whether the kept estimate was made in the found frames (else as given).
+    pub registered_in_found: bool,
+    /// With the verified selection: the confidences in the found frames and as given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub confidences: Option<[f64; 2]>,
 }
 
 /// The photo-pose candidate of a pair: its summary, or why there is none.
@@ -233,6 +249,7 @@ mod tests {
             overlap_masks: None,
             candidates: None,
             photo: None,
+            sensors: None,
         }
     }
 

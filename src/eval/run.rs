@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use crate::eval::datasets::{cut_to_true_frustum, reduce_overlap, sample_overlap_labels, Dataset, ImageSource};
 use crate::eval::metrics::{pair_errors, MaskCounts};
-use crate::eval::records::{CandidateRecord, PairRecord, PhotoRecord};
+use crate::eval::records::{CandidateRecord, PairRecord, PhotoRecord, SensorRecord};
 use crate::geometry::se3::{random_rigid, rigid_from_matrix, RigidExt};
 use crate::geometry::units::{scaled, Unit};
 use crate::geometry::Rigid;
@@ -115,6 +115,7 @@ impl MethodRun {
             overlap_masks: None,
             candidates: None,
             photo: None,
+            sensors: None,
         };
         let mut extra_seconds = None;
         let outcome = self.estimate(plan, dataset, i, &mut rec, &mut extra_seconds);
@@ -172,6 +173,11 @@ impl MethodRun {
                     pair.gt.translation.vector *= f;
                 }
                 let r = register_pair(g, &pair.p, &pair.q, Some(&pair.image), &plan.options).map_err(|e| e.to_string())?;
+                rec.sensors = r.sensors.any_estimated().then(|| SensorRecord {
+                    found: [r.sensors.p.estimated, r.sensors.q.estimated],
+                    registered_in_found: r.sensors.registered_in_found(),
+                    confidences: r.sensors.trial.map(|t| [t.found, t.given]),
+                });
                 let ov = r.estimated_overlap().0;
                 let (lp, lq) = sample_overlap_labels(&pair, &r.p_points, &r.q_points);
                 let (pp, pq) = r.overlap_probs();

@@ -13,6 +13,7 @@ pub mod normals;
 pub mod sampling;
 pub mod se3;
 pub mod units;
+pub mod viewpoint;
 
 pub use camera::Intrinsics;
 pub use cloud::PointCloud;

@@ -10,13 +10,14 @@ use image::RgbImage;
 
 use crate::geometry::icp::{point_to_plane, IcpOptions, IcpResult};
 use crate::geometry::sampling::voxel_downsample;
+use crate::geometry::se3::RigidExt;
 use crate::geometry::{PointCloud, Rigid};
 use crate::model::{Graphs, ModelError};
 use crate::network::aligned_overlap::{aligned_overlap, AlignedOverlap};
 use crate::network::learned_matches::further_samples;
 use crate::network::prepare::{image_tensor, resize_image, sample_cloud};
 use crate::network::register::{register, Direction, Registration, INLIER_DISTANCE};
-use crate::registration::checkers::{EdgeLength, MaxRotation};
+use crate::registration::checkers::{EdgeLength, MaxRotation, RotationMeasure};
 use crate::registration::correspondences::{Correspondences, RegistrationResult};
 use crate::registration::dense::interpolate;
 use crate::registration::fpfh::{fpfh_cloud, fpfh_matches, FpfhCloud, FpfhOptions};
@@ -25,6 +26,7 @@ use crate::registration::ransac::{ransac, ransac_with_prior, Ransac, RansacCrite
 use crate::photo::{photo_candidate, PhotoCandidate};
 
 use super::photo_path::{NoPhotoPose, PhotoPath};
+use super::sensor_frame::{FrameTrial, SensorFrames};
 use super::verification::{confidence, features, Evidence, IndexedOverlap, MatchSets, OverlapCheck, LIKELY_WRONG_BELOW, VERIFIER};
 
 /// How the final transform is estimated from the network's correspondences.
@@ -116,6 +118,22 @@ pub struct PipelineOptions {
     /// With the verified selection, the photo-pose candidate is computed only when the estimate
     /// without it has a confidence under this (1 = always, beside the network).
     pub photo_gate: f64,
+    /// Where each cloud's sensor is taken to be ([`SensorChoice`]).
+    pub sensor: SensorChoice,
+}
+
+/// Where a cloud's sensor is taken to be.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SensorChoice {
+    /// At the origin where it sees the cloud; else found ([`SensorFrames`]), the pair registered
+    /// in the found frames and as given, the more confident estimate kept (the verified
+    /// selection; otherwise the found frames').
+    Auto,
+    /// At the origin where it sees the cloud; else found, the pair registered in the found frames
+    /// alone.
+    Found,
+    /// At the origin: every cloud taken as in its sensor's frame.
+    Origin,
 }
 
 /// The default [`PipelineOptions::photo_gate`]: on every validation domain, each gate from 0.8 to
@@ -142,6 +160,7 @@ impl Default for PipelineOptions {
             frustum_cut: 0.0,
             photo_pose: true,
             photo_gate: PHOTO_GATE,
+            sensor: SensorChoice::Auto,
         }
     }
 }
@@ -185,6 +204,13 @@ pub struct PairResult {
     pub seconds_robust: f64,
     pub seconds_icp: f64,
     pub seconds_overlap: f64,
+    /// P's and Q's sensors: where each cloud was seen from, found where it is not in its sensor's
+    /// frame. The network's and the photo's internals stay in those frames; the transforms and
+    /// points above are in the clouds' own.
+    pub sensors: SensorFrames,
+    /// Finding the sensors (part of the total; with a sensor found, the total holds both
+    /// registrations).
+    pub seconds_sensors: f64,
 }
 
 impl PairResult {
@@ -243,7 +269,10 @@ pub struct Candidate {
     pub kept: bool,
 }
 
-/// Registers one pair from already loaded inputs.
+/// Registers one pair from already loaded inputs, in their sensors' frames ([`SensorFrames`]):
+/// where a cloud is not in its own, in the frames found for it, with every transform and point of
+/// the result given back in the clouds' own frames; with [`SensorChoice::Auto`] and the verified
+/// selection also as given, keeping the more confident estimate.
 pub fn register_pair(
     graphs: &mut Graphs,
     p: &PointCloud,
@@ -252,6 +281,65 @@ pub fn register_pair(
     opts: &PipelineOptions,
 ) -> Result<PairResult, ModelError> {
     let t0 = Instant::now();
+    let mut sensors = if opts.sensor == SensorChoice::Origin { SensorFrames::given() } else { SensorFrames::find(p, q) };
+    let seconds_sensors = t0.elapsed().as_secs_f64();
+    if !sensors.any_estimated() {
+        let r = register_in_sensor_frames(graphs, p, q, image, opts, t0, RotationMeasure::Angle)?;
+        return Ok(PairResult { sensors, seconds_sensors, ..r });
+    }
+    let found = register_in_found_frames(graphs, p, q, image, opts, &sensors, t0)?;
+    if !found.calibrated || opts.sensor == SensorChoice::Found {
+        return Ok(PairResult { sensors, seconds_sensors, ..found });
+    }
+    let given = register_in_sensor_frames(graphs, p, q, image, opts, Instant::now(), RotationMeasure::Angle)?;
+    sensors.trial = Some(FrameTrial { found: found.confidence, given: given.confidence });
+    let kept = if sensors.registered_in_found() { found } else { given };
+    Ok(PairResult { sensors, seconds_sensors, seconds_total: t0.elapsed().as_secs_f64(), ..kept })
+}
+
+/// [`register_in_sensor_frames`] on the clouds moved into the `sensors` found, the result given
+/// back in the clouds' own frames.
+fn register_in_found_frames(
+    graphs: &mut Graphs,
+    p: &PointCloud,
+    q: &PointCloud,
+    image: Option<&RgbImage>,
+    opts: &PipelineOptions,
+    sensors: &SensorFrames,
+    t0: Instant,
+) -> Result<PairResult, ModelError> {
+    let (ps, qs) = sensors.into_sensor_frames(p, q);
+    let mut r = register_in_sensor_frames(graphs, &ps, &qs, image, opts, t0, RotationMeasure::ViewAxis)?;
+    r.transform = sensors.back(&r.transform);
+    r.registration.transform = sensors.back(&r.registration.transform);
+    for d in &mut r.registration.directions {
+        d.transform = sensors.back(&d.transform);
+    }
+    for c in &mut r.candidates {
+        c.transform = sensors.back(&c.transform);
+    }
+    if let Some(Ok(c)) = &mut r.photo {
+        c.transform = sensors.back(&c.transform);
+    }
+    if let Some(icp) = &mut r.refined {
+        icp.transform = sensors.back(&icp.transform);
+    }
+    r.p_points = sensors.p.pose.apply_all(&r.p_points);
+    r.q_points = sensors.q.pose.apply_all(&r.q_points);
+    Ok(r)
+}
+
+/// Registers one pair whose clouds are in their sensors' frames; `t0` is when the pair began.
+/// The rotation limit and prior are measured by `measure` (in found frames, on the view axes).
+fn register_in_sensor_frames(
+    graphs: &mut Graphs,
+    p: &PointCloud,
+    q: &PointCloud,
+    image: Option<&RgbImage>,
+    opts: &PipelineOptions,
+    t0: Instant,
+    measure: RotationMeasure,
+) -> Result<PairResult, ModelError> {
     // 1. Inputs: both clouds voxelised and sampled to the model's N, the image resized and
     // normalised, further samples for the matches.
     let n = graphs.manifest.points.num_points;
@@ -310,7 +398,7 @@ pub fn register_pair(
         _ => PhotoPath::Off,
     };
     let kept = if robust {
-        choose_estimate(&registration, fpfh.as_ref(), frustum_matches.as_ref(), &mut photo, clouds.as_ref(), opts)
+        choose_estimate(&registration, fpfh.as_ref(), frustum_matches.as_ref(), &mut photo, clouds.as_ref(), opts, measure)
     } else {
         None
     };
@@ -355,6 +443,8 @@ pub fn register_pair(
         seconds_robust,
         seconds_icp,
         registration,
+        sensors: SensorFrames::given(),
+        seconds_sensors: 0.0,
     })
 }
 
@@ -412,6 +502,7 @@ fn choose_estimate(
     photo: &mut PhotoPath,
     clouds: Option<&OverlapCheck>,
     opts: &PipelineOptions,
+    measure: RotationMeasure,
 ) -> Option<Choice> {
     let learned = opts.features != Features::Fpfh;
     let joined;
@@ -426,7 +517,7 @@ fn choose_estimate(
     if yardstick.len() < 3 {
         return None;
     }
-    let max_rotation = MaxRotation { degrees: opts.max_rotation };
+    let max_rotation = MaxRotation { degrees: opts.max_rotation, measure };
     let on_soft = Ransac { max_rotation, ..Ransac::new(RansacCriteria::default(), INLIER_DISTANCE) };
     let on_matches = Ransac {
         criteria: RansacCriteria {
@@ -444,7 +535,7 @@ fn choose_estimate(
         Direction::PToQ => r.transform,
         Direction::QToP => r.transform.inverse(),
     });
-    let prior = (opts.rotation_prior < opts.max_rotation).then_some(MaxRotation { degrees: opts.rotation_prior });
+    let prior = (opts.rotation_prior < opts.max_rotation).then_some(MaxRotation { degrees: opts.rotation_prior, measure });
     let on_matches = Ransac { prior, ..on_matches };
     let hard = if learned { ransac_with_prior(&reg.matches, &on_matches) } else { RansacOutcome::default() };
     let on_fpfh = Ransac { criteria: RansacCriteria { max_iterations: FPFH_RANSAC_ITERATIONS, ..on_matches.criteria }, ..on_matches };

@@ -9,6 +9,7 @@
 //! - `photo_path`: the photo-pose candidate, beside the network or only when the estimate is unsure
 //! - `picture`: the picture of a pair's estimate, as a PNG
 //! - `report`: the report of a pair's estimate (`register --json`, the Python package)
+//! - `sensor_frame`: each cloud in its sensor's frame (found where it was moved), T given back
 //! - `verification`: the evidence about a candidate, apart from the matches that proposed it
 //! - `units`: the clouds' length unit (detected or given), metres inside, T in the clouds' unit
 
@@ -17,6 +18,7 @@ pub mod inputs;
 pub mod photo_path;
 pub mod picture;
 pub mod report;
+pub mod sensor_frame;
 pub mod units;
 pub mod verification;
 

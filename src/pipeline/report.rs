@@ -7,6 +7,7 @@ use serde_json::json;
 use super::estimate::{PairResult, PipelineOptions, Selection};
 use super::units::UnitsUsed;
 use crate::geometry::se3::RigidExt;
+use crate::geometry::viewpoint::SensorPose;
 
 impl Selection {
     /// The rule's name, as the CLI's `--selection` spells it.
@@ -30,6 +31,13 @@ pub fn report_json(r: &PairResult, units: &UnitsUsed, opts: &PipelineOptions) ->
         "R": [[m[0][0], m[0][1], m[0][2]], [m[1][0], m[1][1], m[1][2]], [m[2][0], m[2][1], m[2][2]]],
         "t": [m[0][3], m[1][3], m[2][3]],
         "units": units,
+        "sensors": {
+            "p": sensor_json(&r.sensors.p, units),
+            "q": sensor_json(&r.sensors.q, units),
+            "registered_in": if r.sensors.registered_in_found() { "found" } else { "given" },
+            "confidence_found": r.sensors.trial.map(|t| t.found),
+            "confidence_given": r.sensors.trial.map(|t| t.given),
+        },
         "max_rotation_deg": opts.max_rotation,
         "rotation_prior_deg": (opts.rotation_prior < opts.max_rotation).then_some(opts.rotation_prior),
         "frustum": r.frustum_points.map(|(p, q)| json!({"from": "stage 1", "at_least": opts.frustum_cut, "points_p": p, "points_q": q})),
@@ -49,6 +57,16 @@ pub fn report_json(r: &PairResult, units: &UnitsUsed, opts: &PipelineOptions) ->
         "likely_wrong": r.likely_wrong(),
         "directions": reg.directions,
         "refine": r.refined.as_ref().map(|x| json!({"method": "icp", "fitness": x.fitness, "rmse": x.rmse})),
-        "timings_s": {"total": r.seconds_total, "prepare": r.seconds_prepare, "further_samples": r.seconds_samples, "network": &reg.timings, "fpfh_features": r.seconds_fpfh, "robust": r.seconds_robust, "icp": r.seconds_icp, "overlap_after": r.seconds_overlap},
+        "timings_s": {"total": r.seconds_total, "sensors": r.seconds_sensors, "prepare": r.seconds_prepare, "further_samples": r.seconds_samples, "network": &reg.timings, "fpfh_features": r.seconds_fpfh, "robust": r.seconds_robust, "icp": r.seconds_icp, "overlap_after": r.seconds_overlap},
+    })
+}
+
+/// Where a cloud's sensor is: found (its pose in the cloud's unit and how much of the cloud it
+/// sees) or taken at the origin.
+fn sensor_json(s: &SensorPose, units: &UnitsUsed) -> serde_json::Value {
+    json!({
+        "found": s.estimated,
+        "pose": s.estimated.then(|| units.to_own_unit(&s.pose).to_rows()),
+        "seen": s.seen.is_finite().then_some(s.seen),
     })
 }

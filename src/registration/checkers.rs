@@ -61,18 +61,39 @@ impl EdgeLengthRatio {
 #[derive(Debug, Clone, Copy)]
 pub struct MaxRotation {
     pub degrees: f64,
+    /// How a turn is measured.
+    pub measure: RotationMeasure,
+}
+
+/// How far a rotation turns, for [`MaxRotation`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RotationMeasure {
+    /// Its angle.
+    Angle,
+    /// The angle it turns +z by (a sensor's view axis), any turn about the axis free: for clouds
+    /// in sensor frames that were found, whose turns about the view axis are not known.
+    ViewAxis,
 }
 
 impl MaxRotation {
+    /// At most `degrees`, measured by the rotation's angle.
+    pub fn angle(degrees: f64) -> MaxRotation {
+        MaxRotation { degrees, measure: RotationMeasure::Angle }
+    }
+
     /// Whether `t` turns by no more than the limit.
     pub fn allows(&self, t: &Rigid) -> bool {
-        t.rotation.angle().to_degrees() <= self.degrees
+        let turn = match self.measure {
+            RotationMeasure::Angle => t.rotation.angle(),
+            RotationMeasure::ViewAxis => (t.rotation * nalgebra::Vector3::z()).z.clamp(-1.0, 1.0).acos(),
+        };
+        turn.to_degrees() <= self.degrees
     }
 }
 
 impl Default for MaxRotation {
     fn default() -> Self {
-        MaxRotation { degrees: 180.0 }
+        MaxRotation::angle(180.0)
     }
 }
 
@@ -96,8 +117,13 @@ mod tests {
         assert!(!e.compatible(&c, 0, 3), "source points closer than the tolerance");
         assert_eq!(e.graph(&c)[1], e.graph(&c)[4]);
         let t = rigid(axis_angle([0.0, 1.0, 0.0], 30f64.to_radians()), Vector3::zeros());
-        assert!(MaxRotation { degrees: 30.0 + 1e-9 }.allows(&t));
-        assert!(!MaxRotation { degrees: 29.0 }.allows(&t));
+        assert!(MaxRotation::angle(30.0 + 1e-9).allows(&t));
+        assert!(!MaxRotation::angle(29.0).allows(&t));
+        // About the view axis (+z) any turn is free; turning +z by 30 degrees is not.
+        let about_z = rigid(axis_angle([0.0, 0.0, 1.0], 170f64.to_radians()), Vector3::zeros());
+        let axes = MaxRotation { degrees: 29.0, measure: RotationMeasure::ViewAxis };
+        assert!(axes.allows(&about_z) && !MaxRotation::angle(29.0).allows(&about_z));
+        assert!(!axes.allows(&t) && MaxRotation { degrees: 31.0, ..axes }.allows(&t));
     }
 
     #[test]

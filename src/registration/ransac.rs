@@ -325,7 +325,7 @@ mod tests {
         let r = ransac(&c, &Ransac::new(RansacCriteria { max_iterations: 100_000, confidence: 0.999, seed: 0 }, 0.05)).unwrap();
         assert!(isotropic_errors(&r.transform, &gt).0 < 1e-6);
         // 0.4 rad is about 23 degrees: a 20-degree limit rejects every hypothesis.
-        let limited = Ransac { max_rotation: MaxRotation { degrees: 20.0 }, ..Ransac::new(RansacCriteria::default(), 0.05) };
+        let limited = Ransac { max_rotation: MaxRotation::angle(20.0), ..Ransac::new(RansacCriteria::default(), 0.05) };
         assert!(ransac(&c, &limited).is_none());
     }
 

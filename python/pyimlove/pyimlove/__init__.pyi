@@ -48,6 +48,7 @@ class Options(TypedDict, total=False):
     frustum_cut: float
     photo_pose: bool
     photo_gate: float
+    sensor: Literal["auto", "found", "origin"]
     units: Literal["auto", "m", "cm", "mm"]
 
 def default_model_dir() -> str: ...

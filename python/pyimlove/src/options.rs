@@ -3,7 +3,7 @@
 //! CLI's flags default to). A bad name is a `TypeError`, a bad value an `ImloveError`.
 
 use imlove::geometry::units::Unit;
-use imlove::pipeline::estimate::{Estimator, Features, Refine, Selection};
+use imlove::pipeline::estimate::{Estimator, Features, Refine, Selection, SensorChoice};
 use imlove::pipeline::units::UnitChoice;
 use imlove::pipeline::PipelineOptions;
 use pyo3::exceptions::PyTypeError;
@@ -22,6 +22,7 @@ const SELECTIONS: &[(&str, Selection)] = &[
     ("overlap", Selection::Overlap),
     ("verified", Selection::Verified),
 ];
+const SENSORS: &[(&str, SensorChoice)] = &[("auto", SensorChoice::Auto), ("found", SensorChoice::Found), ("origin", SensorChoice::Origin)];
 const UNITS: &[(&str, UnitChoice)] = &[
     ("auto", UnitChoice::Auto),
     ("m", UnitChoice::Given(Unit::M)),
@@ -46,6 +47,7 @@ pub const NAMES: &[&str] = &[
     "frustum_cut",
     "photo_pose",
     "photo_gate",
+    "sensor",
     "units",
 ];
 
@@ -122,6 +124,7 @@ pub fn parse(options: Option<&Bound<'_, PyDict>>) -> PyResult<Options> {
             "frustum_cut" => p.frustum_cut = number(&key, v, |x| (0.0..=1.0).contains(&x), "a probability in [0, 1]")?,
             "photo_pose" => p.photo_pose = boolean(&key, v)?,
             "photo_gate" => p.photo_gate = number(&key, v, |x| (0.0..=1.0).contains(&x), "a probability in [0, 1]")?,
+            "sensor" => p.sensor = choice(&key, v, SENSORS)?,
             "units" => o.units = choice(&key, v, UNITS)?,
             _ => return Err(PyTypeError::new_err(format!("unknown option '{key}' (the options: {})", NAMES.join(", ")))),
         }
@@ -155,6 +158,7 @@ pub fn defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("frustum_cut", p.frustum_cut)?;
     d.set_item("photo_pose", p.photo_pose)?;
     d.set_item("photo_gate", p.photo_gate)?;
+    d.set_item("sensor", name_of(SENSORS, p.sensor))?;
     d.set_item("units", name_of(UNITS, o.units))?;
     Ok(d)
 }
