@@ -313,7 +313,10 @@ fn register_in_found_frames(
     r.transform = sensors.back(&r.transform);
     r.registration.transform = sensors.back(&r.registration.transform);
     for d in &mut r.registration.directions {
-        d.transform = sensors.back(&d.transform);
+        d.transform = match d.direction {
+            Direction::PToQ => sensors.back(&d.transform),
+            Direction::QToP => sensors.back(&d.transform.inverse()).inverse(),
+        };
     }
     for c in &mut r.candidates {
         c.transform = sensors.back(&c.transform);
