@@ -67,6 +67,17 @@ impl<'a> NeighbourIndex<'a> {
     }
 }
 
+/// The median distance from a point of `points` to its nearest other point, over every
+/// ⌈n / `sample`⌉-th point (about `sample` of them); `None` for fewer than two points.
+pub fn median_spacing(points: &[[f32; 3]], sample: usize) -> Option<f64> {
+    let index = NeighbourIndex::new(points);
+    let step = points.len().div_ceil(sample.max(1)).max(1);
+    let mut d: Vec<f64> =
+        points.iter().step_by(step).filter_map(|p| index.knn(p, 2).get(1).map(|&j| dist_sq(p, &points[j]).sqrt() as f64)).collect();
+    let k = d.len() / 2;
+    (!d.is_empty()).then(|| *d.select_nth_unstable_by(k, f64::total_cmp).1)
+}
+
 /// Brute-force k nearest neighbours by the shared rule; the reference the tree is tested against.
 pub fn knn_brute_force(points: &[[f32; 3]], q: &[f32; 3], k: usize) -> Vec<usize> {
     let mut cand: Vec<(f32, usize)> = points.iter().enumerate().map(|(i, p)| (dist_sq(q, p), i)).collect();

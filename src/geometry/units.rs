@@ -9,7 +9,7 @@
 
 use serde::Serialize;
 
-use crate::geometry::neighbours::NeighbourIndex;
+use crate::geometry::neighbours::median_spacing;
 use crate::geometry::PointCloud;
 
 /// A length unit of point coordinates.
@@ -72,17 +72,8 @@ impl UnitEvidence {
             let hi = *c.select_nth_unstable_by((n - 1) - n / 100, f32::total_cmp).1;
             diag2 += ((hi - lo) as f64).powi(2);
         }
-        let index = NeighbourIndex::new(&cloud.points);
-        let step = n.div_ceil(SPACING_SAMPLE).max(1);
-        let mut d: Vec<f64> = (0..n)
-            .step_by(step)
-            .filter_map(|i| {
-                let nn = index.knn(&cloud.points[i], 2);
-                nn.get(1).map(|&j| crate::geometry::sampling::dist_sq(&cloud.points[i], &cloud.points[j]).sqrt() as f64)
-            })
-            .collect();
-        d.sort_by(f64::total_cmp);
-        UnitEvidence { extent: diag2.sqrt(), spacing: d.get(d.len() / 2).copied().unwrap_or(0.0) }
+        let spacing = median_spacing(&cloud.points, SPACING_SAMPLE).unwrap_or(0.0);
+        UnitEvidence { extent: diag2.sqrt(), spacing }
     }
 
     /// How far (in log units) these measures in `unit` fall outside the plausible ranges (0:

@@ -11,8 +11,7 @@
 use nalgebra::{Matrix2, Rotation3, SymmetricEigen, Vector3};
 use rayon::prelude::*;
 
-use crate::geometry::neighbours::NeighbourIndex;
-use crate::geometry::sampling::dist_sq;
+use crate::geometry::neighbours::median_spacing;
 use crate::geometry::se3::{rigid, Rigid};
 
 /// The widest angle (degrees) between a depth camera's axis and a point it sees: its diagonal
@@ -35,6 +34,11 @@ pub const SEEN_FROM_ORIGIN: f64 = 0.9;
 
 /// The most points the search scores each position with (an even subsample of the cloud).
 const SEARCH_POINTS: usize = 12000;
+
+/// The points the cloud's spacing is measured on, and the spacing (metres) taken when it has too
+/// few points to measure.
+const SPACING_SAMPLE: usize = 500;
+const DEFAULT_SPACING: f64 = 0.05;
 
 /// The distances (metres) from the cloud's centroid at which positions are tried, along
 /// [`SEARCH_DIRECTIONS`] directions, before the local refinement.
@@ -64,11 +68,13 @@ pub struct SensorPose {
 /// axes. For a cloud that is no single view (a fused fragment) it is the position that sees the
 /// most of it; its `seen` says how much.
 pub fn sensor_pose(points: &[[f32; 3]]) -> SensorPose {
-    let pts: Vec<Vector3<f64>> = subsample(points, SEARCH_POINTS);
-    if pts.is_empty() {
+    let stride = points.len().div_ceil(SEARCH_POINTS).max(1);
+    let sample: Vec<[f32; 3]> = points.iter().step_by(stride).copied().collect();
+    if sample.is_empty() {
         return SensorPose { pose: Rigid::identity(), seen: 0.0, estimated: false };
     }
-    let spacing = point_spacing(&pts);
+    let pts: Vec<Vector3<f64>> = sample.iter().map(|p| Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64)).collect();
+    let spacing = median_spacing(&sample, SPACING_SAMPLE).unwrap_or(DEFAULT_SPACING);
     let at_origin = view_score(&pts, spacing, &Vector3::zeros(), &Vector3::z()).seen;
     if at_origin >= SEEN_FROM_ORIGIN {
         return SensorPose { pose: Rigid::identity(), seen: at_origin, estimated: false };
@@ -161,9 +167,7 @@ fn image_fill(image: &[(f64, f64)]) -> f64 {
     if image.len() < 3 {
         return 0.0;
     }
-    let n = image.len() as f64;
-    let (mu, mw) = (image.iter().map(|i| i.0).sum::<f64>() / n, image.iter().map(|i| i.1).sum::<f64>() / n);
-    let major = major_axis(image, mu, mw);
+    let ((mu, mw), major) = principal_axis(image);
     let mut along: Vec<(f64, f64)> = image
         .iter()
         .map(|&(u, w)| {
@@ -191,29 +195,17 @@ fn image_fill(image: &[(f64, f64)]) -> f64 {
     occupied.iter().filter(|&&o| o).count() as f64 / (FILL_BINS * FILL_BINS) as f64
 }
 
-/// The unit major axis of the 2-D points `image` about their mean (`mu`, `mw`).
-fn major_axis(image: &[(f64, f64)], mu: f64, mw: f64) -> (f64, f64) {
+/// The mean of the 2-D points `image` and their unit major axis about it.
+fn principal_axis(image: &[(f64, f64)]) -> ((f64, f64), (f64, f64)) {
+    let n = image.len().max(1) as f64;
+    let (mu, mw) = (image.iter().map(|i| i.0).sum::<f64>() / n, image.iter().map(|i| i.1).sum::<f64>() / n);
     let cov = image.iter().fold(Matrix2::zeros(), |acc, &(u, w)| {
         let d = nalgebra::Vector2::new(u - mu, w - mw);
         acc + d * d.transpose()
     });
     let eig = SymmetricEigen::new(cov);
     let k = if eig.eigenvalues[0] >= eig.eigenvalues[1] { 0 } else { 1 };
-    (eig.eigenvectors[(0, k)], eig.eigenvectors[(1, k)])
-}
-
-/// The median distance from a point of `pts` to its nearest neighbour (over at most 500 of them).
-fn point_spacing(pts: &[Vector3<f64>]) -> f64 {
-    let pts32: Vec<[f32; 3]> = pts.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect();
-    let index = NeighbourIndex::new(&pts32);
-    let stride = pts32.len().div_ceil(500).max(1);
-    let mut d: Vec<f64> =
-        pts32.iter().step_by(stride).filter_map(|p| index.knn(p, 2).get(1).map(|&j| dist_sq(p, &pts32[j]).sqrt() as f64)).collect();
-    if d.is_empty() {
-        return 0.05;
-    }
-    let k = d.len() / 2;
-    *d.select_nth_unstable_by(k, f64::total_cmp).1
+    ((mu, mw), (eig.eigenvectors[(0, k)], eig.eigenvectors[(1, k)]))
 }
 
 /// The unit mean of the directions from `c` to `pts`.
@@ -244,9 +236,7 @@ fn view_rotation(pts: &[Vector3<f64>], c: &Vector3<f64>, axis: &Vector3<f64>) ->
             (z > 1e-6).then(|| (v.dot(&e1) / z, v.dot(&e2) / z))
         })
         .collect();
-    let n = image.len().max(1) as f64;
-    let (mu, mw) = (image.iter().map(|i| i.0).sum::<f64>() / n, image.iter().map(|i| i.1).sum::<f64>() / n);
-    let major = major_axis(&image, mu, mw);
+    let ((mu, mw), major) = principal_axis(&image);
     let mut x = (e1 * major.0 + e2 * major.1).normalize();
     let skew: f64 = image.iter().map(|&(u, w)| ((u - mu) * major.0 + (w - mw) * major.1).powi(3)).sum();
     if skew < 0.0 {
@@ -268,15 +258,10 @@ fn fibonacci_sphere(n: usize) -> Vec<Vector3<f64>> {
         .collect()
 }
 
-/// At most `m` of `points`, evenly strided, in f64.
-fn subsample(points: &[[f32; 3]], m: usize) -> Vec<Vector3<f64>> {
-    let stride = points.len().div_ceil(m.max(1)).max(1);
-    points.iter().step_by(stride).map(|p| Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64)).collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::neighbours::NeighbourIndex;
     use crate::geometry::normals::estimate_normals;
     use crate::geometry::se3::{random_rigid, RigidExt};
     use crate::rng::Rng;
