@@ -121,13 +121,8 @@ Model = tuple[np.ndarray, float, np.ndarray, np.ndarray]
 def fit(x: np.ndarray, y: np.ndarray, l2: float = L2, steps: int = 50) -> Model:
     """Logistic regression by Newton's method on standardised features: (w, b, mean, scale) with
     P(y=1 | x) = sigmoid(((x - mean) / scale) @ w + b)."""
-    # A feature missing everywhere (e.g. no photo in any pair) weighs nothing: mean 0, scale 1.
-    all_missing = np.isnan(x).all(0)
-    mean = np.where(all_missing, 0.0, np.nanmean(np.where(all_missing, 0.0, x), 0))
-    x = np.where(np.isnan(x), mean, x)
-    scale = x.std(0)
-    scale[scale == 0] = 1.0
-    z = np.hstack([(x - mean) / scale, np.ones((len(x), 1))])
+    z, mean, scale = standardise(x)
+    z = np.hstack([z, np.ones((len(x), 1))])
     w = np.zeros(z.shape[1])
     reg = np.full(z.shape[1], l2 * len(x))
     reg[-1] = 0.0
@@ -140,6 +135,57 @@ def fit(x: np.ndarray, y: np.ndarray, l2: float = L2, steps: int = 50) -> Model:
         if np.abs(step).max() < 1e-10:
             break
     return w[:-1], float(w[-1]), mean, scale
+
+
+def standardise(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(x standardised, mean, scale); a missing value takes the mean, a feature missing
+    everywhere (e.g. no photo in any pair) weighs nothing: mean 0, scale 1."""
+    all_missing = np.isnan(x).all(0)
+    mean = np.where(all_missing, 0.0, np.nanmean(np.where(all_missing, 0.0, x), 0))
+    x = np.where(np.isnan(x), mean, x)
+    scale = x.std(0)
+    scale[scale == 0] = 1.0
+    return (x - mean) / scale, mean, scale
+
+
+def fit_ranking(pairs: list[tuple[np.ndarray, np.ndarray]], l2: float = L2, steps: int = 50) -> Model:
+    """The verifier as a ranking: a conditional logit over each pair's candidates (the softmax of
+    their scores should put the pair's right candidates first; pairs with none right, or all,
+    teach nothing), fitted by Newton's method on standardised features; then a bias on its
+    score, fitted over every candidate, so that sigmoid(score + bias) is on the scale of P(right).
+    The choice, the argmax of the score, is the ranking's."""
+    z_all, mean, scale = standardise(np.vstack([x for x, _ in pairs]))
+    bounds = np.cumsum([0] + [len(x) for x, _ in pairs])
+    groups = [
+        (z_all[a:b], y / y.sum())
+        for (a, b), (_, y) in zip(zip(bounds, bounds[1:]), pairs)
+        if 0 < y.sum() < len(y)
+    ]
+    w = np.zeros(z_all.shape[1])
+    reg = l2 * len(groups)
+    for _ in range(steps):
+        grad, hess = reg * w, reg * np.eye(len(w))
+        for z, target in groups:
+            s = z @ w
+            p = np.exp(s - s.max())
+            p /= p.sum()
+            grad += z.T @ (p - target)
+            m = p @ z
+            hess += (z * p[:, None]).T @ z - np.outer(m, m)
+        step = np.linalg.solve(hess, grad)
+        w -= step
+        if np.abs(step).max() < 1e-10:
+            break
+    # The bias alone is fitted (the ranking's scale kept, so that no fit can turn its order).
+    score, y_all = z_all @ w, np.concatenate([y for _, y in pairs])
+    b = 0.0
+    for _ in range(steps):
+        p = 1.0 / (1.0 + np.exp(-(score + b)))
+        step = (p - y_all).sum() / max((p * (1 - p)).sum(), 1e-12)
+        b -= step
+        if abs(step) < 1e-10:
+            break
+    return w, float(b), mean, scale
 
 
 def probability(x: np.ndarray, model) -> np.ndarray:
@@ -178,9 +224,14 @@ def chosen(recs: list[dict], model) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(xs), np.asarray(ys)
 
 
+#: Whether the verifier is fitted as a ranking of each pair's candidates ([`fit_ranking`]) rather
+#: than as a classifier of every candidate on its own ([`fit`]).
+RANKING = False
+
+
 def fit_both(domains: dict[str, list[dict]]) -> tuple[Model, Model]:
     """The verifier fitted on every candidate of `domains`, and the confidence on its choices."""
-    verifier = fit(*stack(domains))
+    verifier = fit_ranking(pairs_of(domains)) if RANKING else fit(*stack(domains))
     rows = [chosen(recs, verifier) for recs in domains.values()]
     return verifier, fit(np.vstack([x for x, _ in rows]), np.concatenate([y for _, y in rows]))
 
@@ -189,6 +240,15 @@ def confident(recs: list[dict], models: tuple[Model, Model]) -> list[tuple[bool,
     """Per pair: whether the verifier's choice is right, and the confidence in it."""
     x, y = chosen(recs, models[0])
     return list(zip((bool(v) for v in y), (float(p) for p in probability(x, models[1]))))
+
+
+def pairs_of(domains: dict[str, list[dict]]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per pair: its candidates' features and whether each is right."""
+    return [
+        (features(r["candidates"]), np.asarray([float(success(c["errors"])) for c in r["candidates"]]))
+        for recs in domains.values()
+        for r in recs
+    ]
 
 
 def stack(domains: dict[str, list[dict]]) -> tuple[np.ndarray, np.ndarray]:
@@ -271,10 +331,14 @@ def rust_constants(models: tuple[Model, Model]) -> str:
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m imlove.verifier", description=__doc__.split("\n\n")[0])
     ap.add_argument("runs", nargs="+", type=Path, help="eval output folders (domain = folder name)")
+    ap.add_argument("--ranking", action="store_true",
+                    help="fit the verifier as a ranking of each pair's candidates (a conditional logit)")
     ap.add_argument("--rust", action="store_true", help="print the weights fitted on every run as Rust constants")
     ap.add_argument("--gates", type=lambda v: [float(x) for x in v.split(",")], default=None,
                     help="comma-separated photo gates to tabulate (records made with --photo-gate 1)")
     args = ap.parse_args(argv)
+    global RANKING
+    RANKING = args.ranking
     domains = {}
     for p in args.runs:
         name = (p if p.is_dir() else p.parent).name

@@ -88,3 +88,29 @@ def test_the_gate_table_takes_the_photo_only_under_the_gate():
     conf = (np.zeros(n + 1), 0.0, np.zeros(n + 1), np.ones(n + 1))
     table = V.gate_table({"d": [{"candidates": [wrong, photo]}]}, (verifier, conf), [0.4, 0.6])
     assert table.splitlines()[1].split()[1:] == ["0.0/", "0", "100.0/100"]
+
+
+def test_the_ranking_orders_each_pairs_candidates_where_a_classifier_is_misled():
+    # Half the pairs have three right candidates with a high feature 1 and a low feature 0; in
+    # the other half one right candidate has the higher feature 0 and its two wrong rivals the
+    # higher feature 1. A classifier of single candidates learns that feature 1 means right and
+    # picks a wrong rival; the ranking learns from the second kind only (the first teaches
+    # nothing about order) and picks the right one in every pair.
+    rng = np.random.default_rng(2)
+    pairs = []
+    for i in range(80):
+        if i % 2 == 0:
+            x, y = np.column_stack([rng.normal(-2, 0.3, 3), rng.normal(1.0, 0.1, 3)]), np.ones(3)
+        else:
+            x, y = np.array([[1.0, 0.0], [0.0, 0.5], [0.0, 0.5]]) + rng.normal(0, 0.1, (3, 2)), np.array([1.0, 0, 0])
+        pairs.append((x, y))
+
+    def right_chosen(model):
+        return np.mean([y[np.argmax(V.probability(x, model))] for x, y in pairs[1::2]])
+
+    assert right_chosen(V.fit(np.vstack([x for x, _ in pairs]), np.concatenate([y for _, y in pairs]))) < 0.5
+    ranking = V.fit_ranking(pairs)
+    assert right_chosen(ranking) == 1.0
+    # Its bias puts the mean probability at the rate of right candidates.
+    p = np.concatenate([V.probability(x, ranking) for x, _ in pairs])
+    assert math.isclose(p.mean(), 2 / 3, rel_tol=1e-6)

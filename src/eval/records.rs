@@ -59,6 +59,11 @@ pub struct SensorRecord {
     /// With the verified selection: the confidences in the found frames and as given.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub confidences: Option<[f64; 2]>,
+    /// With P moved by `--move` and its sensor found: how far the found sensor's view axis turns
+    /// from the true one (degrees), how far it lies from the true sensor (metres) and the angle
+    /// of the whole rotation between them (degrees).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p_view_error: Option<[f64; 3]>,
 }
 
 /// The photo-pose candidate of a pair: its summary, or why there is none.

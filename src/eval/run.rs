@@ -156,10 +156,12 @@ impl MethodRun {
                 usable_cloud(Path::new(name), cloud.clone()).map_err(|e| format!("in the true frustum: {e}"))?;
             }
         }
+        let mut moved_by = None;
         if let Some(seed) = plan.move_seed {
             let m = random_rigid(&mut Rng::new(seed.wrapping_mul(1_000_003).wrapping_add(i as u64)), MOVE_TRANSLATION);
             pair.p.points = m.apply_all(&pair.p.points);
             pair.gt *= m.inverse();
+            moved_by = Some(m);
         }
         let (estimate, network) = match self.graphs.as_mut() {
             Some(g) => {
@@ -171,12 +173,16 @@ impl MethodRun {
                     let f = units.unit.metres();
                     (pair.p, pair.q) = (scaled(&pair.p, f), scaled(&pair.q, f));
                     pair.gt.translation.vector *= f;
+                    if let Some(m) = moved_by.as_mut() {
+                        m.translation.vector *= f;
+                    }
                 }
                 let r = register_pair(g, &pair.p, &pair.q, Some(&pair.image), &plan.options).map_err(|e| e.to_string())?;
                 rec.sensors = r.sensors.any_estimated().then(|| SensorRecord {
                     found: [r.sensors.p.estimated, r.sensors.q.estimated],
                     registered_in_found: r.sensors.registered_in_found(),
                     confidences: r.sensors.trial.map(|t| [t.found, t.given]),
+                    p_view_error: moved_by.filter(|_| r.sensors.p.estimated).map(|m| view_error(&r.sensors.p.pose, &m)),
                 });
                 let ov = r.estimated_overlap().0;
                 let (lp, lq) = sample_overlap_labels(&pair, &r.p_points, &r.q_points);
@@ -275,4 +281,34 @@ fn read_estimates(path: &Path) -> crate::Result<HashMap<String, (Rigid, f64)>> {
         out.insert(e.name, (t, e.seconds));
     }
     Ok(out)
+}
+
+/// How far a found sensor pose is from the true one: the angle between their view axes (+z,
+/// degrees), the distance between them (metres) and the angle of the rotation between them
+/// (degrees; the view axis's and the turn about it).
+fn view_error(found: &Rigid, truth: &Rigid) -> [f64; 3] {
+    let z = nalgebra::Vector3::z();
+    let angle = (found.rotation * z).angle(&(truth.rotation * z)).to_degrees();
+    let turn = (found.rotation.inverse() * truth.rotation).angle().to_degrees();
+    [angle, (found.translation.vector - truth.translation.vector).norm(), turn]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::se3::rigid;
+    use nalgebra::{Rotation3, Vector3};
+
+    #[test]
+    fn a_found_sensor_is_measured_by_its_axis_place_and_turn() {
+        let truth = rigid(Rotation3::from_axis_angle(&Vector3::y_axis(), 0.5), Vector3::new(1.0, 2.0, 3.0));
+        // Tilted 30 degrees about its x and 0.4 m off: the axis turns 30 degrees, as does the whole.
+        let tilted = truth * rigid(Rotation3::from_axis_angle(&Vector3::x_axis(), 30f64.to_radians()), Vector3::new(0.0, 0.4, 0.0));
+        let [axis, place, turn] = view_error(&tilted, &truth);
+        assert!((axis - 30.0).abs() < 1e-9 && (place - 0.4).abs() < 1e-9 && (turn - 30.0).abs() < 1e-9, "{axis} {place} {turn}");
+        // Turned 180 degrees about its own axis: the axis agrees, the whole rotation does not.
+        let rolled = truth * rigid(Rotation3::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI), Vector3::zeros());
+        let [axis, place, turn] = view_error(&rolled, &truth);
+        assert!(axis < 1e-6 && place < 1e-9 && (turn - 180.0).abs() < 1e-6, "{axis} {place} {turn}");
+    }
 }

@@ -291,42 +291,44 @@ pub fn confidence(x: &[f64; FEATURES], p: f64) -> f64 {
     CONFIDENCE.probability(&row)
 }
 
-// The shipped models, fitted by `python -m imlove.verifier --rust` on the default model's
+// The shipped models, fitted by `python -m imlove.verifier --ranking --rust` on the default model's
 // candidates over every validation domain, unmoved and moved (`scripts/verifier.sh` makes them;
 // docs/results.md, "Verification", has the numbers).
 
-/// The verifier: P(a candidate is right | its features), over every candidate of the domains.
+/// The verifier: a ranking of a pair's candidates (a conditional logit over each pair's
+/// candidates; its bias then set over every candidate, so that its probability is on the scale of
+/// P(a candidate is right | its features)). The pair's highest is chosen.
 pub const VERIFIER: Logistic<FEATURES> = Logistic {
     mean: [
-        0.0445071, 0.0622827, 1.55308, 1.80274, 0.239445, 0.0878567, 0.293955, 0.687598, 0.175267, 0.300551, 0.045334, 0.278744, 0.0543979,
-        0.178744, 0.563692,
+        0.046487, 0.0653599, 1.55465, 1.7991, 0.241068, 0.0906354, 0.29581, 0.685929, 0.171932, 0.29265, 0.0460245, 0.312718, 0.0570337,
+        0.185786, 0.576417,
     ],
     scale: [
-        0.0658349, 0.134645, 1.46887, 1.79446, 0.177873, 0.116885, 0.169673, 0.220321, 0.108491, 0.262654, 0.0524815, 0.764289, 0.0995486,
-        0.383138, 0.854697,
+        0.070365, 0.140784, 1.51472, 1.84258, 0.182798, 0.120757, 0.177141, 0.231728, 0.109401, 0.264099, 0.0539853, 0.792712, 0.104786,
+        0.388934, 0.950847,
     ],
     weights: [
-        0.119847, 0.189008, 0.0528772, 0.148589, 0.0587987, 0.263557, 0.322233, 0.630531, -0.528145, -0.0419104, 0.833314, 1.31997,
-        0.205854, 0.612379, 0.487653,
+        -0.232098, -0.100657, 0.35489, 0.775219, 0.18599, -0.36477, 0.140279, 1.02639, -0.768152, -0.434341, 0.574799, 0.136711,
+        -0.0202351, 0.214305, 0.38938,
     ],
-    bias: -1.74757,
+    bias: -1.76531,
 };
 /// The confidence: P(the chosen candidate is right | its features, the verifier's logit), over
 /// the verifier's choices.
 pub const CONFIDENCE: Logistic<CONFIDENCE_FEATURES> = Logistic {
     mean: [
-        0.0724616, 0.159122, 2.11006, 3.64011, 0.353135, 0.198695, 0.522935, 0.886055, 0.119365, 0.4209, 0.0852873, 0.513966, 0.127927,
-        0.946927, 0.651651, 2.60836,
+        0.0754399, 0.163186, 2.14839, 3.66255, 0.350116, 0.190463, 0.519812, 0.894731, 0.107988, 0.408532, 0.0868625, 0.548883, 0.131728,
+        0.861732, 0.740032, 1.05098,
     ],
     scale: [
-        0.084739, 0.181307, 1.57997, 1.25429, 0.187682, 0.159277, 0.189134, 0.0841316, 0.0857006, 0.191457, 0.048281, 0.920636, 0.128127,
-        0.224178, 0.974659, 3.78925,
+        0.0876128, 0.18341, 1.60697, 1.30489, 0.187675, 0.1394, 0.185599, 0.0782988, 0.0597123, 0.188013, 0.0490043, 0.917923, 0.130293,
+        0.345181, 1.1262, 1.574,
     ],
     weights: [
-        0.816803, 0.465074, 0.432264, 0.627127, -0.140612, 0.177449, 1.09582, 0.39065, -0.334786, -0.0278427, 1.00653, 0.316745, 0.548162,
-        -0.228721, 0.517991, 0.7067,
+        0.896802, 0.585343, 0.322129, 0.373521, -0.38722, 0.127508, 0.801631, 0.143283, -0.207906, 0.134363, 0.916561, 0.392493, 0.791269,
+        -0.266109, 0.907887, 0.653643,
     ],
-    bias: 3.82668,
+    bias: 3.95935,
 };
 
 /// An estimate whose verified confidence is below this is likely wrong: `register` warns, and
