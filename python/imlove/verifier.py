@@ -224,14 +224,11 @@ def chosen(recs: list[dict], model) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(xs), np.asarray(ys)
 
 
-#: Whether the verifier is fitted as a ranking of each pair's candidates ([`fit_ranking`]) rather
-#: than as a classifier of every candidate on its own ([`fit`]).
-RANKING = False
-
-
-def fit_both(domains: dict[str, list[dict]]) -> tuple[Model, Model]:
-    """The verifier fitted on every candidate of `domains`, and the confidence on its choices."""
-    verifier = fit_ranking(pairs_of(domains)) if RANKING else fit(*stack(domains))
+def fit_both(domains: dict[str, list[dict]], ranking: bool = False) -> tuple[Model, Model]:
+    """The verifier fitted on every candidate of `domains` (as a ranking of each pair's candidates,
+    `fit_ranking`, or as a classifier of each candidate on its own, `fit`), and the confidence on
+    its choices."""
+    verifier = fit_ranking(pairs_of(domains)) if ranking else fit(*stack(domains))
     rows = [chosen(recs, verifier) for recs in domains.values()]
     return verifier, fit(np.vstack([x for x, _ in rows]), np.concatenate([y for _, y in rows]))
 
@@ -260,15 +257,15 @@ def stack(domains: dict[str, list[dict]]) -> tuple[np.ndarray, np.ndarray]:
     return np.vstack(xs), np.asarray(ys)
 
 
-def report(domains: dict[str, list[dict]]) -> tuple[str, object]:
+def report(domains: dict[str, list[dict]], ranking: bool = False) -> tuple[str, object]:
     """The per-domain table and the models fitted on every domain."""
-    full = fit_both(domains)
+    full = fit_both(domains, ranking)
     lines = [f"{'domain':28s} {'pairs':>5s} {'kept':>6s} {'lodo':>6s} {'all':>6s} {'best':>6s} {'auroc':>6s}"]
     pooled = []
     for name, recs in domains.items():
         # Leave out every copy of the split (e.g. moved/X with X): they are the same pairs.
         others = {k: v for k, v in domains.items() if split_of(k) != split_of(name)}
-        lodo = confident(recs, fit_both(others)) if others else []
+        lodo = confident(recs, fit_both(others, ranking)) if others else []
         _, mine = chosen(recs, full[0])
         pooled.extend(lodo)
         kept = np.mean([success(r["errors"]) for r in recs])
@@ -337,15 +334,13 @@ def main(argv=None):
     ap.add_argument("--gates", type=lambda v: [float(x) for x in v.split(",")], default=None,
                     help="comma-separated photo gates to tabulate (records made with --photo-gate 1)")
     args = ap.parse_args(argv)
-    global RANKING
-    RANKING = args.ranking
     domains = {}
     for p in args.runs:
         name = (p if p.is_dir() else p.parent).name
         if p.is_dir() and p.parent.name not in ("", "."):
             name = f"{p.parent.name}/{name}"
         domains[name] = read_domain(p)
-    table, full = report(domains)
+    table, full = report(domains, args.ranking)
     print(table)
     if args.gates:
         print(gate_table(domains, full, args.gates))
