@@ -249,12 +249,9 @@ def pairs_of(domains: dict[str, list[dict]]) -> list[tuple[np.ndarray, np.ndarra
 
 
 def stack(domains: dict[str, list[dict]]) -> tuple[np.ndarray, np.ndarray]:
-    xs, ys = [], []
-    for recs in domains.values():
-        for r in recs:
-            xs.append(features(r["candidates"]))
-            ys.extend(float(success(c["errors"])) for c in r["candidates"])
-    return np.vstack(xs), np.asarray(ys)
+    """Every candidate's features and whether it is right, over every pair of `domains`."""
+    pairs = pairs_of(domains)
+    return np.vstack([x for x, _ in pairs]), np.concatenate([y for _, y in pairs])
 
 
 def report(domains: dict[str, list[dict]], ranking: bool = False) -> tuple[str, object]:

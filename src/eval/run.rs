@@ -10,7 +10,7 @@ use std::time::Instant;
 use crate::eval::datasets::{cut_to_true_frustum, reduce_overlap, sample_overlap_labels, Dataset, ImageSource};
 use crate::eval::metrics::{pair_errors, MaskCounts};
 use crate::eval::records::{CandidateRecord, PairRecord, PhotoRecord, SensorRecord};
-use crate::geometry::se3::{random_rigid, rigid_from_matrix, RigidExt};
+use crate::geometry::se3::{random_rigid, rigid_from_matrix, rotation_angle_deg, RigidExt};
 use crate::geometry::units::{scaled, Unit};
 use crate::geometry::Rigid;
 use crate::model::{Graphs, ModelError};
@@ -289,7 +289,7 @@ fn read_estimates(path: &Path) -> crate::Result<HashMap<String, (Rigid, f64)>> {
 fn view_error(found: &Rigid, truth: &Rigid) -> [f64; 3] {
     let z = nalgebra::Vector3::z();
     let angle = (found.rotation * z).angle(&(truth.rotation * z)).to_degrees();
-    let turn = (found.rotation.inverse() * truth.rotation).angle().to_degrees();
+    let turn = rotation_angle_deg(&(found.rotation.inverse() * truth.rotation));
     [angle, (found.translation.vector - truth.translation.vector).norm(), turn]
 }
 
