@@ -10,7 +10,7 @@ use std::time::Instant;
 use crate::eval::datasets::{cut_to_true_frustum, reduce_overlap, sample_overlap_labels, Dataset, ImageSource};
 use crate::eval::metrics::{pair_errors, MaskCounts};
 use crate::eval::records::{CandidateRecord, PairRecord, PhotoRecord, SensorRecord};
-use crate::geometry::se3::{random_rigid, rigid_from_matrix, rotation_angle_deg, RigidExt};
+use crate::geometry::se3::{isotropic_errors, random_rigid, rigid_from_matrix, view_axis_angle_deg, RigidExt};
 use crate::geometry::units::{scaled, Unit};
 use crate::geometry::Rigid;
 use crate::model::{Graphs, ModelError};
@@ -287,10 +287,8 @@ fn read_estimates(path: &Path) -> crate::Result<HashMap<String, (Rigid, f64)>> {
 /// degrees), the distance between them (metres) and the angle of the rotation between them
 /// (degrees; the view axis's and the turn about it).
 fn view_error(found: &Rigid, truth: &Rigid) -> [f64; 3] {
-    let z = nalgebra::Vector3::z();
-    let angle = (found.rotation * z).angle(&(truth.rotation * z)).to_degrees();
-    let turn = rotation_angle_deg(&(found.rotation.inverse() * truth.rotation));
-    [angle, (found.translation.vector - truth.translation.vector).norm(), turn]
+    let (turn, place) = isotropic_errors(found, truth);
+    [view_axis_angle_deg(&(truth.rotation.inverse() * found.rotation)), place, turn]
 }
 
 #[cfg(test)]

@@ -109,6 +109,11 @@ pub fn rotation_angle_deg(r: &UnitQuaternion<f64>) -> f64 {
     r.angle().to_degrees()
 }
 
+/// The angle (degrees) by which `r` turns +z (a sensor's view axis); any turn about it is free.
+pub fn view_axis_angle_deg(r: &UnitQuaternion<f64>) -> f64 {
+    (r * Vector3::z()).z.clamp(-1.0, 1.0).acos().to_degrees()
+}
+
 /// Isotropic errors of an estimate against ground truth: rotation angle of `inv(gt)·est` in
 /// degrees and translation distance `|t_est - t_gt|` in the estimate's units.
 pub fn isotropic_errors(est: &Rigid, gt: &Rigid) -> (f64, f64) {

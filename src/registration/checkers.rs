@@ -2,6 +2,7 @@
 //! sample or hypothesis before it is scored.
 
 use crate::geometry::sampling::dist_sq64;
+use crate::geometry::se3::{rotation_angle_deg, view_axis_angle_deg};
 use crate::geometry::Rigid;
 use crate::registration::correspondences::Correspondences;
 
@@ -84,10 +85,10 @@ impl MaxRotation {
     /// Whether `t` turns by no more than the limit.
     pub fn allows(&self, t: &Rigid) -> bool {
         let turn = match self.measure {
-            RotationMeasure::Angle => t.rotation.angle(),
-            RotationMeasure::ViewAxis => (t.rotation * nalgebra::Vector3::z()).z.clamp(-1.0, 1.0).acos(),
+            RotationMeasure::Angle => rotation_angle_deg(&t.rotation),
+            RotationMeasure::ViewAxis => view_axis_angle_deg(&t.rotation),
         };
-        turn.to_degrees() <= self.degrees
+        turn <= self.degrees
     }
 }
 
