@@ -4,7 +4,7 @@
 use image::RgbImage;
 use rayon::prelude::*;
 
-use super::keypoints::{ratio_matches, Keypoints};
+use super::keypoints::{ratio_matches, Descriptors, Keypoints};
 use super::pose::{camera_pose, focal_for, inliers, CameraPose, PixelMatch};
 use super::render::{luminance, render_from_sensor};
 use crate::geometry::sampling::voxel_downsample;
@@ -70,7 +70,7 @@ pub fn photo_candidate(p: &PointCloud, q: &PointCloud, image: &RgbImage, voxel: 
     let mut sides = Vec::new();
     for side in found {
         let (keys, points) = side?;
-        let m = ratio_matches(&photo_keys, &keys);
+        let m = ratio_matches(&photo_keys, &keys, Descriptors::Both);
         sides.push(m.iter().map(|&(i, j)| PixelMatch { pixel: photo_keys.points[i], point: points[j] }).collect::<Vec<_>>());
     }
     let (cx, cy) = (width as f64 / 2.0, height as f64 / 2.0);

@@ -1,14 +1,20 @@
-//! AKAZE keypoints and binary descriptors (the `akaze` crate), and matches between two sets by
-//! nearest Hamming distance with Lowe's ratio test.
+//! AKAZE keypoints, each with two binary descriptors (the `akaze` crate): one upright and one
+//! turned to the keypoint's orientation. Matches between two sets are by nearest Hamming
+//! distance with Lowe's ratio test, in either descriptor: the upright ones tell apart more where
+//! the two pictures are the same way up (a photo and a view from the cloud's own sensor), the
+//! turned ones still match where they are not (a view from a sensor found for a moved cloud,
+//! whose turn about its axis is unknown; a photo taken with the camera rolled).
 
 use akaze::Akaze;
 use image_akaze::{DynamicImage, GrayImage};
 
-/// A picture's keypoints (pixel x, y) and their 486-bit descriptors (in 64 bytes).
+/// A picture's keypoints (pixel x, y) and their 486-bit descriptors (in 64 bytes), upright and
+/// turned to each keypoint's orientation.
 #[derive(Default)]
 pub struct Keypoints {
     pub points: Vec<[f32; 2]>,
-    pub descriptors: Vec<[u8; 64]>,
+    pub upright: Vec<[u8; 64]>,
+    pub oriented: Vec<[u8; 64]>,
 }
 
 /// AKAZE's detector threshold (its default, 0.001, finds too few in a rendered view; chosen on
@@ -32,13 +38,17 @@ impl Keypoints {
         let Some(img) = GrayImage::from_raw(width as u32, height as u32, gray.to_vec()) else {
             return Keypoints::default();
         };
-        let (kps, descriptors) = Akaze::new(THRESHOLD).extract(&DynamicImage::ImageLuma8(img));
+        let img = DynamicImage::ImageLuma8(img);
+        let ((kps, oriented), (upright_kps, upright)) =
+            rayon::join(|| Akaze::new(THRESHOLD).extract(&img), || Akaze { upright: true, ..Akaze::new(THRESHOLD) }.extract(&img));
+        debug_assert_eq!(kps.len(), upright_kps.len(), "the same keypoints either way");
         let mut out = Keypoints::default();
-        for (k, d) in kps.iter().zip(descriptors) {
+        for ((k, d), u) in kps.iter().zip(&oriented).zip(&upright) {
             let (x, y) = k.point;
             if keep(x, y) {
                 out.points.push([x, y]);
-                out.descriptors.push(*d.bytes());
+                out.oriented.push(*d.bytes());
+                out.upright.push(*u.bytes());
             }
         }
         out
@@ -57,19 +67,42 @@ fn hamming(a: &[u8; 64], b: &[u8; 64]) -> u32 {
     a.iter().zip(b).map(|(x, y)| (x ^ y).count_ones()).sum()
 }
 
-/// For each keypoint of `from`, its nearest in `to` when that passes the ratio test: (index in
-/// `from`, index in `to`).
-pub fn ratio_matches(from: &Keypoints, to: &Keypoints) -> Vec<(usize, usize)> {
+/// Which descriptors [`ratio_matches`] compares.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Descriptors {
+    Upright,
+    Oriented,
+    /// A match in either (each pair of keypoints once).
+    Both,
+}
+
+/// For each keypoint of `from`, its nearest in `to` by the `which` descriptors when that passes
+/// the ratio test: (index in `from`, index in `to`).
+pub fn ratio_matches(from: &Keypoints, to: &Keypoints, which: Descriptors) -> Vec<(usize, usize)> {
+    match which {
+        Descriptors::Upright => nearest_passing(&from.upright, &to.upright),
+        Descriptors::Oriented => nearest_passing(&from.oriented, &to.oriented),
+        Descriptors::Both => {
+            let mut m = nearest_passing(&from.upright, &to.upright);
+            m.extend(nearest_passing(&from.oriented, &to.oriented));
+            m.sort_unstable();
+            m.dedup();
+            m
+        }
+    }
+}
+
+/// For each descriptor of `from`, its nearest in `to` when nearer than [`RATIO`] of the second.
+fn nearest_passing(from: &[[u8; 64]], to: &[[u8; 64]]) -> Vec<(usize, usize)> {
     use rayon::prelude::*;
     if to.len() < 2 {
         return Vec::new();
     }
-    from.descriptors
-        .par_iter()
+    from.par_iter()
         .enumerate()
         .filter_map(|(i, d)| {
             let (mut best, mut second, mut at) = (u32::MAX, u32::MAX, 0);
-            for (j, e) in to.descriptors.iter().enumerate() {
+            for (j, e) in to.iter().enumerate() {
                 let h = hamming(d, e);
                 if h < best {
                     (second, best, at) = (best, h, j);
@@ -92,29 +125,57 @@ mod tests {
         assert!(Keypoints::detect(&[90; 39 * 200], 200, 39, |_, _| true).is_empty());
     }
 
+    /// A textured `w` x `h` picture (blobs of several sizes), shifted by (`dx`, `dy`) pixels.
+    fn textured(w: usize, h: usize, dx: f32, dy: f32) -> Vec<u8> {
+        let mut g = vec![0u8; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                let (u, v) = (x as f32 - dx, y as f32 - dy);
+                let s = (u * 0.21).sin() * (v * 0.17).cos() + (u * 0.05 + v * 0.08).sin() + ((u - 60.0).hypot(v - 50.0) * 0.3).cos();
+                g[y * w + x] = (128.0 + 60.0 * s).clamp(0.0, 255.0) as u8;
+            }
+        }
+        g
+    }
+
+    /// How many of the matches from `a` to `b` land within 1.5 pixels of where `expected` puts
+    /// the keypoint of `a`.
+    fn right(a: &Keypoints, b: &Keypoints, m: &[(usize, usize)], expected: impl Fn([f32; 2]) -> [f32; 2]) -> usize {
+        m.iter()
+            .filter(|&&(i, j)| {
+                let e = expected(a.points[i]);
+                (b.points[j][0] - e[0]).abs() < 1.5 && (b.points[j][1] - e[1]).abs() < 1.5
+            })
+            .count()
+    }
+
     #[test]
     fn a_shifted_picture_matches_itself_at_the_shift() {
-        // A textured picture (blobs of several sizes) and the same shifted by (7, 4) pixels.
         let (w, h) = (160usize, 120usize);
-        let draw = |dx: f32, dy: f32| -> Vec<u8> {
-            let mut g = vec![0u8; w * h];
-            for y in 0..h {
-                for x in 0..w {
-                    let (u, v) = (x as f32 - dx, y as f32 - dy);
-                    let s = (u * 0.21).sin() * (v * 0.17).cos() + (u * 0.05 + v * 0.08).sin() + ((u - 60.0).hypot(v - 50.0) * 0.3).cos();
-                    g[y * w + x] = (128.0 + 60.0 * s).clamp(0.0, 255.0) as u8;
-                }
-            }
-            g
-        };
-        let a = Keypoints::detect(&draw(0.0, 0.0), w, h, |_, _| true);
-        let b = Keypoints::detect(&draw(7.0, 4.0), w, h, |_, _| true);
+        let a = Keypoints::detect(&textured(w, h, 0.0, 0.0), w, h, |_, _| true);
+        let b = Keypoints::detect(&textured(w, h, 7.0, 4.0), w, h, |_, _| true);
         assert!(a.len() >= 10 && b.len() >= 10, "{} and {} keypoints", a.len(), b.len());
-        let m = ratio_matches(&a, &b);
-        let right = m
-            .iter()
-            .filter(|&&(i, j)| (b.points[j][0] - a.points[i][0] - 7.0).abs() < 1.5 && (b.points[j][1] - a.points[i][1] - 4.0).abs() < 1.5)
-            .count();
+        let m = ratio_matches(&a, &b, Descriptors::Both);
+        let right = right(&a, &b, &m, |p| [p[0] + 7.0, p[1] + 4.0]);
         assert!(right >= 5 && right * 2 >= m.len(), "{right} of {} matches at the shift", m.len());
+    }
+
+    #[test]
+    fn a_turned_picture_matches_itself_at_the_turned_places() {
+        // The picture turned a quarter clockwise: pixel (x, y) goes to (h - 1 - y, x). With the
+        // released akaze crate's orientation none of the matches is right (third_party/akaze).
+        let (w, h) = (160usize, 120usize);
+        let g = textured(w, h, 0.0, 0.0);
+        let mut turned = vec![0u8; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                turned[x * h + (h - 1 - y)] = g[y * w + x];
+            }
+        }
+        let a = Keypoints::detect(&g, w, h, |_, _| true);
+        let b = Keypoints::detect(&turned, h, w, |_, _| true);
+        let m = ratio_matches(&a, &b, Descriptors::Oriented);
+        let right = right(&a, &b, &m, |p| [h as f32 - 1.0 - p[1], p[0]]);
+        assert!(right >= 10 && right * 2 >= m.len(), "{right} of {} matches at the turned places", m.len());
     }
 }

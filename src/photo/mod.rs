@@ -3,7 +3,8 @@
 //! shows part of each).
 //!
 //! - `render`: a single-view cloud's colours seen from its sensor, with the point under each pixel
-//! - `keypoints`: AKAZE keypoints and descriptors (the `akaze` crate), matched by ratio test
+//! - `keypoints`: AKAZE keypoints with upright and oriented descriptors (the `akaze` crate, its
+//!   orientation mended in `third_party/akaze`), matched by ratio test in either
 //! - `pose`: the photo's pose in a cloud by P3P (`lambda-twist`) in ARRSAC (`arrsac`), over a range
 //!   of fields of view (the photo's focal length is unknown; principal point at its centre)
 //! - `candidate`: both poses at the field of view that suits both, composed into T
