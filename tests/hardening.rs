@@ -89,6 +89,21 @@ fn nan_points_are_dropped_and_counted_and_extreme_values_work() {
 }
 
 #[test]
+fn clouds_of_a_few_dozen_points_register() {
+    // 40 points: the encoder's coarsest levels hold fewer points than its 3-nearest interpolation
+    // takes (the graph once refused them: "invalid dimensions for input: interp3").
+    let dir = tempfile::tempdir().unwrap();
+    let p = imlove::io::ply::read_ply(&example().join("P.ply")).unwrap();
+    let few: Vec<[f32; 3]> = p.points.iter().step_by(p.points.len() / 40).take(40).copied().collect();
+    let path = dir.path().join("few.ply");
+    std::fs::write(&path, binary_ply(&few)).unwrap();
+    let o = register(path.to_str().unwrap(), &ex("Q.ply"), &ex("I.png"), &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(out.split_whitespace().all(|v| v.parse::<f64>().is_ok_and(f64::is_finite)), "{out}");
+}
+
+#[test]
 fn images_of_every_kind_or_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
     let d = |n: &str| dir.path().join(n).to_str().unwrap().to_string();

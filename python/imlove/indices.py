@@ -13,7 +13,9 @@ same rules (this module is the reference):
   distinct points.) m = min(m, n).
 * kNN(queries, sources, k): for each query, the k source indices with the
   smallest squared distance, ascending; ties -> lower source index. A query that
-  is itself in the source set counts as its own neighbour. k = min(k, n_src).
+  is itself in the source set counts as its own neighbour. With fewer than k
+  sources (a tiny cloud's coarse levels), all n_src of them, then the last
+  (farthest) repeated up to k columns: the graphs take k columns.
 * Levels: level 0 = the input cloud (N points). For l = 1..L:
   M_l = ceil(M_{l-1} / ratio_l); fps_l = FPS(level_{l-1}, M_l) (indices into
   level l-1); level_l = level_{l-1}[fps_l]; group_l = kNN(level_l, level_{l-1},
@@ -71,7 +73,8 @@ def fps(points: np.ndarray, m: int) -> np.ndarray:
 def knn(queries: np.ndarray, sources: np.ndarray, k: int, chunk: int = 1024) -> np.ndarray:
     q = np.asarray(queries, np.float32)
     s = np.asarray(sources, np.float32)
-    k = min(int(k), len(s))
+    want = int(k)
+    k = min(want, len(s))
     out = np.empty((len(q), k), np.int64)
     for i in range(0, len(q), chunk):
         d = sq_dists(q[i:i + chunk], s)
@@ -85,6 +88,8 @@ def knn(queries: np.ndarray, sources: np.ndarray, k: int, chunk: int = 1024) -> 
                 out[i + r] = cand[order[:k]]
         else:
             out[i:i + chunk] = np.argsort(d, axis=1, kind="stable")[:, :k]
+    if 0 < k < want:
+        out = np.concatenate([out, np.repeat(out[:, -1:], want - k, axis=1)], axis=1)
     return out
 
 

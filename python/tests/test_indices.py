@@ -65,6 +65,12 @@ def test_knn_matches_reference_with_ties():
     assert knn(p[:1], p, 1)[0, 0] == 0
 
 
+def test_knn_of_fewer_sources_than_k_repeats_the_farthest():
+    s = np.array([[0, 0, 0], [1, 0, 0]], np.float32)
+    q = np.array([[0.9, 0, 0], [0.1, 0, 0]], np.float32)
+    assert knn(q, s, 3).tolist() == [[1, 0, 0], [0, 1, 1]]
+
+
 def test_build_indices_shapes():
     rng = np.random.default_rng(2)
     p = rng.normal(size=(2048, 3)).astype(np.float32)

@@ -23,12 +23,20 @@ impl EncoderInputs {
     }
 }
 
+/// The `k` nearest of `sources` to each of `queries`. With fewer than `k` sources (a tiny cloud's
+/// coarse levels) all of them, the last (farthest) repeated up to `k` columns: the graphs take `k`.
 fn knn_tensor(name: String, queries: &[[f32; 3]], sources: &[[f32; 3]], k: usize) -> IndexTensor {
     let index = NeighbourIndex::new(sources);
-    let k = k.min(sources.len());
+    let found = k.min(sources.len());
+    if found == 0 {
+        return (name, vec![queries.len(), 0], Vec::new());
+    }
     let mut data = Vec::with_capacity(queries.len() * k);
     for q in queries {
-        data.extend(index.knn(q, k).into_iter().map(|i| i as i64));
+        let near = index.knn(q, found);
+        let last = near[found - 1] as i64;
+        data.extend(near.into_iter().map(|i| i as i64));
+        data.extend(std::iter::repeat_n(last, k - found));
     }
     (name, vec![queries.len(), k], data)
 }
