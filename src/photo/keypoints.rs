@@ -38,10 +38,7 @@ impl Keypoints {
         let Some(img) = GrayImage::from_raw(width as u32, height as u32, gray.to_vec()) else {
             return Keypoints::default();
         };
-        let img = DynamicImage::ImageLuma8(img);
-        let ((kps, oriented), (upright_kps, upright)) =
-            rayon::join(|| Akaze::new(THRESHOLD).extract(&img), || Akaze { upright: true, ..Akaze::new(THRESHOLD) }.extract(&img));
-        debug_assert_eq!(kps.len(), upright_kps.len(), "the same keypoints either way");
+        let (kps, oriented, upright) = Akaze::new(THRESHOLD).extract_oriented_and_upright(&DynamicImage::ImageLuma8(img));
         let mut out = Keypoints::default();
         for ((k, d), u) in kps.iter().zip(&oriented).zip(&upright) {
             let (x, y) = k.point;
