@@ -5,6 +5,7 @@
 pub mod camera;
 pub mod cloud;
 pub mod fpfh;
+pub mod frustum_edges;
 pub mod hybrid;
 pub mod icp;
 pub mod kabsch;

@@ -4,13 +4,15 @@
 //! user) has lost that frame, and with it the side its surface normals face. [`sensor_pose`]
 //! finds it again: the position that sees the most of the points and whose view of them fills a
 //! rectangle best ([`ViewScore`]), the nearest such to the cloud, looking along the mean direction
-//! of its points. A scene that looks alike from both sides (a wall, a desk) can put it behind the
-//! cloud; the pipeline therefore also registers as given and keeps the more confident estimate
+//! of its points, then sharpened at its frustum edges (`crate::geometry::frustum_edges`). A scene
+//! that looks alike from both sides (a wall, a desk) can put it behind the cloud; the pipeline
+//! therefore also registers as given and keeps the more confident estimate
 //! (`crate::pipeline::sensor_frame`).
 
 use nalgebra::{Matrix2, Rotation3, SymmetricEigen, Vector3};
 use rayon::prelude::*;
 
+use crate::geometry::frustum_edges::refine_at_frustum_edges;
 use crate::geometry::neighbours::median_spacing;
 use crate::geometry::se3::{rigid, Rigid};
 
@@ -49,6 +51,10 @@ const SEARCH_DIRECTIONS: usize = 200;
 /// as much (backing away along the view sees the same points) the nearest is kept.
 const DISTANCE_PENALTY: f64 = 0.002;
 
+/// The sensor sharpened at the frustum edges may see at most this fraction of the points less
+/// than the one searched for.
+const SHARPENED_SEEN_LOSS: f64 = 0.05;
+
 /// A cloud's sensor: where it was seen from.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SensorPose {
@@ -65,8 +71,9 @@ pub struct SensorPose {
 /// are seen from the origin looking along +z (the cloud is in its sensor's frame), else the
 /// position of the best [`ViewScore::total`] (the nearest of equals) looking along the mean
 /// direction of its points: 200 directions at 6 distances from the centroid, then steps along the
-/// axes. For a cloud that is no single view (a fused fragment) it is the position that sees the
-/// most of it; its `seen` says how much.
+/// axes; that pose then sharpened where the cloud's frustum edges meet
+/// ([`refine_at_frustum_edges`]), when they fix it. For a cloud that is no single view (a fused
+/// fragment) it is the position that sees the most of it; its `seen` says how much.
 pub fn sensor_pose(points: &[[f32; 3]]) -> SensorPose {
     let stride = points.len().div_ceil(SEARCH_POINTS).max(1);
     let sample: Vec<[f32; 3]> = points.iter().step_by(stride).copied().collect();
@@ -100,7 +107,20 @@ pub fn sensor_pose(points: &[[f32; 3]]) -> SensorPose {
         }
     }
     let axis = mean_direction(&pts, &c);
-    SensorPose { pose: rigid(view_rotation(&pts, &c, &axis), c), seen: view_score(&pts, spacing, &c, &axis).seen, estimated: true }
+    let rough =
+        SensorPose { pose: rigid(view_rotation(&pts, &c, &axis), c), seen: view_score(&pts, spacing, &c, &axis).seen, estimated: true };
+    sharpened(&pts, spacing, rough).unwrap_or(rough)
+}
+
+/// `rough` sharpened at the cloud's frustum edges ([`refine_at_frustum_edges`]), unless the
+/// edges do not fix it or it sees more than [`SHARPENED_SEEN_LOSS`] less of the cloud. (Trying
+/// the edges from the search's next best positions too, where they do not fix the best, sharpened
+/// more sensors but registered fewer moved validation pairs: docs/results.md.)
+fn sharpened(pts: &[Vector3<f64>], spacing: f64, rough: SensorPose) -> Option<SensorPose> {
+    let pose = refine_at_frustum_edges(pts, &rough.pose)?;
+    let axis = pose.rotation * Vector3::z();
+    let seen = view_score(pts, spacing, &pose.translation.vector, &axis).seen;
+    (seen >= rough.seen - SHARPENED_SEEN_LOSS).then_some(SensorPose { pose, seen, estimated: true })
 }
 
 /// How `pts` look from a position: the fraction of them seen, and how fully their image fills its

@@ -1,0 +1,283 @@
+//! A single view's frustum edges. A depth camera writes the points of its image's left column on
+//! one plane through its centre, and so for the right column, the top row and the bottom one. A
+//! single-view cloud's outline therefore lies on four planes that meet at its sensor, and the
+//! planes tell the sensor's position to a few centimetres and its axes to a degree: the left and
+//! right planes meet along its y axis, the top and bottom along its x axis, and its view axis
+//! bisects each pair. [`refine_at_frustum_edges`] sharpens a rough sensor pose (as the search of
+//! [`sensor_pose`](super::viewpoint::sensor_pose) finds it, 5-20 degrees and 0.1-0.6 m off) with
+//! them: the outline seen from the rough pose, a plane fitted to each side of it, the pose where
+//! the planes meet, again from there until it settles.
+
+use nalgebra::{Matrix3, Rotation3, Vector3};
+
+use crate::geometry::se3::{rigid, Rigid};
+use crate::rng::Rng;
+
+/// Each side of the outline is taken as the outermost point in each of this many bins along it.
+const OUTLINE_BINS: usize = 32;
+
+/// A point lies on an edge plane within this distance (metres): a voxel's mean is up to half a
+/// voxel (2.5 cm) inside the frustum.
+const PLANE_TOLERANCE: f64 = 0.02;
+
+/// An edge plane must hold at least this fraction of its side's outline points (a side with
+/// holes in its depth, or cut at the far limit, holds fewer and is left out).
+const MIN_ON_PLANE: f64 = 0.5;
+
+/// An edge plane's points must spread at least this far (RMS, metres) off their line: a side
+/// that meets a single flat surface gives a line, which lies in many planes.
+const MIN_SPREAD: f64 = 0.05;
+
+/// An edge plane may tilt this far (degrees) from the rough pose's axis it should contain, and
+/// pass this far (metres) from the rough position.
+const MAX_TILT_DEG: f64 = 30.0;
+const MAX_MISS: f64 = 1.0;
+
+/// The pose settles when a step moves it less than this (metres, degrees); a last step larger
+/// than [`UNSETTLED_M`] or [`UNSETTLED_DEG`] leaves the rough pose as it was.
+const SETTLED_M: f64 = 0.01;
+const SETTLED_DEG: f64 = 0.5;
+const UNSETTLED_M: f64 = 0.05;
+const UNSETTLED_DEG: f64 = 3.0;
+const MAX_STEPS: usize = 6;
+
+/// The refined pose may differ from the rough one by at most this much (degrees, metres): the
+/// rough search is seldom further off, so a larger change is a wrong set of planes.
+const MAX_TURN_DEG: f64 = 30.0;
+const MAX_SHIFT_M: f64 = 1.0;
+
+/// RANSAC draws per side, and the weight that keeps a direction no plane fixes at the rough
+/// position.
+const PLANE_DRAWS: usize = 200;
+const STAY: f64 = 1e-4;
+
+/// A plane n·x + d = 0 with unit normal n.
+#[derive(Debug, Clone, Copy)]
+struct Plane {
+    normal: Vector3<f64>,
+    offset: f64,
+}
+
+/// `rough` (sensor → cloud: the sensor at its translation looking along its +z) sharpened to
+/// the pose where the frustum edges of `points` meet; `None` where the edges do not fix it (fewer
+/// than three sides on planes, or none of the opposite pairs), it does not settle, or it moves
+/// further than the rough search errs. (Settling from six more starts, 0.25 m either way along
+/// each axis, and keeping the one whose outline lay most on its planes, sharpened more sensors
+/// but registered fewer moved validation pairs: docs/results.md.)
+pub fn refine_at_frustum_edges(points: &[Vector3<f64>], rough: &Rigid) -> Option<Rigid> {
+    let start = (rough.rotation.to_rotation_matrix(), rough.translation.vector);
+    let (mut r, mut c) = start;
+    let mut rng = Rng::new(0x5eed_ed9e);
+    let mut last = None;
+    for _ in 0..MAX_STEPS {
+        let Some((rn, cn)) = edge_step(points, &r, &c, &mut rng) else { break };
+        let moved = ((cn - c).norm(), (rn.inverse() * r).angle().to_degrees());
+        (r, c) = (rn, cn);
+        last = Some(moved);
+        if moved.0 < SETTLED_M && moved.1 < SETTLED_DEG {
+            break;
+        }
+    }
+    let (shift, turn) = last?;
+    if shift > UNSETTLED_M || turn > UNSETTLED_DEG {
+        return None;
+    }
+    let far = (start.0.inverse() * r).angle().to_degrees() > MAX_TURN_DEG || (c - start.1).norm() > MAX_SHIFT_M;
+    (!far).then(|| rigid(r, c))
+}
+
+/// One step: the outline seen from (`r`, `c`), a plane on each of its sides, and the pose where
+/// they meet.
+fn edge_step(points: &[Vector3<f64>], r: &Rotation3<f64>, c: &Vector3<f64>, rng: &mut Rng) -> Option<(Rotation3<f64>, Vector3<f64>)> {
+    let [x, y] = [0, 1].map(|k| r.matrix().column(k).into_owned());
+    // Left, right, top, bottom: the axis each side's normal points along (inwards), and the one
+    // its plane contains.
+    let sides = [(x, y), (-x, y), (y, x), (-y, x)];
+    let outline = outline(points, r, c)?;
+    let planes: Vec<Option<Plane>> = sides
+        .iter()
+        .zip(&outline)
+        .map(|(&(inward, contained), side)| {
+            let mut p = fit_plane(side, rng)?;
+            if p.normal.dot(&inward) < 0.0 {
+                p = Plane { normal: -p.normal, offset: -p.offset };
+            }
+            let tilt_ok = p.normal.dot(&contained).abs() <= MAX_TILT_DEG.to_radians().sin();
+            (tilt_ok && (p.normal.dot(c) + p.offset).abs() <= MAX_MISS).then_some(p)
+        })
+        .collect();
+    let (left, right, top, bottom) = (planes[0], planes[1], planes[2], planes[3]);
+    let found: Vec<Plane> = planes.iter().flatten().copied().collect();
+    if found.len() < 3 {
+        return None;
+    }
+    // The position nearest to every plane (and, along a direction none fixes, the rough one).
+    let (mut a, mut b) = (Matrix3::identity() * STAY, c * STAY);
+    for p in &found {
+        a += p.normal * p.normal.transpose();
+        b -= p.normal * p.offset;
+    }
+    let centre = a.try_inverse()? * b;
+    // The axes: y where the left and right planes meet, x where the top and bottom do, the view
+    // axis bisecting each pair.
+    let meet = |p: Option<Plane>, q: Option<Plane>, near: &Vector3<f64>| {
+        let (p, q) = (p?, q?);
+        let line = p.normal.cross(&q.normal).try_normalize(1e-9)?;
+        let bisector = (p.normal + q.normal).try_normalize(1e-9)?;
+        Some((if line.dot(near) < 0.0 { -line } else { line }, bisector))
+    };
+    let (along_y, along_x) = (meet(left, right, &y), meet(top, bottom, &x));
+    let view = along_y.iter().chain(&along_x).map(|m| m.1).sum::<Vector3<f64>>();
+    let rotation = match (along_y, along_x) {
+        (Some((ny, _)), _) => {
+            let nz = (view - ny * ny.dot(&view)).try_normalize(1e-9)?;
+            let nx = ny.cross(&nz);
+            Rotation3::from_basis_unchecked(&[nx, ny, nz])
+        }
+        (None, Some((nx, _))) => {
+            let nz = (view - nx * nx.dot(&view)).try_normalize(1e-9)?;
+            Rotation3::from_basis_unchecked(&[nx, nz.cross(&nx), nz])
+        }
+        (None, None) => return None,
+    };
+    Some((rotation, centre))
+}
+
+/// The outline of `points` seen from (`r`, `c`): its left, right, top and bottom sides, each the
+/// outermost point in each of [`OUTLINE_BINS`] bins along it (between the 1st and 99th
+/// percentiles of the image).
+fn outline(points: &[Vector3<f64>], r: &Rotation3<f64>, c: &Vector3<f64>) -> Option<[Vec<Vector3<f64>>; 4]> {
+    let inverse = r.inverse();
+    let seen: Vec<(f64, f64, &Vector3<f64>)> = points
+        .iter()
+        .filter_map(|p| {
+            let q = inverse * (p - c);
+            (q.z > 0.05).then(|| (q.x / q.z, q.y / q.z, p))
+        })
+        .collect();
+    if seen.len() < 4 * OUTLINE_BINS {
+        return None;
+    }
+    let percentiles = |values: Vec<f64>| {
+        let mut v = values;
+        v.sort_by(f64::total_cmp);
+        let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
+        (at(0.01), at(0.99))
+    };
+    let u_range = percentiles(seen.iter().map(|s| s.0).collect());
+    let v_range = percentiles(seen.iter().map(|s| s.1).collect());
+    // Per side: the coordinate binned along it, its range, and which image coordinate is maximised.
+    let side = |along_u: bool, sign: f64| {
+        let (lo, hi) = if along_u { u_range } else { v_range };
+        let mut best: Vec<Option<(f64, Vector3<f64>)>> = vec![None; OUTLINE_BINS];
+        for &(u, v, p) in &seen {
+            let (bin_at, out) = if along_u { (u, sign * v) } else { (v, sign * u) };
+            let k = ((bin_at - lo) / (hi - lo).max(1e-9) * OUTLINE_BINS as f64).floor();
+            if !(0.0..OUTLINE_BINS as f64).contains(&k) {
+                continue;
+            }
+            let slot = &mut best[k as usize];
+            if slot.is_none_or(|(o, _)| out > o) {
+                *slot = Some((out, *p));
+            }
+        }
+        best.into_iter().flatten().map(|(_, p)| p).collect::<Vec<_>>()
+    };
+    Some([side(false, -1.0), side(false, 1.0), side(true, -1.0), side(true, 1.0)])
+}
+
+/// The plane through the most of `points` within [`PLANE_TOLERANCE`] (RANSAC over triples, then
+/// least squares on its inliers); `None` when it holds under [`MIN_ON_PLANE`] of the outline's
+/// bins or its points lie about a line.
+fn fit_plane(points: &[Vector3<f64>], rng: &mut Rng) -> Option<Plane> {
+    if points.len() < 8 {
+        return None;
+    }
+    let on = |p: &Plane| points.iter().filter(|x| (p.normal.dot(x) + p.offset).abs() < PLANE_TOLERANCE).count();
+    let mut best: Option<(usize, Plane)> = None;
+    for _ in 0..PLANE_DRAWS {
+        let [a, b, c] = [0; 3].map(|_| points[rng.index(points.len())]);
+        let Some(normal) = (b - a).cross(&(c - a)).try_normalize(1e-9) else { continue };
+        let plane = Plane { normal, offset: -normal.dot(&a) };
+        let n = on(&plane);
+        if best.is_none_or(|(m, _)| n > m) {
+            best = Some((n, plane));
+        }
+    }
+    let (n, plane) = best?;
+    if (n as f64) < MIN_ON_PLANE * OUTLINE_BINS as f64 {
+        return None;
+    }
+    let inliers: Vec<Vector3<f64>> =
+        points.iter().filter(|x| (plane.normal.dot(x) + plane.offset).abs() < PLANE_TOLERANCE).copied().collect();
+    let mean = inliers.iter().sum::<Vector3<f64>>() / inliers.len() as f64;
+    let scatter = inliers.iter().fold(Matrix3::zeros(), |acc, p| acc + (p - mean) * (p - mean).transpose());
+    let eig = scatter.symmetric_eigen();
+    let mut order = [0, 1, 2];
+    order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
+    // The middle spread: how far the points lie off their line.
+    if (eig.eigenvalues[order[1]].max(0.0) / inliers.len() as f64).sqrt() < MIN_SPREAD {
+        return None;
+    }
+    let normal = eig.eigenvectors.column(order[0]).into_owned();
+    Some(Plane { normal, offset: -normal.dot(&mean) })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::se3::axis_angle;
+    use nalgebra::Translation3;
+
+    /// A depth view of a box room with a table, seen from the origin along +z with a 58 x 45
+    /// degree field of view: each ray of an 80 x 60 grid meets the nearest surface.
+    fn depth_view() -> Vec<Vector3<f64>> {
+        let (tx, ty) = (29f64.to_radians().tan(), 22.5f64.to_radians().tan());
+        let mut pts = Vec::new();
+        for i in 0..80 {
+            for j in 0..60 {
+                let d = Vector3::new((i as f64 / 79.0 * 2.0 - 1.0) * tx, (j as f64 / 59.0 * 2.0 - 1.0) * ty, 1.0);
+                let mut t = 4.0 / d.z;
+                for (k, bound) in [(0, 1.7), (0, -2.3), (1, 1.4), (1, -1.6)] {
+                    let s = bound / d[k];
+                    if s > 0.0 {
+                        t = t.min(s);
+                    }
+                }
+                // A table top at y = 0.6 between z = 1.5 and 2.5.
+                let s = 0.6 / d.y;
+                if d.y > 0.0 && (1.5..2.5).contains(&(d.z * s)) {
+                    t = t.min(s);
+                }
+                pts.push(d * t);
+            }
+        }
+        pts
+    }
+
+    #[test]
+    fn a_rough_sensor_pose_is_sharpened_at_the_frustum_edges() {
+        let view = depth_view();
+        let mut rng = Rng::new(3);
+        for trial in 0..6 {
+            let axis = [rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)];
+            let turn = axis_angle(axis, rng.range(5.0, 15.0).to_radians());
+            let shift = Vector3::new(rng.range(-0.3, 0.3), rng.range(-0.3, 0.3), rng.range(-0.3, 0.3));
+            let rough = Rigid::from_parts(Translation3::from(shift), turn.into());
+            let sharp = refine_at_frustum_edges(&view, &rough).unwrap_or_else(|| panic!("trial {trial}: not refined from {rough}"));
+            let (angle, offset) = (sharp.rotation.angle().to_degrees(), sharp.translation.vector.norm());
+            assert!(angle < 1.0 && offset < 0.03, "trial {trial}: {angle:.2} deg, {offset:.3} m off (from {rough})");
+        }
+    }
+
+    #[test]
+    fn a_cloud_without_frustum_edges_keeps_its_rough_pose() {
+        // Points scattered in a ball: no side of its outline lies on a plane.
+        let mut rng = Rng::new(9);
+        let ball: Vec<Vector3<f64>> = (0..3000)
+            .map(|_| Vector3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(2.0, 4.0)))
+            .filter(|p| (p - Vector3::new(0.0, 0.0, 3.0)).norm() < 1.0)
+            .collect();
+        assert!(refine_at_frustum_edges(&ball, &Rigid::identity()).is_none());
+    }
+}
