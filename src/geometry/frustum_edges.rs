@@ -28,8 +28,8 @@ const MIN_ON_PLANE: f64 = 0.5;
 /// that meets a single flat surface gives a line, which lies in many planes.
 const MIN_SPREAD: f64 = 0.05;
 
-/// An edge plane may tilt this far (degrees) from the rough pose's axis it should contain, and
-/// pass this far (metres) from the rough position.
+/// An edge plane may tilt this far (degrees) from the axis it should contain, and pass this far
+/// (metres) from the position, of the pose each step starts from.
 const MAX_TILT_DEG: f64 = 30.0;
 const MAX_MISS: f64 = 1.0;
 
@@ -58,10 +58,17 @@ struct Plane {
     offset: f64,
 }
 
+impl Plane {
+    /// The distance of `x` from the plane.
+    fn distance(&self, x: &Vector3<f64>) -> f64 {
+        (self.normal.dot(x) + self.offset).abs()
+    }
+}
+
 /// `rough` (sensor → cloud: the sensor at its translation looking along its +z) sharpened to
 /// the pose where the frustum edges of `points` meet; `None` where the edges do not fix it (fewer
-/// than three sides on planes, or none of the opposite pairs), it does not settle, or it moves
-/// further than the rough search errs. (Settling from six more starts, 0.25 m either way along
+/// than three sides on planes), it does not settle, or it moves further than the rough search
+/// errs. (Settling from six more starts, 0.25 m either way along
 /// each axis, and keeping the one whose outline lay most on its planes, sharpened more sensors
 /// but registered fewer moved validation pairs: docs/results.md.)
 pub fn refine_at_frustum_edges(points: &[Vector3<f64>], rough: &Rigid) -> Option<Rigid> {
@@ -103,7 +110,7 @@ fn edge_step(points: &[Vector3<f64>], r: &Rotation3<f64>, c: &Vector3<f64>, rng:
                 p = Plane { normal: -p.normal, offset: -p.offset };
             }
             let tilt_ok = p.normal.dot(&contained).abs() <= MAX_TILT_DEG.to_radians().sin();
-            (tilt_ok && (p.normal.dot(c) + p.offset).abs() <= MAX_MISS).then_some(p)
+            (tilt_ok && p.distance(c) <= MAX_MISS).then_some(p)
         })
         .collect();
     let (left, right, top, bottom) = (planes[0], planes[1], planes[2], planes[3]);
@@ -193,7 +200,7 @@ fn fit_plane(points: &[Vector3<f64>], rng: &mut Rng) -> Option<Plane> {
     if points.len() < 8 {
         return None;
     }
-    let on = |p: &Plane| points.iter().filter(|x| (p.normal.dot(x) + p.offset).abs() < PLANE_TOLERANCE).count();
+    let on = |p: &Plane| points.iter().filter(|x| p.distance(x) < PLANE_TOLERANCE).count();
     let mut best: Option<(usize, Plane)> = None;
     for _ in 0..PLANE_DRAWS {
         let [a, b, c] = [0; 3].map(|_| points[rng.index(points.len())]);
@@ -208,8 +215,7 @@ fn fit_plane(points: &[Vector3<f64>], rng: &mut Rng) -> Option<Plane> {
     if (n as f64) < MIN_ON_PLANE * OUTLINE_BINS as f64 {
         return None;
     }
-    let inliers: Vec<Vector3<f64>> =
-        points.iter().filter(|x| (plane.normal.dot(x) + plane.offset).abs() < PLANE_TOLERANCE).copied().collect();
+    let inliers: Vec<Vector3<f64>> = points.iter().filter(|x| plane.distance(x) < PLANE_TOLERANCE).copied().collect();
     let mean = inliers.iter().sum::<Vector3<f64>>() / inliers.len() as f64;
     let scatter = inliers.iter().fold(Matrix3::zeros(), |acc, p| acc + (p - mean) * (p - mean).transpose());
     let eig = scatter.symmetric_eigen();
