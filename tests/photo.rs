@@ -9,7 +9,7 @@ use imlove::geometry::se3::RigidExt;
 use imlove::geometry::{PointCloud, Rigid};
 use imlove::io::ply::read_ply;
 use imlove::photo::render::render_from_sensor;
-use imlove::photo::{photo_candidate, PhotoSkip};
+use imlove::photo::{photo_candidate, PhotoSkip, ViewUp};
 use nalgebra::{Translation3, UnitQuaternion};
 
 fn example_p() -> PointCloud {
@@ -36,7 +36,7 @@ fn the_photo_pose_candidate_recovers_a_known_motion() {
     // Q: P turned 6 degrees about the vertical and moved 10 cm, still in front of its sensor.
     let m = Rigid::from_parts(Translation3::new(0.1, 0.0, 0.05), UnitQuaternion::from_euler_angles(0.0, 6f64.to_radians(), 0.0));
     let q = moved(&p, &m);
-    let c = photo_candidate(&p, &q, &photo, 0.025).expect("a photo-pose candidate");
+    let c = photo_candidate(&p, &q, &photo, 0.025, [ViewUp::Known; 2]).expect("a photo-pose candidate");
     let d = m.inverse() * c.transform;
     assert!(
         d.rotation.angle().to_degrees() < 2.0 && d.translation.vector.norm() < 0.05,
@@ -46,6 +46,9 @@ fn the_photo_pose_candidate_recovers_a_known_motion() {
         c.summary
     );
     assert!(c.summary.inliers_p >= 20 && c.summary.inliers_q >= 10, "{:?}", c.summary);
+    // Q's pose was solved again, with more inliers, from Q seen from its first estimate (P's
+    // view is the photo itself: its first pose explains nearly every match already).
+    assert!(c.summary.seen_again[1], "{:?}", c.summary);
     // The candidate's support is its smaller inlier count (the poses carried through its own T
     // give back each other), and the photo does not support the identity.
     let own = c.support(&c.transform);
@@ -54,14 +57,28 @@ fn the_photo_pose_candidate_recovers_a_known_motion() {
 }
 
 #[test]
+fn a_view_found_upside_down_is_matched_with_the_photo_turned() {
+    // Q: P turned half a turn about its sensor's axis, as a sensor found for a moved cloud may
+    // be; its view is upside down against the photo.
+    let p = example_p();
+    let photo = photo_of(&p);
+    let m = Rigid::from_parts(Translation3::new(0.0, 0.0, 0.0), UnitQuaternion::from_euler_angles(0.0, 0.0, std::f64::consts::PI));
+    let q = moved(&p, &m);
+    let c = photo_candidate(&p, &q, &photo, 0.025, [ViewUp::Known, ViewUp::EitherWay]).expect("a photo-pose candidate");
+    let d = m.inverse() * c.transform;
+    assert!(d.rotation.angle().to_degrees() < 2.0 && d.translation.vector.norm() < 0.05, "off by {d} ({:?})", c.summary);
+    assert_eq!(c.summary.half_turned, [false, true], "{:?}", c.summary);
+}
+
+#[test]
 fn a_cloud_not_in_its_sensors_frame_gives_no_candidate_and_says_why() {
     let p = example_p();
     let photo = photo_of(&p);
     let turned =
         moved(&p, &Rigid::from_parts(Translation3::new(0.0, 0.0, -3.0), UnitQuaternion::from_euler_angles(0.0, std::f64::consts::PI, 0.0)));
-    let err = photo_candidate(&turned, &p, &photo, 0.025).unwrap_err();
+    let err = photo_candidate(&turned, &p, &photo, 0.025, [ViewUp::Known; 2]).unwrap_err();
     assert_eq!(err, PhotoSkip::NotSensorView("P"));
     assert_eq!(err.to_string(), "P is not a single view in its sensor's frame");
     let grey = PointCloud { points: p.points.clone(), colors: None };
-    assert_eq!(photo_candidate(&p, &grey, &photo, 0.025).unwrap_err(), PhotoSkip::NoColours("Q"));
+    assert_eq!(photo_candidate(&p, &grey, &photo, 0.025, [ViewUp::Known; 2]).unwrap_err(), PhotoSkip::NoColours("Q"));
 }

@@ -4,9 +4,9 @@
 use image::RgbImage;
 use rayon::prelude::*;
 
-use super::keypoints::{ratio_matches, Descriptors, Keypoints};
-use super::pose::{camera_pose, focal_for, inliers, CameraPose, PixelMatch};
-use super::render::{luminance, render_from_sensor};
+use super::keypoints::{guided_matches, ratio_matches, Descriptors, Keypoints};
+use super::pose::{camera_pose, focal_for, inliers, polished, CameraPose, PixelMatch};
+use super::render::{luminance, render, render_from_sensor};
 use crate::geometry::sampling::voxel_downsample;
 use crate::geometry::{PointCloud, Rigid};
 
@@ -32,6 +32,14 @@ pub struct PhotoSummary {
     pub matches_q: usize,
     pub inliers_p: usize,
     pub inliers_q: usize,
+    /// Whether P's and Q's matches are those with the photo turned by a half turn (a found
+    /// sensor's view that was upside down).
+    #[serde(default)]
+    pub half_turned: [bool; 2],
+    /// Whether P's and Q's poses were solved again from the clouds rendered from their first
+    /// estimates (with more inliers).
+    #[serde(default)]
+    pub seen_again: [bool; 2],
 }
 
 /// Why there is no photo-pose candidate.
@@ -54,46 +62,184 @@ pub const MIN_INLIERS: usize = 5;
 /// Photos are matched at most this wide (pixels); wider ones are reduced first.
 const MAX_WIDTH: u32 = 640;
 
+/// Whether a cloud's view is known to be the same way up as the photo (a cloud in its own
+/// sensor's frame) or only up to a half turn about its axis (a sensor found for a moved cloud:
+/// its frustum edges fix the axes' lines, not their signs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ViewUp {
+    Known,
+    EitherWay,
+}
+
 /// The photo-pose candidate of `p` and `q` (single views in their sensors' frames, with colours,
-/// which are rendered after averaging on voxels of `voxel` metres) with `image`.
-pub fn photo_candidate(p: &PointCloud, q: &PointCloud, image: &RgbImage, voxel: f32) -> Result<PhotoCandidate, PhotoSkip> {
+/// which are rendered after averaging on voxels of `voxel` metres) with `image`. A view whose
+/// `up` is [`ViewUp::EitherWay`] is also matched with the photo turned by a half turn, and at
+/// each field of view the way that gives its pose more inliers is kept.
+pub fn photo_candidate(p: &PointCloud, q: &PointCloud, image: &RgbImage, voxel: f32, up: [ViewUp; 2]) -> Result<PhotoCandidate, PhotoSkip> {
     let photo = reduced(image);
     let (width, height) = (photo.width() as usize, photo.height() as usize);
     let gray: Vec<u8> = photo.pixels().map(|px| luminance(px.0)).collect();
     let views = [("P", p), ("Q", q)];
     let mut found: Vec<Result<ViewKeypoints, PhotoSkip>> = Vec::new();
-    let mut photo_keys = Keypoints::default();
+    let (mut photo_keys, mut turned_keys) = (Keypoints::default(), Keypoints::default());
+    let either = up.contains(&ViewUp::EitherWay);
     rayon::join(
-        || photo_keys = Keypoints::detect(&gray, width, height, |_, _| true),
+        || {
+            rayon::join(
+                || photo_keys = Keypoints::detect(&gray, width, height, |_, _| true),
+                || turned_keys = if either { half_turned_keypoints(&gray, width, height) } else { Keypoints::default() },
+            )
+        },
         || found = views.par_iter().map(|&(name, cloud)| view_keypoints(name, cloud, voxel, width, height)).collect(),
     );
-    let mut sides = Vec::new();
-    for side in found {
-        let (keys, points) = side?;
-        let m = ratio_matches(&photo_keys, &keys, Descriptors::Both);
-        sides.push(m.iter().map(|&(i, j)| PixelMatch { pixel: photo_keys.points[i], point: points[j] }).collect::<Vec<_>>());
+    // Each side's match sets: with the photo as it is, and turned where the view's way up is unknown.
+    let mut sides: Vec<Vec<Vec<PixelMatch>>> = Vec::new();
+    let mut downs: Vec<PointCloud> = Vec::new();
+    for (side, way) in found.into_iter().zip(up) {
+        let (keys, points, down) = side?;
+        downs.push(down);
+        let matched = |photo: &Keypoints| -> Vec<PixelMatch> {
+            ratio_matches(photo, &keys, Descriptors::Both)
+                .iter()
+                .map(|&(i, j)| PixelMatch { pixel: photo.points[i], point: points[j] })
+                .collect()
+        };
+        let mut sets = vec![matched(&photo_keys)];
+        if way == ViewUp::EitherWay {
+            sets.push(matched(&turned_keys));
+        }
+        sides.push(sets);
     }
     let (cx, cy) = (width as f64 / 2.0, height as f64 / 2.0);
-    let solved: Vec<Option<(f64, CameraPose, CameraPose)>> = FIELDS_OF_VIEW
+    // The pose of one side at focal length f: the best of its match sets (index, pose).
+    let best_pose = |sets: &[Vec<PixelMatch>], f: f64, seed: u64| -> Option<(usize, CameraPose)> {
+        sets.iter()
+            .enumerate()
+            .filter_map(|(w, m)| camera_pose(m, f, cx, cy, seed + 2 * FIELDS_OF_VIEW.len() as u64 * w as u64).map(|pose| (w, pose)))
+            .max_by_key(|(w, pose)| (pose.inliers, std::cmp::Reverse(*w)))
+    };
+    let solved: Vec<Option<FieldOfViewPoses>> = FIELDS_OF_VIEW
         .par_iter()
         .enumerate()
         .map(|(k, &fov)| {
             let f = focal_for(fov, width);
-            let pp = camera_pose(&sides[0], f, cx, cy, 2 * k as u64)?;
-            let pq = camera_pose(&sides[1], f, cx, cy, 2 * k as u64 + 1)?;
-            (pp.inliers >= MIN_INLIERS && pq.inliers >= MIN_INLIERS).then_some((fov, pp, pq))
+            let pp = best_pose(&sides[0], f, 2 * k as u64)?;
+            let pq = best_pose(&sides[1], f, 2 * k as u64 + 1)?;
+            (pp.1.inliers >= MIN_INLIERS && pq.1.inliers >= MIN_INLIERS).then_some((fov, pp, pq))
         })
         .collect();
-    let (fov, pp, pq) = solved.into_iter().flatten().max_by_key(|(_, a, b)| a.inliers + b.inliers).ok_or(PhotoSkip::NoPose)?;
-    let summary =
-        PhotoSummary { fov_deg: fov, matches_p: sides[0].len(), matches_q: sides[1].len(), inliers_p: pp.inliers, inliers_q: pq.inliers };
-    let [mp, mq]: [Vec<PixelMatch>; 2] = sides.try_into().expect("two sides");
+    let mut solved: Vec<FieldOfViewPoses> = solved.into_iter().flatten().collect();
+    // The best fields of view first (of equals, the widest, as before the poses were seen again).
+    solved.reverse();
+    solved.sort_by_key(|(_, a, b)| std::cmp::Reverse(a.1.inliers + b.1.inliers));
+    // Each of the best poses seen again: each cloud rendered from the photo's pose in it, its
+    // keypoints matched with the photo's near their places, the pose solved again from them and
+    // kept where it explains more. The field of view whose two poses explain the most wins.
+    let seen = |rank: usize, fov: f64, side: usize, (way, pose): (usize, CameraPose)| -> Side {
+        let first = Side { matches: sides[side][way].clone(), pose, half_turned: way == 1, seen_again: false };
+        let again =
+            seen_again(&downs[side], voxel, width, height, &photo_keys, &pose, focal_for(fov, width), 100 + 2 * rank as u64 + side as u64);
+        match again {
+            Some((pose, matches)) if pose.inliers > first.pose.inliers => Side { matches, pose, seen_again: true, ..first },
+            _ => first,
+        }
+    };
+    let (fov, sp, sq) = solved
+        .iter()
+        .take(SEEN_AGAIN)
+        .enumerate()
+        .map(|(rank, &(fov, pp, pq))| {
+            let (sp, sq) = rayon::join(|| seen(rank, fov, 0, pp), || seen(rank, fov, 1, pq));
+            (fov, sp, sq)
+        })
+        .reduce(
+            |best, next| if next.1.pose.inliers + next.2.pose.inliers > best.1.pose.inliers + best.2.pose.inliers { next } else { best },
+        )
+        .ok_or(PhotoSkip::NoPose)?;
+    let summary = PhotoSummary {
+        fov_deg: fov,
+        matches_p: sp.matches.len(),
+        matches_q: sq.matches.len(),
+        inliers_p: sp.pose.inliers,
+        inliers_q: sq.pose.inliers,
+        half_turned: [sp.half_turned, sq.half_turned],
+        seen_again: [sp.seen_again, sq.seen_again],
+    };
     Ok(PhotoCandidate {
-        transform: pq.camera_from_cloud.inverse() * pp.camera_from_cloud,
+        transform: sq.pose.camera_from_cloud.inverse() * sp.pose.camera_from_cloud,
         summary,
-        sides: [(mp, pp), (mq, pq)],
+        sides: [(sp.matches, sp.pose), (sq.matches, sq.pose)],
         camera: (focal_for(fov, width), cx, cy),
     })
+}
+
+/// A field of view (degrees) and the photo's pose at it in P and in Q, each with the index of the
+/// match set it was solved from (1: with the photo turned by a half turn).
+type FieldOfViewPoses = (f64, (usize, CameraPose), (usize, CameraPose));
+
+/// How many of the best fields of view have their poses seen again.
+const SEEN_AGAIN: usize = 3;
+
+/// One cloud's side of the candidate: its matches with the photo and the photo's pose in it.
+struct Side {
+    matches: Vec<PixelMatch>,
+    pose: CameraPose,
+    /// The matches are with the photo turned by a half turn.
+    half_turned: bool,
+    /// The pose was solved again from the view rendered from the first.
+    seen_again: bool,
+}
+
+/// The pixels within which a keypoint of the view rendered from the photo's first pose is
+/// matched with the photo's.
+const GUIDE_RADIUS_PX: f32 = 40.0;
+
+/// The photo's pose in `down` (a cloud averaged on voxels of `voxel` metres) solved again from
+/// the view rendered from `pose` at focal length `f`: its keypoints matched with `photo`'s
+/// within [`GUIDE_RADIUS_PX`], by upright descriptors.
+#[allow(clippy::too_many_arguments)]
+fn seen_again(
+    down: &PointCloud,
+    voxel: f32,
+    width: usize,
+    height: usize,
+    photo: &Keypoints,
+    pose: &CameraPose,
+    f: f64,
+    seed: u64,
+) -> Option<(CameraPose, Vec<PixelMatch>)> {
+    let colors = down.colors.as_ref()?;
+    let in_camera: Vec<[f32; 3]> = down
+        .points
+        .iter()
+        .map(|p| {
+            let c = pose.camera_from_cloud * nalgebra::Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+            [c.x as f32, c.y as f32, c.z as f32]
+        })
+        .collect();
+    let view = render(&in_camera, colors, voxel, width, height, f);
+    let keys = Keypoints::detect(&view.gray, width, height, |x, y| view.point_at(x, y).is_some());
+    let matches: Vec<PixelMatch> = guided_matches(photo, &keys, GUIDE_RADIUS_PX)
+        .into_iter()
+        .filter_map(|(i, j)| {
+            let k = view.point_at(keys.points[j][0], keys.points[j][1])?;
+            Some(PixelMatch { pixel: photo.points[i], point: down.points[k].map(f64::from) })
+        })
+        .collect();
+    let (cx, cy) = (width as f64 / 2.0, height as f64 / 2.0);
+    let solved = camera_pose(&matches, f, cx, cy, seed)?;
+    Some((polished(&solved, &matches, f, cx, cy), matches))
+}
+
+/// The keypoints of the grey picture turned by a half turn, at their places in the picture as
+/// it is (upright descriptors of the turned picture: a view that is upside down matches them).
+fn half_turned_keypoints(gray: &[u8], width: usize, height: usize) -> Keypoints {
+    let turned: Vec<u8> = gray.iter().rev().copied().collect();
+    let mut keys = Keypoints::detect(&turned, width, height, |_, _| true);
+    for k in &mut keys.points {
+        *k = [(width - 1) as f32 - k[0], (height - 1) as f32 - k[1]];
+    }
+    keys
 }
 
 impl PhotoCandidate {
@@ -110,8 +256,9 @@ impl PhotoCandidate {
     }
 }
 
-/// A cloud's keypoints in its view from its sensor, with the point seen at each.
-type ViewKeypoints = (Keypoints, Vec<[f64; 3]>);
+/// A cloud's keypoints in its view from its sensor, with the point seen at each, and the cloud
+/// averaged on voxels that was rendered.
+type ViewKeypoints = (Keypoints, Vec<[f64; 3]>, PointCloud);
 
 /// A cloud's view from its sensor: its keypoints where a point is seen, with those points.
 fn view_keypoints(name: &'static str, cloud: &PointCloud, voxel: f32, width: usize, height: usize) -> Result<ViewKeypoints, PhotoSkip> {
@@ -120,7 +267,7 @@ fn view_keypoints(name: &'static str, cloud: &PointCloud, voxel: f32, width: usi
     let view = render_from_sensor(&down.points, colors, voxel, width, height).ok_or(PhotoSkip::NotSensorView(name))?;
     let keys = Keypoints::detect(&view.gray, width, height, |x, y| view.point_at(x, y).is_some());
     let points = keys.points.iter().map(|k| view.point_at(k[0], k[1]).map_or([0.0; 3], |i| down.points[i].map(f64::from))).collect();
-    Ok((keys, points))
+    Ok((keys, points, down))
 }
 
 /// `image`, reduced to [`MAX_WIDTH`] when wider.
@@ -130,4 +277,73 @@ fn reduced(image: &RgbImage) -> RgbImage {
     }
     let h = (u64::from(image.height()) * u64::from(MAX_WIDTH) / u64::from(image.width())).max(1) as u32;
     image::imageops::resize(image, MAX_WIDTH, h, image::imageops::FilterType::Triangle)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::se3::{isotropic_errors, rigid};
+    use nalgebra::{Rotation3, Vector3};
+
+    /// A corner of a room 2 cm apart (a back wall, a side wall, a floor), coloured by a texture of
+    /// blobs and stripes over the surfaces.
+    fn textured_corner() -> PointCloud {
+        let texture = |a: f32, b: f32| {
+            let s = (a * 9.0).sin() * (b * 7.0).cos() + (a * 2.1 + b * 3.3).sin() + ((a - 0.4).hypot(b + 0.3) * 13.0).cos();
+            let g = (128.0 + 60.0 * s).clamp(0.0, 255.0) as u8;
+            [g, g, g]
+        };
+        let (mut points, mut colors) = (Vec::new(), Vec::new());
+        let steps = |from: f32, to: f32| (0..=((to - from) / 0.02) as usize).map(move |k| from + 0.02 * k as f32);
+        for x in steps(-2.0, 2.0) {
+            for y in steps(-1.2, 1.2) {
+                points.push([x, y, 3.0]);
+                colors.push(texture(x, y));
+            }
+            for z in steps(1.0, 3.0) {
+                points.push([x, 1.2, z]);
+                colors.push(texture(x + 5.0, z));
+            }
+        }
+        for z in steps(1.0, 3.0) {
+            for y in steps(-1.2, 1.2) {
+                points.push([-2.0, y, z]);
+                colors.push(texture(z + 9.0, y));
+            }
+        }
+        PointCloud { points, colors: Some(colors) }
+    }
+
+    #[test]
+    fn a_rough_photo_pose_is_sharpened_by_the_view_rendered_from_it() {
+        let cloud = textured_corner();
+        let (width, height, voxel) = (320, 240, 0.02);
+        let f = focal_for(65.0, width);
+        // The photo: the corner seen from a camera turned 10 degrees and moved.
+        let truth = rigid(Rotation3::from_axis_angle(&Vector3::y_axis(), 10f64.to_radians()), Vector3::new(0.2, -0.1, 0.1));
+        let in_camera: Vec<[f32; 3]> = cloud
+            .points
+            .iter()
+            .map(|p| {
+                let c = truth * nalgebra::Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+                [c.x as f32, c.y as f32, c.z as f32]
+            })
+            .collect();
+        let photo = render(&in_camera, cloud.colors.as_deref().expect("colours"), voxel, width, height, f);
+        let photo_keys = Keypoints::detect(&photo.gray, width, height, |_, _| true);
+        assert!(photo_keys.len() > 50, "{} keypoints", photo_keys.len());
+        // A first pose 4 degrees and 10 cm off.
+        let off = rigid(Rotation3::from_axis_angle(&Vector3::x_axis(), 4f64.to_radians()), Vector3::new(0.1, 0.0, -0.05));
+        let rough = CameraPose { camera_from_cloud: off * truth, inliers: 0 };
+        let (seen, matches) = seen_again(&cloud, voxel, width, height, &photo_keys, &rough, f, 7).expect("a pose");
+        let (re, te) = isotropic_errors(&seen.camera_from_cloud, &truth);
+        assert!(seen.inliers >= 30 && re < 1.0 && te < 0.05, "{} of {} inliers, {re:.2} deg, {te:.3} m", seen.inliers, matches.len());
+        // The view from a pose far off finds no such pose.
+        let far = CameraPose {
+            camera_from_cloud: rigid(Rotation3::from_axis_angle(&Vector3::x_axis(), 0.6), Vector3::zeros()) * truth,
+            inliers: 0,
+        };
+        let wrong = seen_again(&cloud, voxel, width, height, &photo_keys, &far, f, 7).map_or(0, |(p, _)| p.inliers);
+        assert!(wrong < seen.inliers / 3, "{wrong} inliers from far off");
+    }
 }

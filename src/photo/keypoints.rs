@@ -89,6 +89,38 @@ pub fn ratio_matches(from: &Keypoints, to: &Keypoints, which: Descriptors) -> Ve
     }
 }
 
+/// For each keypoint of `from`, its nearest by upright descriptor among the keypoints of `to`
+/// within `radius` pixels of its place, when that passes the ratio test among them (two
+/// pictures seen from about the same pose, the same way up: a photo and a view rendered from the
+/// photo's pose as first estimated).
+pub fn guided_matches(from: &Keypoints, to: &Keypoints, radius: f32) -> Vec<(usize, usize)> {
+    use rayon::prelude::*;
+    let r2 = radius * radius;
+    (0..from.len())
+        .into_par_iter()
+        .filter_map(|i| {
+            let [x, y] = from.points[i];
+            let (mut best, mut second, mut at) = (u32::MAX, u32::MAX, usize::MAX);
+            for (j, p) in to.points.iter().enumerate() {
+                if (p[0] - x).powi(2) + (p[1] - y).powi(2) > r2 {
+                    continue;
+                }
+                let h = hamming(&from.upright[i], &to.upright[j]);
+                if h < best {
+                    (second, best, at) = (best, h, j);
+                } else if h < second {
+                    second = h;
+                }
+            }
+            (at != usize::MAX && f64::from(best) < RATIO * f64::from(second).min(f64::from(GUIDED_MAX_HAMMING))).then_some((i, at))
+        })
+        .collect()
+}
+
+/// A guided match with no second keypoint near must still be this near in Hamming distance
+/// (of 486 bits) for the ratio test.
+const GUIDED_MAX_HAMMING: u32 = 160;
+
 /// For each descriptor of `from`, its nearest in `to` when nearer than [`RATIO`] of the second.
 fn nearest_passing(from: &[[u8; 64]], to: &[[u8; 64]]) -> Vec<(usize, usize)> {
     use rayon::prelude::*;

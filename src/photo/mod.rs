@@ -14,4 +14,4 @@ pub mod keypoints;
 pub mod pose;
 pub mod render;
 
-pub use candidate::{photo_candidate, PhotoCandidate, PhotoSkip, PhotoSummary};
+pub use candidate::{photo_candidate, PhotoCandidate, PhotoSkip, PhotoSummary, ViewUp};

@@ -7,7 +7,7 @@ use cv_core::nalgebra::{Unit, Vector3 as CvVector3, Vector4 as CvVector4};
 use cv_core::sample_consensus::Consensus;
 use cv_core::{FeatureWorldMatch, WorldPoint, WorldToCamera};
 use lambda_twist::LambdaTwist;
-use nalgebra::{Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, Matrix6, Rotation3, Translation3, UnitQuaternion, Vector3, Vector6};
 use rand_xoshiro::rand_core::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -64,6 +64,54 @@ pub fn camera_pose(matches: &[PixelMatch], focal: f64, cx: f64, cy: f64, seed: u
     Some(CameraPose { camera_from_cloud, inliers: inliers(&camera_from_cloud, matches, focal, cx, cy) })
 }
 
+/// The Gauss-Newton steps [`polished`] takes at most.
+const POLISH_STEPS: usize = 10;
+
+/// `pose` moved to the least-squares reprojection error of the matches it explains (Gauss-Newton
+/// on all its inliers, which are chosen again after each step; a minimal P3P sample fits three
+/// of them exactly and the rest only roughly); kept where it explains fewer.
+pub fn polished(pose: &CameraPose, matches: &[PixelMatch], focal: f64, cx: f64, cy: f64) -> CameraPose {
+    let mut t = pose.camera_from_cloud;
+    for _ in 0..POLISH_STEPS {
+        let (mut a, mut b, mut n) = (Matrix6::<f64>::zeros(), Vector6::<f64>::zeros(), 0);
+        for m in matches {
+            if reprojection_error(&t, m, focal, cx, cy) >= REPROJECTION_PX {
+                continue;
+            }
+            let c = t * nalgebra::Point3::from(Vector3::from(m.point));
+            let (x, y, z) = (c.x, c.y, c.z);
+            let r = [focal * x / z + cx - f64::from(m.pixel[0]), focal * y / z + cy - f64::from(m.pixel[1])];
+            // d(pixel)/d(camera point), and d(camera point)/d(small turn w, shift v) = [-[c]x | I].
+            let du = Vector3::new(focal / z, 0.0, -focal * x / (z * z));
+            let dv = Vector3::new(0.0, focal / z, -focal * y / (z * z));
+            for (d, r) in [(du, r[0]), (dv, r[1])] {
+                let turn = c.coords.cross(&d);
+                let row = Vector6::new(turn.x, turn.y, turn.z, d.x, d.y, d.z);
+                a += row * row.transpose();
+                b -= row * r;
+            }
+            n += 1;
+        }
+        if n < 6 {
+            break;
+        }
+        let Some(x) = a.cholesky().map(|ch| ch.solve(&b)) else { break };
+        let w = Vector3::new(x[0], x[1], x[2]);
+        let turn = Rotation3::from_scaled_axis(w);
+        let step = Rigid::from_parts(Translation3::new(x[3], x[4], x[5]), UnitQuaternion::from_rotation_matrix(&turn));
+        t = step * t;
+        if w.norm() < 1e-7 && x.fixed_rows::<3>(3).norm() < 1e-6 {
+            break;
+        }
+    }
+    let inliers = inliers(&t, matches, focal, cx, cy);
+    if inliers >= pose.inliers {
+        CameraPose { camera_from_cloud: t, inliers }
+    } else {
+        *pose
+    }
+}
+
 /// How many of `matches` `pose` reprojects within [`REPROJECTION_PX`].
 pub fn inliers(pose: &Rigid, matches: &[PixelMatch], focal: f64, cx: f64, cy: f64) -> usize {
     matches.iter().filter(|m| reprojection_error(pose, m, focal, cx, cy) < REPROJECTION_PX).count()
@@ -108,5 +156,37 @@ mod tests {
         assert!(pose.inliers >= 38, "{} inliers", pose.inliers);
         let d = truth.inverse() * pose.camera_from_cloud;
         assert!(d.rotation.angle().to_degrees() < 1.0 && d.translation.vector.norm() < 0.02, "off by {d}");
+    }
+
+    #[test]
+    fn a_pose_from_noisy_pixels_is_polished_on_all_its_inliers() {
+        // 60 points seen with 2 pixels of noise; the minimal sample fits three of them exactly,
+        // the polish the least squares of all.
+        let truth = Rigid::from_parts(Translation3::new(-0.2, 0.1, 0.3), UnitQuaternion::from_euler_angles(-0.05, 0.2, 0.1));
+        let (focal, cx, cy) = (focal_for(60.0, 640), 320.0, 240.0);
+        let mut rng = Rng::new(11);
+        let mut matches = Vec::new();
+        while matches.len() < 60 {
+            let p = [rng.range(-1.5, 1.5), rng.range(-1.0, 1.0), rng.range(1.5, 4.0)];
+            let c = truth * nalgebra::Point3::new(p[0], p[1], p[2]);
+            let (u, v) = (focal * c.x / c.z + cx + rng.range(-2.0, 2.0), focal * c.y / c.z + cy + rng.range(-2.0, 2.0));
+            if c.z > 0.5 && (0.0..640.0).contains(&u) && (0.0..480.0).contains(&v) {
+                matches.push(PixelMatch { pixel: [u as f32, v as f32], point: p });
+            }
+        }
+        let off = |pose: &CameraPose| {
+            let d = truth.inverse() * pose.camera_from_cloud;
+            (d.rotation.angle().to_degrees(), d.translation.vector.norm())
+        };
+        // A start half a degree and 2 cm off, as a minimal sample may give.
+        let start = Rigid::from_parts(Translation3::new(0.02, 0.0, 0.0), UnitQuaternion::from_euler_angles(0.0, 0.0087, 0.0)) * truth;
+        let rough = CameraPose { camera_from_cloud: start, inliers: inliers(&start, &matches, focal, cx, cy) };
+        let fine = polished(&rough, &matches, focal, cx, cy);
+        let ((r0, t0), (r1, t1)) = (off(&rough), off(&fine));
+        assert!(
+            fine.inliers == 60 && r1 < 0.2 && t1 < 0.01,
+            "{} inliers, {r1:.3} deg, {t1:.4} m (from {r0:.2} deg, {t0:.3} m)",
+            fine.inliers
+        );
     }
 }

@@ -59,7 +59,14 @@ pub fn render_from_sensor(points: &[[f32; 3]], colors: &[[u8; 3]], voxel: f32, w
     let k = ((spread.len() as f64 * 0.98) as usize).min(spread.len() - 1);
     let (_, &mut q98, _) = spread.select_nth_unstable_by(k, f32::total_cmp);
     let focal = (width as f64 / 2.0) / f64::from(q98).max(0.3);
-    let mut order = front;
+    Some(render(points, colors, voxel, width, height, focal))
+}
+
+/// Renders `points` (in the camera's frame: +z forward, +y down) with `colors` at `width` x
+/// `height` and focal length `focal`, principal point at the centre; points nearer than
+/// [`MIN_DEPTH`] or behind are left out.
+pub fn render(points: &[[f32; 3]], colors: &[[u8; 3]], voxel: f32, width: usize, height: usize, focal: f64) -> Rendering {
+    let mut order: Vec<usize> = (0..points.len()).filter(|&i| points[i][2] > MIN_DEPTH).collect();
     order.sort_by(|&a, &b| points[b][2].total_cmp(&points[a][2]));
     let mut gray = vec![0u8; width * height];
     let mut point = vec![u32::MAX; width * height];
@@ -70,8 +77,7 @@ pub fn render_from_sensor(points: &[[f32; 3]], colors: &[[u8; 3]], voxel: f32, w
         let (u, v) = (f * x / z + cx, f * y / z + cy);
         let r = (f * voxel / 2.0 / z * SPLAT_GROWTH).round().max(1.0) as isize;
         let (u0, v0) = (u as isize, v as isize);
-        let [cr, cg, cb] = colors[i];
-        let g = luminance([cr, cg, cb]);
+        let g = luminance(colors[i]);
         for py in (v0 - r).max(0)..(v0 + r + 1).min(height as isize) {
             for px in (u0 - r).max(0)..(u0 + r + 1).min(width as isize) {
                 let at = py as usize * width + px as usize;
@@ -80,7 +86,7 @@ pub fn render_from_sensor(points: &[[f32; 3]], colors: &[[u8; 3]], voxel: f32, w
             }
         }
     }
-    Some(Rendering { width, height, gray, point, focal })
+    Rendering { width, height, gray, point, focal }
 }
 
 #[cfg(test)]

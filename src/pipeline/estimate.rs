@@ -11,6 +11,7 @@ use image::RgbImage;
 use crate::geometry::icp::{point_to_plane, IcpOptions, IcpResult};
 use crate::geometry::sampling::voxel_downsample;
 use crate::geometry::se3::RigidExt;
+use crate::geometry::viewpoint::SensorPose;
 use crate::geometry::{PointCloud, Rigid};
 use crate::model::{Graphs, ModelError};
 use crate::network::aligned_overlap::{aligned_overlap, AlignedOverlap};
@@ -23,7 +24,7 @@ use crate::registration::dense::interpolate;
 use crate::registration::fpfh::{fpfh_cloud, fpfh_matches, FpfhCloud, FpfhOptions};
 use crate::registration::ransac::{ransac, ransac_with_prior, Ransac, RansacCriteria, RansacOutcome, Sampling};
 
-use crate::photo::{photo_candidate, PhotoCandidate};
+use crate::photo::{photo_candidate, PhotoCandidate, ViewUp};
 
 use super::photo_path::{NoPhotoPose, PhotoPath};
 use super::sensor_frame::{FrameTrial, SensorFrames};
@@ -284,14 +285,14 @@ pub fn register_pair(
     let mut sensors = if opts.sensor == SensorChoice::Origin { SensorFrames::given() } else { SensorFrames::find(p, q) };
     let seconds_sensors = t0.elapsed().as_secs_f64();
     if !sensors.any_estimated() {
-        let r = register_in_sensor_frames(graphs, p, q, image, opts, t0, RotationMeasure::Angle)?;
+        let r = register_in_sensor_frames(graphs, p, q, image, opts, t0, RotationMeasure::Angle, [ViewUp::Known; 2])?;
         return Ok(PairResult { sensors, seconds_sensors, ..r });
     }
     let found = register_in_found_frames(graphs, p, q, image, opts, &sensors, t0)?;
     if !found.calibrated || opts.sensor == SensorChoice::Found {
         return Ok(PairResult { sensors, seconds_sensors, ..found });
     }
-    let given = register_in_sensor_frames(graphs, p, q, image, opts, Instant::now(), RotationMeasure::Angle)?;
+    let given = register_in_sensor_frames(graphs, p, q, image, opts, Instant::now(), RotationMeasure::Angle, [ViewUp::Known; 2])?;
     sensors.trial = Some(FrameTrial { found: found.confidence, given: given.confidence });
     let kept = if sensors.registered_in_found() { found } else { given };
     Ok(PairResult { sensors, seconds_sensors, seconds_total: t0.elapsed().as_secs_f64(), ..kept })
@@ -309,7 +310,8 @@ fn register_in_found_frames(
     t0: Instant,
 ) -> Result<PairResult, ModelError> {
     let (ps, qs) = sensors.into_sensor_frames(p, q);
-    let mut r = register_in_sensor_frames(graphs, &ps, &qs, image, opts, t0, RotationMeasure::ViewAxis)?;
+    let up = |s: &SensorPose| if s.estimated { ViewUp::EitherWay } else { ViewUp::Known };
+    let mut r = register_in_sensor_frames(graphs, &ps, &qs, image, opts, t0, RotationMeasure::ViewAxis, [up(&sensors.p), up(&sensors.q)])?;
     r.transform = sensors.back(&r.transform);
     r.registration.transform = sensors.back(&r.registration.transform);
     for d in &mut r.registration.directions {
@@ -333,7 +335,9 @@ fn register_in_found_frames(
 }
 
 /// Registers one pair whose clouds are in their sensors' frames; `t0` is when the pair began.
-/// The rotation limit and prior are measured by `measure` (in found frames, on the view axes).
+/// The rotation limit and prior are measured by `measure` (in found frames, on the view axes);
+/// `up` says which views are known to be the same way up as the photo.
+#[allow(clippy::too_many_arguments)]
 fn register_in_sensor_frames(
     graphs: &mut Graphs,
     p: &PointCloud,
@@ -342,6 +346,7 @@ fn register_in_sensor_frames(
     opts: &PipelineOptions,
     t0: Instant,
     measure: RotationMeasure,
+    up: [ViewUp; 2],
 ) -> Result<PairResult, ModelError> {
     // 1. Inputs: both clouds voxelised and sampled to the model's N, the image resized and
     // normalised, further samples for the matches.
@@ -372,7 +377,7 @@ fn register_in_sensor_frames(
         let fpfh = fpfh_wanted.then(|| s.spawn(move || fpfh_side(p, q, guided, keep_features)));
         let clouds = robust.then(|| s.spawn(|| OverlapCheck::new(p, q)));
         let photo = match image {
-            Some(img) if photo_wanted && !gated => Some(s.spawn(move || photo_candidate(p, q, img, opts.voxel))),
+            Some(img) if photo_wanted && !gated => Some(s.spawn(move || photo_candidate(p, q, img, opts.voxel, up))),
             _ => None,
         };
         let mut seconds_samples = 0.0;
@@ -397,7 +402,7 @@ fn register_in_sensor_frames(
         fpfh_sets(side.map(|s| s.work), &registration, &sp.points, &sq.points, opts);
     let mut photo = match (photo, image) {
         (Some(found), _) => PhotoPath::Ready(found.map_err(NoPhotoPose::from)),
-        (None, Some(image)) if photo_wanted => PhotoPath::Gated { p, q, image, voxel: opts.voxel, gate: opts.photo_gate },
+        (None, Some(image)) if photo_wanted => PhotoPath::Gated { p, q, image, voxel: opts.voxel, up, gate: opts.photo_gate },
         _ => PhotoPath::Off,
     };
     let kept = if robust {
