@@ -74,7 +74,9 @@ pub enum ViewUp {
 /// The photo-pose candidate of `p` and `q` (single views in their sensors' frames, with colours,
 /// which are rendered after averaging on voxels of `voxel` metres) with `image`. A view whose
 /// `up` is [`ViewUp::EitherWay`] is also matched with the photo turned by a half turn, and at
-/// each field of view the way that gives its pose more inliers is kept.
+/// each field of view the way that gives its pose more inliers is kept. The poses of the
+/// [`SEEN_AGAIN`] best fields of view are then solved again from each cloud rendered from them
+/// ([`seen_again`]), and the field of view whose two poses explain the most matches is kept.
 pub fn photo_candidate(p: &PointCloud, q: &PointCloud, image: &RgbImage, voxel: f32, up: [ViewUp; 2]) -> Result<PhotoCandidate, PhotoSkip> {
     let photo = reduced(image);
     let (width, height) = (photo.width() as usize, photo.height() as usize);

@@ -2,12 +2,16 @@
 //! candidate T the two poses compose to (it needs no overlap between P and Q, only that the photo
 //! shows part of each).
 //!
-//! - `render`: a single-view cloud's colours seen from its sensor, with the point under each pixel
+//! - `render`: a cloud's colours seen from its sensor or from a camera pose, with the point under
+//!   each pixel
 //! - `keypoints`: AKAZE keypoints with upright and oriented descriptors (the `akaze` crate, its
-//!   orientation mended in `third_party/akaze`), matched by ratio test in either
+//!   orientation mended in `third_party/akaze`), matched by ratio test in either, or near their
+//!   places
 //! - `pose`: the photo's pose in a cloud by P3P (`lambda-twist`) in ARRSAC (`arrsac`), over a range
-//!   of fields of view (the photo's focal length is unknown; principal point at its centre)
-//! - `candidate`: both poses at the field of view that suits both, composed into T
+//!   of fields of view (the photo's focal length is unknown; principal point at its centre),
+//!   polished by Gauss-Newton on its inliers
+//! - `candidate`: both poses at the field of view that suits both, the best solved again from
+//!   each cloud rendered from the photo's first pose in it, composed into T
 
 pub mod candidate;
 pub mod keypoints;

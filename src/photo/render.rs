@@ -1,6 +1,7 @@
-//! A single-view cloud seen from its sensor at the origin (+z forward, +y down, as a depth
-//! camera's cloud is written): each point splatted as a square about its voxel's size, nearer
-//! points over farther ones, in grey, with the index of the point under each pixel.
+//! A cloud seen by a pinhole camera: a single-view cloud from its sensor at the origin (+z
+//! forward, +y down, as a depth camera's cloud is written), or any cloud moved into a camera's
+//! frame (the photo's pose in it). Each point is splatted as a square about its voxel's size,
+//! nearer points over farther ones, in grey, with the index of the point under each pixel.
 
 /// The rendered view.
 pub struct Rendering {
