@@ -8,6 +8,7 @@ use super::keypoints::{guided_matches, ratio_matches, Descriptors, Keypoints};
 use super::pose::{camera_pose, focal_for, inliers, polished, CameraPose, PixelMatch};
 use super::render::{luminance, render, render_from_sensor};
 use crate::geometry::sampling::voxel_downsample;
+use crate::geometry::se3::RigidExt;
 use crate::geometry::{PointCloud, Rigid};
 
 /// The candidate and what it rests on.
@@ -211,15 +212,7 @@ fn seen_again(
     seed: u64,
 ) -> Option<(CameraPose, Vec<PixelMatch>)> {
     let colors = down.colors.as_ref()?;
-    let in_camera: Vec<[f32; 3]> = down
-        .points
-        .iter()
-        .map(|p| {
-            let c = pose.camera_from_cloud * nalgebra::Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
-            [c.x as f32, c.y as f32, c.z as f32]
-        })
-        .collect();
-    let view = render(&in_camera, colors, voxel, width, height, f);
+    let view = render(&pose.camera_from_cloud.apply_all(&down.points), colors, voxel, width, height, f);
     let keys = Keypoints::detect(&view.gray, width, height, |x, y| view.point_at(x, y).is_some());
     let matches: Vec<PixelMatch> = guided_matches(photo, &keys, GUIDE_RADIUS_PX)
         .into_iter()
@@ -323,15 +316,7 @@ mod tests {
         let f = focal_for(65.0, width);
         // The photo: the corner seen from a camera turned 10 degrees and moved.
         let truth = rigid(Rotation3::from_axis_angle(&Vector3::y_axis(), 10f64.to_radians()), Vector3::new(0.2, -0.1, 0.1));
-        let in_camera: Vec<[f32; 3]> = cloud
-            .points
-            .iter()
-            .map(|p| {
-                let c = truth * nalgebra::Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
-                [c.x as f32, c.y as f32, c.z as f32]
-            })
-            .collect();
-        let photo = render(&in_camera, cloud.colors.as_deref().expect("colours"), voxel, width, height, f);
+        let photo = render(&truth.apply_all(&cloud.points), cloud.colors.as_deref().expect("colours"), voxel, width, height, f);
         let photo_keys = Keypoints::detect(&photo.gray, width, height, |_, _| true);
         assert!(photo_keys.len() > 50, "{} keypoints", photo_keys.len());
         // A first pose 4 degrees and 10 cm off.
