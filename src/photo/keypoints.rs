@@ -100,19 +100,9 @@ pub fn guided_matches(from: &Keypoints, to: &Keypoints, radius: f32) -> Vec<(usi
         .into_par_iter()
         .filter_map(|i| {
             let [x, y] = from.points[i];
-            let (mut best, mut second, mut at) = (u32::MAX, u32::MAX, usize::MAX);
-            for (j, p) in to.points.iter().enumerate() {
-                if (p[0] - x).powi(2) + (p[1] - y).powi(2) > r2 {
-                    continue;
-                }
-                let h = hamming(&from.upright[i], &to.upright[j]);
-                if h < best {
-                    (second, best, at) = (best, h, j);
-                } else if h < second {
-                    second = h;
-                }
-            }
-            (at != usize::MAX && f64::from(best) < RATIO * f64::from(second).min(f64::from(GUIDED_MAX_HAMMING))).then_some((i, at))
+            let near = (0..to.len()).filter(|&j| (to.points[j][0] - x).powi(2) + (to.points[j][1] - y).powi(2) <= r2);
+            let (best, second, at) = nearest_two(&from.upright[i], near.map(|j| (j, &to.upright[j])))?;
+            (f64::from(best) < RATIO * f64::from(second).min(f64::from(GUIDED_MAX_HAMMING))).then_some((i, at))
         })
         .collect()
 }
@@ -130,18 +120,25 @@ fn nearest_passing(from: &[[u8; 64]], to: &[[u8; 64]]) -> Vec<(usize, usize)> {
     from.par_iter()
         .enumerate()
         .filter_map(|(i, d)| {
-            let (mut best, mut second, mut at) = (u32::MAX, u32::MAX, 0);
-            for (j, e) in to.iter().enumerate() {
-                let h = hamming(d, e);
-                if h < best {
-                    (second, best, at) = (best, h, j);
-                } else if h < second {
-                    second = h;
-                }
-            }
+            let (best, second, at) = nearest_two(d, to.iter().enumerate())?;
             (f64::from(best) < RATIO * f64::from(second)).then_some((i, at))
         })
         .collect()
+}
+
+/// The smallest Hamming distance from `d` to the `candidates` (index, descriptor), the second
+/// smallest (`u32::MAX` with one candidate) and the index of the nearest; `None` with none.
+fn nearest_two<'a>(d: &[u8; 64], candidates: impl Iterator<Item = (usize, &'a [u8; 64])>) -> Option<(u32, u32, usize)> {
+    let (mut best, mut second, mut at) = (u32::MAX, u32::MAX, None);
+    for (j, e) in candidates {
+        let h = hamming(d, e);
+        if h < best {
+            (second, best, at) = (best, h, Some(j));
+        } else if h < second {
+            second = h;
+        }
+    }
+    at.map(|at| (best, second, at))
 }
 
 #[cfg(test)]
