@@ -4,7 +4,7 @@
 //! planes tell the sensor's position to a few centimetres and its axes to a degree: the left and
 //! right planes meet along its y axis, the top and bottom along its x axis, and its view axis
 //! bisects each pair. [`refine_at_frustum_edges`] sharpens a rough sensor pose (as the search of
-//! [`sensor_pose`](super::viewpoint::sensor_pose) finds it, 5-20 degrees and 0.1-0.6 m off) with
+//! [`sensor_pose`](super::viewpoint::sensor_pose) finds it, 5-20 degrees and 0.1-2 m off) with
 //! them: the outline seen from the rough pose, a plane fitted to each side of it, the pose where
 //! the planes meet, again from there until it settles.
 
@@ -26,7 +26,7 @@ const MIN_ON_PLANE: f64 = 0.5;
 
 /// An edge plane's points must spread at least this far (RMS, metres) off their line: a side
 /// that meets a single flat surface gives a line, which lies in many planes.
-const MIN_SPREAD: f64 = 0.05;
+const MIN_SPREAD: f64 = 0.03;
 
 /// An edge plane may tilt this far (degrees) from the axis it should contain, and pass this far
 /// (metres) from the position, of the pose each step starts from.
@@ -68,9 +68,8 @@ impl Plane {
 /// `rough` (sensor → cloud: the sensor at its translation looking along its +z) sharpened to
 /// the pose where the frustum edges of `points` meet; `None` where the edges do not fix it (fewer
 /// than three sides on planes), it does not settle, or it moves further than the rough search
-/// errs. (Settling from six more starts, 0.25 m either way along
-/// each axis, and keeping the one whose outline lay most on its planes, sharpened more sensors
-/// but registered fewer moved validation pairs: docs/results.md.)
+/// errs. The search tries it from several starts and keeps the pose with the most
+/// [`edge_support`] (`crate::geometry::viewpoint::sensor_pose`).
 pub fn refine_at_frustum_edges(points: &[Vector3<f64>], rough: &Rigid) -> Option<Rigid> {
     let start = (rough.rotation.to_rotation_matrix(), rough.translation.vector);
     let (mut r, mut c) = start;
@@ -93,26 +92,42 @@ pub fn refine_at_frustum_edges(points: &[Vector3<f64>], rough: &Rigid) -> Option
     (!far).then(|| rigid(r, c))
 }
 
-/// One step: the outline seen from (`r`, `c`), a plane on each of its sides, and the pose where
-/// they meet.
-fn edge_step(points: &[Vector3<f64>], r: &Rotation3<f64>, c: &Vector3<f64>, rng: &mut Rng) -> Option<(Rotation3<f64>, Vector3<f64>)> {
+/// The plane on each side of the outline seen from (`r`, `c`) (left, right, top, bottom), with
+/// the outline points on it, where it leans no further than [`MAX_TILT_DEG`] from the axis it
+/// should contain and passes within [`MAX_MISS`] of `c`.
+fn side_planes(points: &[Vector3<f64>], r: &Rotation3<f64>, c: &Vector3<f64>, rng: &mut Rng) -> Option<[Option<(Plane, usize)>; 4]> {
     let [x, y] = [0, 1].map(|k| r.matrix().column(k).into_owned());
     // Left, right, top, bottom: the axis each side's normal points along (inwards), and the one
     // its plane contains.
     let sides = [(x, y), (-x, y), (y, x), (-y, x)];
     let outline = outline(points, r, c)?;
-    let planes: Vec<Option<Plane>> = sides
-        .iter()
-        .zip(&outline)
-        .map(|(&(inward, contained), side)| {
-            let mut p = fit_plane(side, rng)?;
-            if p.normal.dot(&inward) < 0.0 {
-                p = Plane { normal: -p.normal, offset: -p.offset };
-            }
-            let tilt_ok = p.normal.dot(&contained).abs() <= MAX_TILT_DEG.to_radians().sin();
-            (tilt_ok && p.distance(c) <= MAX_MISS).then_some(p)
-        })
-        .collect();
+    let mut planes = [None; 4];
+    for (k, (&(inward, contained), side)) in sides.iter().zip(&outline).enumerate() {
+        let Some((mut p, on)) = fit_plane(side, rng) else { continue };
+        if p.normal.dot(&inward) < 0.0 {
+            p = Plane { normal: -p.normal, offset: -p.offset };
+        }
+        let tilt_ok = p.normal.dot(&contained).abs() <= MAX_TILT_DEG.to_radians().sin();
+        if tilt_ok && p.distance(c) <= MAX_MISS {
+            planes[k] = Some((p, on));
+        }
+    }
+    Some(planes)
+}
+
+/// How many of the outline points seen from `pose` (sensor → cloud) lie on its sides' planes: a
+/// sensor at its frustum's apex puts most of its outline on them.
+pub fn edge_support(points: &[Vector3<f64>], pose: &Rigid) -> usize {
+    let r = pose.rotation.to_rotation_matrix();
+    let planes = side_planes(points, &r, &pose.translation.vector, &mut Rng::new(0x5eed_ed9e)).unwrap_or([None; 4]);
+    planes.iter().flatten().map(|p| p.1).sum()
+}
+
+/// One step: the outline seen from (`r`, `c`), a plane on each of its sides, and the pose where
+/// they meet.
+fn edge_step(points: &[Vector3<f64>], r: &Rotation3<f64>, c: &Vector3<f64>, rng: &mut Rng) -> Option<(Rotation3<f64>, Vector3<f64>)> {
+    let [x, y] = [0, 1].map(|k| r.matrix().column(k).into_owned());
+    let planes: Vec<Option<Plane>> = side_planes(points, r, c, rng)?.iter().map(|p| p.map(|p| p.0)).collect();
     let (left, right, top, bottom) = (planes[0], planes[1], planes[2], planes[3]);
     let found: Vec<Plane> = planes.iter().flatten().copied().collect();
     if found.len() < 3 {
@@ -194,9 +209,9 @@ fn outline(points: &[Vector3<f64>], r: &Rotation3<f64>, c: &Vector3<f64>) -> Opt
 }
 
 /// The plane through the most of `points` within [`PLANE_TOLERANCE`] (RANSAC over triples, then
-/// least squares on its inliers); `None` when it holds under [`MIN_ON_PLANE`] of the outline's
+/// least squares on its inliers), with the points on it; `None` when it holds under [`MIN_ON_PLANE`] of the outline's
 /// bins or its points lie about a line.
-fn fit_plane(points: &[Vector3<f64>], rng: &mut Rng) -> Option<Plane> {
+fn fit_plane(points: &[Vector3<f64>], rng: &mut Rng) -> Option<(Plane, usize)> {
     if points.len() < 8 {
         return None;
     }
@@ -226,7 +241,7 @@ fn fit_plane(points: &[Vector3<f64>], rng: &mut Rng) -> Option<Plane> {
         return None;
     }
     let normal = eig.eigenvectors.column(order[0]).into_owned();
-    Some(Plane { normal, offset: -normal.dot(&mean) })
+    Some((Plane { normal, offset: -normal.dot(&mean) }, inliers.len()))
 }
 
 #[cfg(test)]
@@ -274,6 +289,18 @@ mod tests {
             let (angle, offset) = (sharp.rotation.angle().to_degrees(), sharp.translation.vector.norm());
             assert!(angle < 1.0 && offset < 0.03, "trial {trial}: {angle:.2} deg, {offset:.3} m off (from {rough})");
         }
+    }
+
+    #[test]
+    fn the_sensor_has_more_outline_on_its_edge_planes_than_poses_turned_and_behind_it() {
+        let view = depth_view();
+        let mut support = vec![edge_support(&view, &Rigid::identity())];
+        for (deg, back) in [(10.0, 0.5), (20.0, 1.0), (30.0, 1.0), (45.0, 1.5)] {
+            let behind = Rigid::from_parts(Translation3::new(0.1, 0.0, -back), axis_angle([0.0, 1.0, 0.0], f64::to_radians(deg)).into());
+            support.push(edge_support(&view, &behind));
+        }
+        // Most of the 4 x 32 outline bins at the sensor, fewer the further off.
+        assert!(support[0] >= 90 && support.windows(2).all(|w| w[1] < w[0]) && support[3] * 4 < support[0] * 3, "{support:?}");
     }
 
     #[test]

@@ -4,7 +4,9 @@
 //! user) has lost that frame, and with it the side its surface normals face. [`sensor_pose`]
 //! finds it again: the position that sees the most of the points and whose view of them fills a
 //! rectangle best ([`ViewScore`]), the nearest such to the cloud, looking along the mean direction
-//! of its points, then sharpened at its frustum edges (`crate::geometry::frustum_edges`). A scene
+//! of its points, then sharpened at its frustum edges (`crate::geometry::frustum_edges`), from it
+//! and from further starts, keeping the sharpened pose whose outline lies most on its edge planes
+//! (`edge_support`). A scene
 //! that looks alike from both sides (a wall, a desk) can put it behind the cloud; the pipeline
 //! therefore also registers as given and keeps the more confident estimate
 //! (`crate::pipeline::sensor_frame`).
@@ -12,7 +14,7 @@
 use nalgebra::{Matrix2, Rotation3, SymmetricEigen, Vector3};
 use rayon::prelude::*;
 
-use crate::geometry::frustum_edges::refine_at_frustum_edges;
+use crate::geometry::frustum_edges::{edge_support, refine_at_frustum_edges};
 use crate::geometry::neighbours::median_spacing;
 use crate::geometry::se3::{rigid, Rigid};
 
@@ -55,6 +57,15 @@ const DISTANCE_PENALTY: f64 = 0.002;
 /// than the one searched for.
 const SHARPENED_SEEN_LOSS: f64 = 0.05;
 
+/// The frustum edges are also tried from this many further positions of the search (the best in
+/// distinct directions, at least [`STARTS_APART_DEG`] apart seen from the centroid), each also
+/// moved nearer the cloud along its view by [`NEARER_M`]: from behind its sensor a view sees all
+/// it sees, so the search often ends 0.5-2 m behind it and 10-20 degrees off, too far for the
+/// edges to fix.
+const FURTHER_STARTS: usize = 6;
+const STARTS_APART_DEG: f64 = 15.0;
+const NEARER_M: [f64; 4] = [0.0, 0.5, 1.0, 1.5];
+
 /// A cloud's sensor: where it was seen from.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SensorPose {
@@ -71,8 +82,10 @@ pub struct SensorPose {
 /// are seen from the origin looking along +z (the cloud is in its sensor's frame), else the
 /// position of the best [`ViewScore::total`] (the nearest of equals) looking along the mean
 /// direction of its points: 200 directions at 6 distances from the centroid, then steps along the
-/// axes; that pose then sharpened where the cloud's frustum edges meet
-/// ([`refine_at_frustum_edges`]), when they fix it. For a cloud that is no single view (a fused
+/// axes; that pose and [`FURTHER_STARTS`] × [`NEARER_M`] further ones then sharpened where the
+/// cloud's frustum edges meet ([`refine_at_frustum_edges`]), and of those the edges fix the one
+/// with the most outline on its edge planes ([`edge_support`]; of equals the searched one's) kept.
+/// For a cloud that is no single view (a fused
 /// fragment) it is the position that sees the most of it; its `seen` says how much.
 pub fn sensor_pose(points: &[[f32; 3]]) -> SensorPose {
     let stride = points.len().div_ceil(SEARCH_POINTS).max(1);
@@ -109,18 +122,53 @@ pub fn sensor_pose(points: &[[f32; 3]]) -> SensorPose {
     let axis = mean_direction(&pts, &c);
     let rough =
         SensorPose { pose: rigid(view_rotation(&pts, &c, &axis), c), seen: view_score(&pts, spacing, &c, &axis).seen, estimated: true };
-    sharpened(&pts, spacing, rough).unwrap_or(rough)
+    // The searched pose and further starts, each sharpened at the frustum edges; of those the
+    // edges fix, the one whose outline lies most on its edge planes.
+    let further: Vec<Vector3<f64>> = further_starts(&starts, &scored, &centroid)
+        .into_iter()
+        .flat_map(|s| {
+            let axis = mean_direction(&pts, &s);
+            NEARER_M.map(|t| s + axis * t)
+        })
+        .collect();
+    let sharp: Vec<SensorPose> = further
+        .par_iter()
+        .filter_map(|c| {
+            let start = rigid(view_rotation(&pts, c, &mean_direction(&pts, c)), *c);
+            sharpened(&pts, spacing, SensorPose { pose: start, ..rough })
+        })
+        .chain(sharpened(&pts, spacing, rough))
+        .collect();
+    sharp.iter().max_by_key(|s| edge_support(&pts, &s.pose)).copied().unwrap_or(rough)
+}
+
+/// The further starts the frustum edges are tried from: the best [`FURTHER_STARTS`] positions of
+/// the search, each at least [`STARTS_APART_DEG`] from the others seen from the centroid.
+fn further_starts(starts: &[Vector3<f64>], scored: &[f64], centroid: &Vector3<f64>) -> Vec<Vector3<f64>> {
+    let mut order: Vec<usize> = (0..starts.len()).collect();
+    order.sort_by(|&a, &b| scored[b].total_cmp(&scored[a]));
+    let apart = STARTS_APART_DEG.to_radians().cos();
+    let mut picked: Vec<(Vector3<f64>, Vector3<f64>)> = Vec::new();
+    for i in order {
+        let direction = (starts[i] - centroid).normalize();
+        if picked.iter().all(|(_, d)| d.dot(&direction) < apart) {
+            picked.push((starts[i], direction));
+        }
+        if picked.len() == FURTHER_STARTS {
+            break;
+        }
+    }
+    picked.into_iter().map(|(s, _)| s).collect()
 }
 
 /// `rough` sharpened at the cloud's frustum edges ([`refine_at_frustum_edges`]), unless the
-/// edges do not fix it or it sees more than [`SHARPENED_SEEN_LOSS`] less of the cloud. (Trying
-/// the edges from the search's next best positions too, where they do not fix the best, sharpened
-/// more sensors but registered fewer moved validation pairs: docs/results.md.)
+/// edges do not fix it or it sees more than [`SHARPENED_SEEN_LOSS`] less of the cloud than the
+/// searched pose.
 fn sharpened(pts: &[Vector3<f64>], spacing: f64, rough: SensorPose) -> Option<SensorPose> {
     let pose = refine_at_frustum_edges(pts, &rough.pose)?;
     let axis = pose.rotation * Vector3::z();
     let seen = view_score(pts, spacing, &pose.translation.vector, &axis).seen;
-    (seen >= rough.seen - SHARPENED_SEEN_LOSS).then_some(SensorPose { pose, seen, estimated: true })
+    (seen >= rough.seen - SHARPENED_SEEN_LOSS).then_some(SensorPose { pose, ..rough })
 }
 
 /// How `pts` look from a position: the fraction of them seen, and how fully their image fills its
@@ -307,6 +355,18 @@ mod tests {
             }
         }
         pts
+    }
+
+    #[test]
+    fn a_moved_view_finds_its_sensor_to_centimetres() {
+        let view = depth_view();
+        for seed in 0..8 {
+            let m = random_rigid(&mut Rng::new(100 + seed), 2.0);
+            let s = sensor_pose(&m.apply_all(&view));
+            let axis = (s.pose.rotation * Vector3::z()).angle(&(m.rotation * Vector3::z())).to_degrees();
+            let place = (s.pose.translation.vector - m.translation.vector).norm();
+            assert!(axis < 2.0 && place < 0.1, "seed {seed}: axis {axis:.1} deg, {place:.2} m off");
+        }
     }
 
     #[test]
