@@ -85,8 +85,8 @@ pub struct SensorPose {
 /// axes; that pose and [`FURTHER_STARTS`] × [`NEARER_M`] further ones then sharpened where the
 /// cloud's frustum edges meet ([`refine_at_frustum_edges`]), and of those the edges fix the one
 /// with the most outline on its edge planes ([`edge_support`]; of equals the searched one's) kept.
-/// For a cloud that is no single view (a fused
-/// fragment) it is the position that sees the most of it; its `seen` says how much.
+/// For a cloud that is no single view (a fused fragment) it is the position that sees the most of
+/// it; its `seen` says how much.
 pub fn sensor_pose(points: &[[f32; 3]]) -> SensorPose {
     let stride = points.len().div_ceil(SEARCH_POINTS).max(1);
     let sample: Vec<[f32; 3]> = points.iter().step_by(stride).copied().collect();
