@@ -133,21 +133,33 @@ mod tests {
     use super::*;
     use crate::rng::Rng;
 
+    /// `n` random points of a 3 x 2 x 2.5 m box that a 640 x 480 camera at `camera` (cloud →
+    /// camera, focal `focal`, centred) sees, each matched with its pixel, off by up to `noise`
+    /// pixels along each axis.
+    fn seen_by(camera: &Rigid, focal: f64, n: usize, noise: f64, rng: &mut Rng) -> Vec<PixelMatch> {
+        let (cx, cy) = (320.0, 240.0);
+        let mut matches = Vec::new();
+        while matches.len() < n {
+            let p = [rng.range(-1.5, 1.5), rng.range(-1.0, 1.0), rng.range(1.5, 4.0)];
+            let c = camera * nalgebra::Point3::new(p[0], p[1], p[2]);
+            let (mut u, mut v) = (focal * c.x / c.z + cx, focal * c.y / c.z + cy);
+            if noise > 0.0 {
+                (u, v) = (u + rng.range(-noise, noise), v + rng.range(-noise, noise));
+            }
+            if c.z > 0.5 && (0.0..640.0).contains(&u) && (0.0..480.0).contains(&v) {
+                matches.push(PixelMatch { pixel: [u as f32, v as f32], point: p });
+            }
+        }
+        matches
+    }
+
     #[test]
     fn a_known_camera_pose_is_recovered_among_outliers() {
         // 40 points seen by a camera turned 20 degrees and moved; 60 random wrong matches.
         let truth = Rigid::from_parts(Translation3::new(0.3, -0.1, 0.5), UnitQuaternion::from_euler_angles(0.1, 0.35, -0.05));
         let (focal, cx, cy) = (focal_for(60.0, 640), 320.0, 240.0);
         let mut rng = Rng::new(7);
-        let mut matches = Vec::new();
-        while matches.len() < 40 {
-            let p = [rng.range(-1.5, 1.5), rng.range(-1.0, 1.0), rng.range(1.5, 4.0)];
-            let c = truth * nalgebra::Point3::new(p[0], p[1], p[2]);
-            let (u, v) = (focal * c.x / c.z + cx, focal * c.y / c.z + cy);
-            if c.z > 0.5 && (0.0..640.0).contains(&u) && (0.0..480.0).contains(&v) {
-                matches.push(PixelMatch { pixel: [u as f32, v as f32], point: p });
-            }
-        }
+        let mut matches = seen_by(&truth, focal, 40, 0.0, &mut rng);
         for _ in 0..60 {
             let p = [rng.range(-1.5, 1.5), rng.range(-1.0, 1.0), rng.range(1.5, 4.0)];
             matches.push(PixelMatch { pixel: [rng.range(0.0, 640.0) as f32, rng.range(0.0, 480.0) as f32], point: p });
@@ -164,16 +176,7 @@ mod tests {
         // the polish the least squares of all.
         let truth = Rigid::from_parts(Translation3::new(-0.2, 0.1, 0.3), UnitQuaternion::from_euler_angles(-0.05, 0.2, 0.1));
         let (focal, cx, cy) = (focal_for(60.0, 640), 320.0, 240.0);
-        let mut rng = Rng::new(11);
-        let mut matches = Vec::new();
-        while matches.len() < 60 {
-            let p = [rng.range(-1.5, 1.5), rng.range(-1.0, 1.0), rng.range(1.5, 4.0)];
-            let c = truth * nalgebra::Point3::new(p[0], p[1], p[2]);
-            let (u, v) = (focal * c.x / c.z + cx + rng.range(-2.0, 2.0), focal * c.y / c.z + cy + rng.range(-2.0, 2.0));
-            if c.z > 0.5 && (0.0..640.0).contains(&u) && (0.0..480.0).contains(&v) {
-                matches.push(PixelMatch { pixel: [u as f32, v as f32], point: p });
-            }
-        }
+        let matches = seen_by(&truth, focal, 60, 2.0, &mut Rng::new(11));
         let off = |pose: &CameraPose| {
             let d = truth.inverse() * pose.camera_from_cloud;
             (d.rotation.angle().to_degrees(), d.translation.vector.norm())
