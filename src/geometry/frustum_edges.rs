@@ -46,6 +46,10 @@ const MAX_STEPS: usize = 6;
 const MAX_TURN_DEG: f64 = 30.0;
 const MAX_SHIFT_M: f64 = 1.0;
 
+/// The seed of the side planes' RANSAC draws (one for every refinement and support count, so a
+/// pose's are the same each time).
+const PLANE_SEED: u64 = 0x5eed_ed9e;
+
 /// RANSAC draws per side, and the weight that keeps a direction no plane fixes at the rough
 /// position.
 const PLANE_DRAWS: usize = 200;
@@ -73,7 +77,7 @@ impl Plane {
 pub fn refine_at_frustum_edges(points: &[Vector3<f64>], rough: &Rigid) -> Option<Rigid> {
     let start = (rough.rotation.to_rotation_matrix(), rough.translation.vector);
     let (mut r, mut c) = start;
-    let mut rng = Rng::new(0x5eed_ed9e);
+    let mut rng = Rng::new(PLANE_SEED);
     let mut last = None;
     for _ in 0..MAX_STEPS {
         let Some((rn, cn)) = edge_step(points, &r, &c, &mut rng) else { break };
@@ -119,7 +123,7 @@ fn side_planes(points: &[Vector3<f64>], r: &Rotation3<f64>, c: &Vector3<f64>, rn
 /// sensor at its frustum's apex puts most of its outline on them.
 pub fn edge_support(points: &[Vector3<f64>], pose: &Rigid) -> usize {
     let r = pose.rotation.to_rotation_matrix();
-    let planes = side_planes(points, &r, &pose.translation.vector, &mut Rng::new(0x5eed_ed9e)).unwrap_or([None; 4]);
+    let planes = side_planes(points, &r, &pose.translation.vector, &mut Rng::new(PLANE_SEED)).unwrap_or([None; 4]);
     planes.iter().flatten().map(|p| p.1).sum()
 }
 
@@ -209,8 +213,8 @@ fn outline(points: &[Vector3<f64>], r: &Rotation3<f64>, c: &Vector3<f64>) -> Opt
 }
 
 /// The plane through the most of `points` within [`PLANE_TOLERANCE`] (RANSAC over triples, then
-/// least squares on its inliers), with the points on it; `None` when it holds under [`MIN_ON_PLANE`] of the outline's
-/// bins or its points lie about a line.
+/// least squares on its inliers), with the number of points on it; `None` when it holds under
+/// [`MIN_ON_PLANE`] of the outline's bins or its points lie about a line.
 fn fit_plane(points: &[Vector3<f64>], rng: &mut Rng) -> Option<(Plane, usize)> {
     if points.len() < 8 {
         return None;

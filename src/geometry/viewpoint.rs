@@ -168,7 +168,7 @@ fn sharpened(pts: &[Vector3<f64>], spacing: f64, rough: SensorPose) -> Option<Se
     let pose = refine_at_frustum_edges(pts, &rough.pose)?;
     let axis = pose.rotation * Vector3::z();
     let seen = view_score(pts, spacing, &pose.translation.vector, &axis).seen;
-    (seen >= rough.seen - SHARPENED_SEEN_LOSS).then_some(SensorPose { pose, ..rough })
+    (seen >= rough.seen - SHARPENED_SEEN_LOSS).then_some(SensorPose { pose, seen, ..rough })
 }
 
 /// How `pts` look from a position: the fraction of them seen, and how fully their image fills its
