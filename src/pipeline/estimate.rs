@@ -285,14 +285,14 @@ pub fn register_pair(
     let mut sensors = if opts.sensor == SensorChoice::Origin { SensorFrames::given() } else { SensorFrames::find(p, q) };
     let seconds_sensors = t0.elapsed().as_secs_f64();
     if !sensors.any_estimated() {
-        let r = register_in_sensor_frames(graphs, p, q, image, opts, t0, RotationMeasure::Angle, [ViewUp::Known; 2])?;
+        let r = register_in_sensor_frames(graphs, p, q, image, opts, t0, [ViewUp::Known; 2])?;
         return Ok(PairResult { sensors, seconds_sensors, ..r });
     }
     let found = register_in_found_frames(graphs, p, q, image, opts, &sensors, t0)?;
     if !found.calibrated || opts.sensor == SensorChoice::Found {
         return Ok(PairResult { sensors, seconds_sensors, ..found });
     }
-    let given = register_in_sensor_frames(graphs, p, q, image, opts, Instant::now(), RotationMeasure::Angle, [ViewUp::Known; 2])?;
+    let given = register_in_sensor_frames(graphs, p, q, image, opts, Instant::now(), [ViewUp::Known; 2])?;
     sensors.trial = Some(FrameTrial { found: found.confidence, given: given.confidence });
     let kept = if sensors.registered_in_found() { found } else { given };
     Ok(PairResult { sensors, seconds_sensors, seconds_total: t0.elapsed().as_secs_f64(), ..kept })
@@ -311,7 +311,7 @@ fn register_in_found_frames(
 ) -> Result<PairResult, ModelError> {
     let (ps, qs) = sensors.into_sensor_frames(p, q);
     let up = |s: &SensorPose| if s.estimated { ViewUp::EitherWay } else { ViewUp::Known };
-    let mut r = register_in_sensor_frames(graphs, &ps, &qs, image, opts, t0, RotationMeasure::ViewAxis, [up(&sensors.p), up(&sensors.q)])?;
+    let mut r = register_in_sensor_frames(graphs, &ps, &qs, image, opts, t0, [up(&sensors.p), up(&sensors.q)])?;
     r.transform = sensors.back(&r.transform);
     r.registration.transform = sensors.back(&r.registration.transform);
     for d in &mut r.registration.directions {
@@ -335,9 +335,9 @@ fn register_in_found_frames(
 }
 
 /// Registers one pair whose clouds are in their sensors' frames; `t0` is when the pair began.
-/// The rotation limit and prior are measured by `measure` (in found frames, on the view axes);
-/// `up` says which views are known to be the same way up as the photo.
-#[allow(clippy::too_many_arguments)]
+/// `up` says which views are known to be the same way up as the photo (a found sensor's only up
+/// to a half turn); where one is not, the rotation limit and prior are measured on the view axes,
+/// else by the rotations' angles.
 fn register_in_sensor_frames(
     graphs: &mut Graphs,
     p: &PointCloud,
@@ -345,9 +345,9 @@ fn register_in_sensor_frames(
     image: Option<&RgbImage>,
     opts: &PipelineOptions,
     t0: Instant,
-    measure: RotationMeasure,
     up: [ViewUp; 2],
 ) -> Result<PairResult, ModelError> {
+    let measure = if up.contains(&ViewUp::EitherWay) { RotationMeasure::ViewAxis } else { RotationMeasure::Angle };
     // 1. Inputs: both clouds voxelised and sampled to the model's N, the image resized and
     // normalised, further samples for the matches.
     let n = graphs.manifest.points.num_points;
