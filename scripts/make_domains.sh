@@ -18,10 +18,13 @@
 #               overlap 15-40%: 59 / 40 triplets
 #   synth-vlow-val, -vlow-test  the same rooms, gaps 100-140 (every 10), stride 8, overlap 2-20%:
 #               77 / 74 triplets
+#   synth-vlow-val2, -vlow-test2, -vlow-test3   more rooms, very low overlap only, as above: seeds
+#               104 / 103 / 105 (the next three seeds, taken as they came; 2026-12-24): 80 / 59 / 62
 # Overlap ranges, means and rotations of each split: docs/formats.md ("The splits").
 # Usage: scripts/make_domains.sh [SHARED_DATA_DIR]
 # Time: `time bash scripts/make_domains.sh` from nothing took 5 min 25 s on 2 cores (2026-12-18),
-# of which the two synthetic rooms (`imlove synth`) about 2 min 50 s.
+# of which the two synthetic rooms (`imlove synth`) about 2 min 50 s; each of the three more rooms
+# and its triplets takes about 1 min 12 s (2026-12-24).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 S=${1:-../shared/data}
@@ -53,8 +56,16 @@ for part in val:101 test:102; do
   mk "$seq" "synth-low-$split" --gap 80,100,120 --stride 8 "${LOW[@]}"
   mk "$seq" "synth-vlow-$split" --gap 100,110,120,130,140 --stride 8 "${VLOW[@]}"
 done
+for part in val2:104 test2:103 test3:105; do
+  split=${part%:*} seed=${part#*:}
+  seq=data/synth-seq-$seed
+  if [ ! -f "data/synth-vlow-$split/manifest.json" ]; then
+    [ -f "$seq/scene.json" ] || $B -q synth --out "$seq" --seed "$seed" --frames 300
+  fi
+  mk "$seq" "synth-vlow-$split" --gap 100,110,120,130,140 --stride 8 "${VLOW[@]}"
+done
 
-for d in redkitchen-vlow-val tum-rpy-{low,vlow}-{val,test} livingroom-{val,test} synth-{low,vlow}-{val,test}; do
+for d in redkitchen-vlow-val tum-rpy-{low,vlow}-{val,test} livingroom-{val,test} synth-{low,vlow}-{val,test} synth-vlow-{val2,test2,test3}; do
   if [ -f "data/$d/manifest.json" ]; then echo "data/$d/: $(ls "data/$d" | grep -c _) triplets"; fi
 done
 echo "data/redkitchen-vlow-test/: not built (frames 850-999 have no pair under 27% overlap)"

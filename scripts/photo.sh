@@ -7,13 +7,14 @@
 # model's colour input zero; with the default model and with the geometry-only imlove-kitchen,
 # the paper's setting), and the oracle of where the photo looks (P and Q cut to the ground
 # truth's frustum of the image, --oracle-frustum).
-# Usage: scripts/photo.sh [OUT] [val|test]      (val: about 12 minutes on 2 cores; test: about 10)
+# Usage: scripts/photo.sh [OUT] [val|test]      (val: about 20 minutes on 2 cores; test: about 30)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-out/photo}
 case "${2:-val}" in
-  val) SPLITS=(redkitchen-vlow-val tum-rpy-vlow-val synth-vlow-val) ;;
-  test) SPLITS=(tum-rpy-vlow-test synth-vlow-test) ;;  # frames 850-999 of the kitchen give no very-low-overlap split
+  val) SPLITS=(redkitchen-vlow-val tum-rpy-vlow-val synth-vlow-val synth-vlow-val2) ;;
+  # frames 850-999 of the kitchen give no very-low-overlap split
+  test) SPLITS=(tum-rpy-vlow-test synth-vlow-test synth-vlow-test2 synth-vlow-test3) ;;
   *) echo "usage: scripts/photo.sh [OUT] [val|test]" >&2; exit 2 ;;
 esac
 B=./target/release/imlove

@@ -28,6 +28,10 @@ pub struct PairRecord {
     pub seconds: f64,
     /// Ground-truth overlap ratio (PREDATOR's, of P) when known.
     pub overlap: Option<f64>,
+    /// How much of the pair the photo sees: the smaller of the shares of P's and of Q's points
+    /// that the ground truth puts in the photo's frustum (triplets, which carry those labels).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub photo_sees: Option<f64>,
     pub estimated_overlap: Option<f64>,
     pub confidence: Option<f64>,
     /// Whether the confidence is calibrated (the verifier's probability).
@@ -158,32 +162,71 @@ pub fn overlap_mask_totals(records: &[PairRecord]) -> Option<MaskCounts> {
 /// Overlap bins used in reports: [lo, hi) in ratio.
 pub const OVERLAP_BINS: [(f64, f64); 5] = [(0.0, 0.2), (0.2, 0.3), (0.3, 0.4), (0.4, 0.6), (0.6, 1.01)];
 
-/// Summaries by ground-truth overlap bin (bins with no pair are left out).
-pub fn summarise_by_overlap(records: &[PairRecord], recall: &Recall) -> Vec<((f64, f64), Summary)> {
-    OVERLAP_BINS
+/// Bins of how much of the pair the photo sees ([`PairRecord::photo_sees`]): [lo, hi) in ratio.
+/// Under 5% of a cloud in its frustum, the photo can hardly tell its pose in that cloud.
+pub const PHOTO_VIEW_BINS: [(f64, f64); 4] = [(0.0, 0.05), (0.05, 0.1), (0.1, 0.2), (0.2, 1.01)];
+
+/// What the records are binned by.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Binning {
+    /// The ground-truth overlap ratio, in [`OVERLAP_BINS`].
+    Overlap,
+    /// How much of the pair the photo sees, in [`PHOTO_VIEW_BINS`].
+    PhotoView,
+}
+
+impl Binning {
+    fn bins(self) -> &'static [(f64, f64)] {
+        match self {
+            Binning::Overlap => &OVERLAP_BINS,
+            Binning::PhotoView => &PHOTO_VIEW_BINS,
+        }
+    }
+
+    fn value(self, r: &PairRecord) -> Option<f64> {
+        match self {
+            Binning::Overlap => r.overlap,
+            Binning::PhotoView => r.photo_sees,
+        }
+    }
+
+    fn title(self) -> &'static str {
+        match self {
+            Binning::Overlap => "RR% by overlap (pairs)",
+            Binning::PhotoView => "RR% by photo's view (pairs)",
+        }
+    }
+}
+
+/// Summaries by bin of `by` (bins with no pair are left out).
+pub fn summarise_by(records: &[PairRecord], recall: &Recall, by: Binning) -> Vec<((f64, f64), Summary)> {
+    by.bins()
         .iter()
         .filter_map(|&(lo, hi)| {
-            let sel: Vec<PairRecord> = records.iter().filter(|r| r.overlap.is_some_and(|o| o >= lo && o < hi)).cloned().collect();
+            let sel: Vec<PairRecord> = records.iter().filter(|r| by.value(r).is_some_and(|o| o >= lo && o < hi)).cloned().collect();
             (!sel.is_empty()).then(|| ((lo, hi), summarise_records(&sel, recall)))
         })
         .collect()
 }
 
-/// A plain-text table of registration recall per overlap bin: one row per named record set,
-/// each cell `RR% (pairs)`, `-` for a bin without pairs.
-pub fn recall_by_overlap_table(rows: &[(String, Vec<PairRecord>)], recall: &Recall) -> String {
-    let mut s = format!("{:<28}", "RR% by overlap (pairs)");
-    for (lo, hi) in OVERLAP_BINS {
+/// A plain-text table of registration recall per bin of `by`: one row per named record set,
+/// each cell `RR% (pairs)`, `-` for a bin without pairs. Empty when no record has a value.
+pub fn recall_by_table(rows: &[(String, Vec<PairRecord>)], recall: &Recall, by: Binning) -> String {
+    if !rows.iter().flat_map(|(_, r)| r).any(|r| by.value(r).is_some()) {
+        return String::new();
+    }
+    let mut s = format!("{:<28}", by.title());
+    for (lo, hi) in by.bins() {
         s += &format!(" {:>12}", format!("{:.0}-{:.0}%", lo * 100.0, hi.min(1.0) * 100.0));
     }
     s += "\n";
     for (name, recs) in rows {
         s += &format!("{name:<28}");
-        let bins = summarise_by_overlap(recs, recall);
-        for bin in OVERLAP_BINS {
+        let bins = summarise_by(recs, recall, by);
+        for bin in by.bins() {
             let cell = bins
                 .iter()
-                .find(|(b, _)| *b == bin)
+                .find(|(b, _)| b == bin)
                 .map_or("-".to_string(), |(_, m)| format!("{:.1} ({})", m.registration_recall * 100.0, m.pairs));
             s += &format!(" {cell:>12}");
         }
@@ -248,6 +291,7 @@ mod tests {
             error: Some("x".into()),
             seconds: 1.0,
             overlap: Some(0.25),
+            photo_sees: None,
             estimated_overlap: None,
             confidence: None,
             calibrated: false,
@@ -275,6 +319,35 @@ mod tests {
         let c = ThresholdCounts::of(&recs, &recall, 0.5).expect("counts");
         assert_eq!((c.registered, c.registered_trusted, c.not_registered, c.not_registered_warned), (2, 1, 2, 1));
         assert!(c.describe().contains("1 of 2 registered pairs trusted (50.0%)"));
+    }
+
+    #[test]
+    fn pairs_are_binned_by_how_much_the_photo_sees() {
+        let recall = Recall::default();
+        let seen = |name: &str, sees: Option<f64>, rre: f64| {
+            let mut r = rec(name);
+            r.photo_sees = sees;
+            r.errors = Some(PairErrors { euler_deg: [0.0; 3], translation: [0.0; 3], rre_deg: rre, rte_m: 0.05 });
+            r
+        };
+        // Two pairs whose photo sees under 5% of a cloud (one registered), one at 7% (registered),
+        // one at 50% (not), one without frustum labels.
+        let recs = vec![
+            seen("a", Some(0.02), 2.0),
+            seen("b", Some(0.049), 40.0),
+            seen("c", Some(0.07), 2.0),
+            seen("d", Some(0.5), 40.0),
+            seen("e", None, 2.0),
+        ];
+        let bins = summarise_by(&recs, &recall, Binning::PhotoView);
+        let cells: Vec<((f64, f64), usize, f64)> = bins.iter().map(|(b, s)| (*b, s.pairs, s.registration_recall)).collect();
+        assert_eq!(cells, vec![((0.0, 0.05), 2, 0.5), ((0.05, 0.1), 1, 1.0), ((0.2, 1.01), 1, 0.0)]);
+        let text = recall_by_table(&[("m".into(), recs.clone())], &recall, Binning::PhotoView);
+        assert!(text.starts_with("RR% by photo's view (pairs)"), "{text}");
+        assert!(text.contains("50.0 (2)") && text.contains("100.0 (1)") && text.contains("0.0 (1)"), "{text}");
+        // Records without the labels (plain pairs) give no such table.
+        let plain: Vec<PairRecord> = recs.into_iter().map(|mut r| (r.photo_sees = None, r).1).collect();
+        assert!(recall_by_table(&[("m".into(), plain)], &recall, Binning::PhotoView).is_empty());
     }
 
     #[test]

@@ -7,6 +7,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use crate::data::labels::ratio;
 use crate::eval::datasets::{cut_to_true_frustum, reduce_overlap, sample_overlap_labels, Dataset, ImageSource};
 use crate::eval::metrics::{pair_errors, MaskCounts};
 use crate::eval::records::{CandidateRecord, PairRecord, PhotoRecord, SensorRecord};
@@ -109,6 +110,7 @@ impl MethodRun {
             error: None,
             seconds: 0.0,
             overlap: None,
+            photo_sees: None,
             estimated_overlap: None,
             confidence: None,
             calibrated: false,
@@ -147,6 +149,7 @@ impl MethodRun {
             reduce_overlap(&mut pair, target, i as u64)?;
         }
         rec.overlap = Some(pair.overlap);
+        rec.photo_sees = pair.frustum.as_ref().map(|(p, q)| ratio(p).min(ratio(q)));
         if plan.drop_colours {
             (pair.p.colors, pair.q.colors) = (None, None);
         }

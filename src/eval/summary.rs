@@ -9,8 +9,8 @@ use serde_json::{json, Value};
 
 use crate::eval::metrics::{Recall, Summary};
 use crate::eval::records::{
-    confidence_auroc, done_names, overlap_mask_totals, read_records, recall_by_overlap_table, summarise_by_overlap, summarise_records,
-    table, PairRecord, ThresholdCounts,
+    confidence_auroc, done_names, overlap_mask_totals, read_records, recall_by_table, summarise_by, summarise_records, table, Binning,
+    PairRecord, ThresholdCounts,
 };
 use crate::pipeline::verification::LIKELY_WRONG_BELOW;
 
@@ -24,10 +24,14 @@ pub struct RunSummary {
 /// says which head the overlap masks come from.
 pub fn summarise_run(label: &str, dataset: &str, root: &str, records: &[PairRecord], recall: &Recall, overlap_from: &str) -> RunSummary {
     let summary = summarise_records(records, recall);
-    let bins = summarise_by_overlap(records, recall);
+    let bins = summarise_by(records, recall, Binning::Overlap);
+    let views = summarise_by(records, recall, Binning::PhotoView);
     let mut rows = vec![(label.to_string(), summary.clone())];
     for ((lo, hi), s) in &bins {
         rows.push((format!("  overlap {:.0}-{:.0}%", lo * 100.0, hi.min(1.0) * 100.0), s.clone()));
+    }
+    for ((lo, hi), s) in &views {
+        rows.push((format!("  photo sees {:.0}-{:.0}%", lo * 100.0, hi.min(1.0) * 100.0), s.clone()));
     }
     let mut text = table(&rows);
     let masks = overlap_mask_totals(records);
@@ -61,6 +65,7 @@ pub fn summarise_run(label: &str, dataset: &str, root: &str, records: &[PairReco
         "confidence_auroc": auroc.map(|(a, pos, neg)| json!({"auroc": a, "registered": pos, "not_registered": neg})),
         "confidence_threshold": warning,
         "by_overlap": bins.iter().map(|((lo, hi), s)| json!({"overlap": [lo, hi], "summary": s})).collect::<Vec<_>>(),
+        "by_photo_view": views.iter().map(|((lo, hi), s)| json!({"photo_sees": [lo, hi], "summary": s})).collect::<Vec<_>>(),
     });
     RunSummary { text, json }
 }
@@ -110,7 +115,8 @@ pub fn compare_runs(dirs: &[PathBuf], recall: &Recall) -> crate::Result<Comparis
         .iter()
         .map(|(l, r)| (l.clone(), r.iter().filter(|x| common.is_empty() || common.contains(&x.name)).cloned().collect()))
         .collect();
-    text += &recall_by_overlap_table(&shared, recall);
+    text += &recall_by_table(&shared, recall, Binning::Overlap);
+    text += &recall_by_table(&shared, recall, Binning::PhotoView);
     for (label, recs) in &shared {
         if let Some((a, pos, neg)) = confidence_auroc(recs, recall) {
             text += &format!("{label}: confidence AUROC {a:.3} ({pos} registered, {neg} not)\n");
