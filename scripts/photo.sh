@@ -7,7 +7,8 @@
 # model's colour input zero; with the default model and with the geometry-only imlove-kitchen,
 # the paper's setting), and the oracle of where the photo looks (P and Q cut to the ground
 # truth's frustum of the image, --oracle-frustum).
-# Usage: scripts/photo.sh [OUT] [val|test]      (val: about 20 minutes on 2 cores; test: about 30)
+# Usage: scripts/photo.sh [OUT] [val|test]   (2 cores: test 33 minutes, 2026-12-24; val 12 minutes on
+#        2026-12-18, before synth-vlow-val2 was added: 80 more pairs)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-out/photo}
