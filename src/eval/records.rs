@@ -28,8 +28,9 @@ pub struct PairRecord {
     pub seconds: f64,
     /// Ground-truth overlap ratio (PREDATOR's, of P) when known.
     pub overlap: Option<f64>,
-    /// How much of the pair the photo sees: the smaller of the shares of P's and of Q's points
-    /// that the ground truth puts in the photo's frustum (triplets, which carry those labels).
+    /// How much of the pair its own photo sees: the smaller of the shares of P's and of Q's
+    /// points that the ground truth puts in the photo's frustum (triplets, which carry those
+    /// labels; also with another pair's image, so that such rows bin the same pairs alike).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub photo_sees: Option<f64>,
     pub estimated_overlap: Option<f64>,
@@ -346,7 +347,7 @@ mod tests {
         assert!(text.starts_with("RR% by photo's view (pairs)"), "{text}");
         assert!(text.contains("50.0 (2)") && text.contains("100.0 (1)") && text.contains("0.0 (1)"), "{text}");
         // Records without the labels (plain pairs) give no such table.
-        let plain: Vec<PairRecord> = recs.into_iter().map(|mut r| (r.photo_sees = None, r).1).collect();
+        let plain: Vec<PairRecord> = recs.into_iter().map(|r| PairRecord { photo_sees: None, ..r }).collect();
         assert!(recall_by_table(&[("m".into(), plain)], &recall, Binning::PhotoView).is_empty());
     }
 
