@@ -3,9 +3,9 @@
 # scripts/make_domains.sh), the default with the pair's own image, with another pair's image
 # (--image other-pair), with a random frame of the sequence (--image random-frame), without the
 # photo-pose candidate (--photo-pose false), model B (no image branch; the photo-pose candidate
-# still uses the photo), model B without the photo-pose candidate (no use of the photo at all), the clouds without their colours (--no-colours: no photo pose, the
-# model's colour input zero; with the default model and with the geometry-only imlove-kitchen,
-# the paper's setting), and the oracle of where the photo looks (P and Q cut to the ground
+# still uses the photo), model B without the photo-pose candidate (no use of the photo at all),
+# the clouds without their colours (--no-colours: no photo pose, the model's colour input zero;
+# with the default model and with the geometry-only imlove-kitchen, the paper's setting), and the oracle of where the photo looks (P and Q cut to the ground
 # truth's frustum of the image, --oracle-frustum).
 # Usage: scripts/photo.sh [OUT] [val|test]   (2 cores: test 33 minutes on 2026-12-24 before the
 #        random frame's row, which took about 7 more on the two new rooms; val 12 minutes on 2026-12-18,
