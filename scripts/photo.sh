@@ -5,8 +5,9 @@
 # photo-pose candidate (--photo-pose false), model B (no image branch; the photo-pose candidate
 # still uses the photo), model B without the photo-pose candidate (no use of the photo at all),
 # the clouds without their colours (--no-colours: no photo pose, the model's colour input zero;
-# with the default model and with the geometry-only imlove-kitchen, the paper's setting), and the oracle of where the photo looks (P and Q cut to the ground
-# truth's frustum of the image, --oracle-frustum).
+# with the default model and with the geometry-only imlove-kitchen, the paper's setting), and the
+# oracle of where the photo looks (P and Q cut to the ground truth's frustum of the image,
+# --oracle-frustum).
 # Usage: scripts/photo.sh [OUT] [val|test]   (2 cores: test 33 minutes on 2026-12-24 before the
 #        random frame's row, which took about 7 more on the two new rooms; val 12 minutes on 2026-12-18,
 #        before synth-vlow-val2 (80 more pairs) and the random frame)
