@@ -9,8 +9,8 @@
 # oracle of where the photo looks (P and Q cut to the ground truth's frustum of the image,
 # --oracle-frustum).
 # Usage: scripts/photo.sh [OUT] [val|test]   (2 cores: test 33 minutes on 2026-12-24 before the
-#        random frame's row, which took about 7 more on the two new rooms; val 12 minutes on 2026-12-18,
-#        before synth-vlow-val2 (80 more pairs) and the random frame)
+#        random frame's row, which took about 7 more on the two new rooms; val 12 minutes on
+#        2026-12-18, before synth-vlow-val2 (80 more pairs) and the random frame)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-out/photo}
