@@ -47,22 +47,20 @@ L=$S/livingroom1-micro
 mk "$L" livingroom-val --frames 0..104 --gap 30,60,90 --stride 4
 mk "$L" livingroom-test --frames 105..210 --gap 30,60,90 --stride 4
 
-for part in val:101 test:102; do
+# Each room's sequence is rendered only while one of its splits is missing.
+room() { [ -f "data/synth-seq-$1/scene.json" ] || $B -q synth --out "data/synth-seq-$1" --seed "$1" --frames 300; }
+SYNTH_VLOW=(--gap 100,110,120,130,140 --stride 8 "${VLOW[@]}")
+for part in val:101 test:102 val2:104 test2:103 test3:105; do
   split=${part%:*} seed=${part#*:}
   seq=data/synth-seq-$seed
-  if [ ! -f "data/synth-low-$split/manifest.json" ] || [ ! -f "data/synth-vlow-$split/manifest.json" ]; then
-    [ -f "$seq/scene.json" ] || $B -q synth --out "$seq" --seed "$seed" --frames 300
-  fi
-  mk "$seq" "synth-low-$split" --gap 80,100,120 --stride 8 "${LOW[@]}"
-  mk "$seq" "synth-vlow-$split" --gap 100,110,120,130,140 --stride 8 "${VLOW[@]}"
-done
-for part in val2:104 test2:103 test3:105; do
-  split=${part%:*} seed=${part#*:}
-  seq=data/synth-seq-$seed
-  if [ ! -f "data/synth-vlow-$split/manifest.json" ]; then
-    [ -f "$seq/scene.json" ] || $B -q synth --out "$seq" --seed "$seed" --frames 300
-  fi
-  mk "$seq" "synth-vlow-$split" --gap 100,110,120,130,140 --stride 8 "${VLOW[@]}"
+  case $split in
+    val | test)  # low and very low overlap
+      if [ ! -f "data/synth-low-$split/manifest.json" ] || [ ! -f "data/synth-vlow-$split/manifest.json" ]; then room "$seed"; fi
+      mk "$seq" "synth-low-$split" --gap 80,100,120 --stride 8 "${LOW[@]}" ;;
+    *)  # very low overlap only
+      [ -f "data/synth-vlow-$split/manifest.json" ] || room "$seed" ;;
+  esac
+  mk "$seq" "synth-vlow-$split" "${SYNTH_VLOW[@]}"
 done
 
 for d in redkitchen-vlow-val tum-rpy-{low,vlow}-{val,test} livingroom-{val,test} synth-{low,vlow}-{val,test} synth-vlow-{val2,test2,test3}; do

@@ -197,6 +197,20 @@ impl Binning {
             Binning::PhotoView => "RR% by photo's view (pairs)",
         }
     }
+
+    /// The name of bin [lo, hi) in a run's table: `overlap 20-30%`, `photo sees 0-5%`.
+    pub fn row_name(self, (lo, hi): (f64, f64)) -> String {
+        let what = match self {
+            Binning::Overlap => "overlap",
+            Binning::PhotoView => "photo sees",
+        };
+        format!("{what} {}", bin_range(lo, hi))
+    }
+}
+
+/// Bin [lo, hi) as percentages, `20-30%` (the top bin's 101% shown as 100%).
+fn bin_range(lo: f64, hi: f64) -> String {
+    format!("{:.0}-{:.0}%", lo * 100.0, hi.min(1.0) * 100.0)
 }
 
 /// Summaries by bin of `by` (bins with no pair are left out).
@@ -218,7 +232,7 @@ pub fn recall_by_table(rows: &[(String, Vec<PairRecord>)], recall: &Recall, by: 
     }
     let mut s = format!("{:<28}", by.title());
     for (lo, hi) in by.bins() {
-        s += &format!(" {:>12}", format!("{:.0}-{:.0}%", lo * 100.0, hi.min(1.0) * 100.0));
+        s += &format!(" {:>12}", bin_range(*lo, *hi));
     }
     s += "\n";
     for (name, recs) in rows {

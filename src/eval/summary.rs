@@ -27,11 +27,8 @@ pub fn summarise_run(label: &str, dataset: &str, root: &str, records: &[PairReco
     let bins = summarise_by(records, recall, Binning::Overlap);
     let views = summarise_by(records, recall, Binning::PhotoView);
     let mut rows = vec![(label.to_string(), summary.clone())];
-    for ((lo, hi), s) in &bins {
-        rows.push((format!("  overlap {:.0}-{:.0}%", lo * 100.0, hi.min(1.0) * 100.0), s.clone()));
-    }
-    for ((lo, hi), s) in &views {
-        rows.push((format!("  photo sees {:.0}-{:.0}%", lo * 100.0, hi.min(1.0) * 100.0), s.clone()));
+    for (by, binned) in [(Binning::Overlap, &bins), (Binning::PhotoView, &views)] {
+        rows.extend(binned.iter().map(|(bin, s)| (format!("  {}", by.row_name(*bin)), s.clone())));
     }
     let mut text = table(&rows);
     let masks = overlap_mask_totals(records);
