@@ -7,12 +7,13 @@
 # validation splits, every rotation considered (--max-rotation 180) and the clouds moved by
 # random rigid motions (--move 1) with the default limit and with any rotation, and FPFH alone
 # on them.
-# Usage: scripts/domains.sh [OUT]      (about 35 minutes on 2 cores)
+# Usage: scripts/domains.sh [OUT]      (about 35 minutes on 2 cores before the four more synthetic
+#        validation rooms synth-vlow-val2..5 of 2026-12-24, 203 pairs more)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-out/domains}
 B=./target/release/imlove
-VAL=(redkitchen-low-val redkitchen-vlow-val tum-rpy-low-val tum-rpy-vlow-val livingroom-val synth-low-val synth-vlow-val)
+VAL=(redkitchen-low-val redkitchen-vlow-val tum-rpy-low-val tum-rpy-vlow-val livingroom-val synth-low-val synth-vlow-val synth-vlow-val{2,3,4,5})
 for s in "${VAL[@]}"; do
   D=data/$s; O=$OUT/$s
   E="$B -q eval --dataset triplets --root $D --jobs 2 --threads 1 --resume"

@@ -20,11 +20,14 @@
 #               77 / 74 triplets
 #   synth-vlow-val2, -vlow-test2, -vlow-test3   more rooms, very low overlap only, as above: seeds
 #               104 / 103 / 105 (the next three seeds, taken as they came; 2026-12-24): 80 / 59 / 62
+#   synth-vlow-val3, -val4, -val5   three more validation rooms, very low overlap only: seeds
+#               106 / 107 / 108 (the next seeds, taken as they came; 2026-12-24)
 # Overlap ranges, means and rotations of each split: docs/formats.md ("The splits").
 # Usage: scripts/make_domains.sh [SHARED_DATA_DIR]
 # Time: `time bash scripts/make_domains.sh` from nothing took 5 min 25 s on 2 cores (2026-12-18),
 # of which the two synthetic rooms (`imlove synth`) about 2 min 50 s; each of the three more rooms
-# and its triplets takes about 1 min 12 s (2026-12-24).
+# and its triplets takes about 1 min 12 s (2026-12-24); the three validation rooms 106-108 took
+# 8 min 34 s together, beside an `imlove eval` run (2026-12-24).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 S=${1:-../shared/data}
@@ -50,7 +53,7 @@ mk "$L" livingroom-test --frames 105..210 --gap 30,60,90 --stride 4
 # Each room's sequence is rendered only while one of its splits is missing.
 room() { [ -f "data/synth-seq-$1/scene.json" ] || $B -q synth --out "data/synth-seq-$1" --seed "$1" --frames 300; }
 SYNTH_VLOW=(--gap 100,110,120,130,140 --stride 8 "${VLOW[@]}")
-for part in val:101 test:102 val2:104 test2:103 test3:105; do
+for part in val:101 test:102 val2:104 test2:103 test3:105 val3:106 val4:107 val5:108; do
   split=${part%:*} seed=${part#*:}
   seq=data/synth-seq-$seed
   case $split in
@@ -63,7 +66,7 @@ for part in val:101 test:102 val2:104 test2:103 test3:105; do
   mk "$seq" "synth-vlow-$split" "${SYNTH_VLOW[@]}"
 done
 
-for d in redkitchen-vlow-val tum-rpy-{low,vlow}-{val,test} livingroom-{val,test} synth-{low,vlow}-{val,test} synth-vlow-{val2,test2,test3}; do
+for d in redkitchen-vlow-val tum-rpy-{low,vlow}-{val,test} livingroom-{val,test} synth-{low,vlow}-{val,test} synth-vlow-{val2,test2,test3,val3,val4,val5}; do
   if [ -f "data/$d/manifest.json" ]; then echo "data/$d/: $(ls "data/$d" | grep -c _) triplets"; fi
 done
 echo "data/redkitchen-vlow-test/: not built (frames 850-999 have no pair under 27% overlap)"

@@ -10,12 +10,12 @@
 # --oracle-frustum).
 # Usage: scripts/photo.sh [OUT] [val|test]   (2 cores: test 33 minutes on 2026-12-24 before the
 #        random frame's row, which took about 7 more on the two new rooms; val 12 minutes on
-#        2026-12-18, before synth-vlow-val2 (80 more pairs) and the random frame)
+#        2026-12-18, before synth-vlow-val2..5 (203 more pairs) and the random frame)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-out/photo}
 case "${2:-val}" in
-  val) SPLITS=(redkitchen-vlow-val tum-rpy-vlow-val synth-vlow-val synth-vlow-val2) ;;
+  val) SPLITS=(redkitchen-vlow-val tum-rpy-vlow-val synth-vlow-val synth-vlow-val{2,3,4,5}) ;;
   # frames 850-999 of the kitchen give no very-low-overlap split
   test) SPLITS=(tum-rpy-vlow-test synth-vlow-test synth-vlow-test2 synth-vlow-test3) ;;
   *) echo "usage: scripts/photo.sh [OUT] [val|test]" >&2; exit 2 ;;
