@@ -281,11 +281,11 @@ def report(domains: dict[str, list[dict]], ranking: bool = False) -> tuple[str, 
 
 def without_photo(candidates: list[dict]) -> list[dict]:
     """A pair's candidates as the pipeline first judges them under a photo gate: no photo-pose
-    candidate, no photo support."""
+    candidates (at any field of view), no photo support."""
     return [
         {**c, "evidence": {**c["evidence"], "photo_support": None}}
         for c in candidates
-        if c["source"] != "photo-pose"
+        if not c["source"].startswith("photo-pose")
     ]
 
 

@@ -140,7 +140,12 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     ));
     match &r.photo {
         Some(Ok(c)) => {
-            let kept = r.candidates.iter().any(|c| c.kept && c.source == CandidateSource::PhotoPose);
+            let kept = r
+                .candidates
+                .iter()
+                .find(|c| c.kept)
+                .map(|c| c.source)
+                .filter(|s| matches!(s, CandidateSource::PhotoPose | CandidateSource::PhotoPoseOther));
             let s = &c.summary;
             log.info(format!(
                 "photo pose: field of view {:.0} degrees, {} of {} matches in P and {} of {} in Q{}",
@@ -149,7 +154,11 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
                 s.matches_p,
                 s.inliers_q,
                 s.matches_q,
-                if kept { "; its T was kept" } else { "" }
+                match kept {
+                    Some(CandidateSource::PhotoPose) => "; its T was kept",
+                    Some(_) => "; its T at another field of view was kept",
+                    None => "",
+                }
             ));
         }
         Some(Err(why @ NoPhotoPose::Sure { .. })) => log.info(format!("photo pose: {why}")),

@@ -21,6 +21,9 @@ pub struct PhotoCandidate {
     sides: [(Vec<PixelMatch>, CameraPose); 2],
     /// The photo's focal length and centre (pixels) at the chosen field of view.
     camera: (f64, f64, f64),
+    /// The poses composed at the other fields of view solved, best first (those seen again
+    /// first): where one side's pose at the chosen field of view is wrong, another's may be right.
+    pub others: Vec<Rigid>,
 }
 
 /// What the candidate rests on, as the outputs report it.
@@ -147,7 +150,7 @@ pub fn photo_candidate(p: &PointCloud, q: &PointCloud, image: &RgbImage, voxel: 
             _ => first,
         }
     };
-    let (fov, sp, sq) = solved
+    let mut seen_best: Vec<(f64, Side, Side)> = solved
         .iter()
         .take(SEEN_AGAIN)
         .enumerate()
@@ -155,10 +158,16 @@ pub fn photo_candidate(p: &PointCloud, q: &PointCloud, image: &RgbImage, voxel: 
             let (sp, sq) = rayon::join(|| seen(rank, fov, 0, pp), || seen(rank, fov, 1, pq));
             (fov, sp, sq)
         })
-        .reduce(
-            |best, next| if next.1.pose.inliers + next.2.pose.inliers > best.1.pose.inliers + best.2.pose.inliers { next } else { best },
-        )
-        .ok_or(PhotoSkip::NoPose)?;
+        .collect();
+    let explained = |(_, sp, sq): &(f64, Side, Side)| sp.pose.inliers + sq.pose.inliers;
+    let best = (0..seen_best.len()).fold(0, |b, i| if explained(&seen_best[i]) > explained(&seen_best[b]) { i } else { b });
+    let others = (seen_best.iter().enumerate().filter(|&(i, _)| i != best).map(|(_, (_, sp, sq))| composed(&sp.pose, &sq.pose)))
+        .chain(solved.iter().skip(SEEN_AGAIN).map(|(_, (_, pp), (_, pq))| composed(pp, pq)))
+        .collect();
+    if seen_best.is_empty() {
+        return Err(PhotoSkip::NoPose);
+    }
+    let (fov, sp, sq) = seen_best.swap_remove(best);
     let summary = PhotoSummary {
         fov_deg: fov,
         matches_p: sp.matches.len(),
@@ -169,11 +178,17 @@ pub fn photo_candidate(p: &PointCloud, q: &PointCloud, image: &RgbImage, voxel: 
         seen_again: [sp.seen_again, sq.seen_again],
     };
     Ok(PhotoCandidate {
-        transform: sq.pose.camera_from_cloud.inverse() * sp.pose.camera_from_cloud,
+        transform: composed(&sp.pose, &sq.pose),
         summary,
         sides: [(sp.matches, sp.pose), (sq.matches, sq.pose)],
         camera: (focal_for(fov, width), cx, cy),
+        others,
     })
+}
+
+/// T (T·P ≈ Q) from the photo's pose in P and its pose in Q.
+fn composed(in_p: &CameraPose, in_q: &CameraPose) -> Rigid {
+    in_q.camera_from_cloud.inverse() * in_p.camera_from_cloud
 }
 
 /// A field of view (degrees) and the photo's pose at it in P and in Q, each with the index of the

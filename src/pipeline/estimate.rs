@@ -28,7 +28,7 @@ use crate::photo::{photo_candidate, PhotoCandidate, ViewUp};
 
 use super::photo_path::{NoPhotoPose, PhotoPath};
 use super::sensor_frame::{FrameTrial, SensorFrames};
-use super::verification::{confidence, features, Evidence, IndexedOverlap, MatchSets, OverlapCheck, LIKELY_WRONG_BELOW, VERIFIER};
+use super::verification::{agree, confidence, features, Evidence, IndexedOverlap, MatchSets, OverlapCheck, LIKELY_WRONG_BELOW, VERIFIER};
 
 /// How the final transform is estimated from the network's correspondences.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -258,6 +258,8 @@ pub enum CandidateSource {
     FpfhFrustumPrior,
     /// The photo's poses in P and in Q, composed.
     PhotoPose,
+    /// The same at another field of view ([`PhotoCandidate::others`]; [`photo_candidates`]).
+    PhotoPoseOther,
 }
 
 /// One candidate of the robust estimator.
@@ -590,15 +592,34 @@ fn choose_estimate(
         verdict(all, photo, &sets, indexed.as_ref(), opts.selection, max_rotation, &measure)
     };
     if let Some(c) = photo.ready() {
-        all.push((CandidateSource::PhotoPose, c.transform));
+        all.extend(photo_candidates(c.transform, &c.others));
     }
     let choice = judge(&all, photo.ready());
     // Gated paths exist only with the verified selection, whose confidence is calibrated.
     if let Some(c) = photo.when_unsure(choice.confidence) {
-        all.push((CandidateSource::PhotoPose, c.transform));
+        all.extend(photo_candidates(c.transform, &c.others));
         return Some(judge(&all, Some(c)));
     }
     Some(choice)
+}
+
+/// At most this many of the photo-pose candidates at other fields of view join the candidates.
+const PHOTO_OTHERS: usize = 4;
+
+/// The photo-pose candidate `main` and, after it, up to [`PHOTO_OTHERS`] of its poses at other
+/// fields of view (`others`, best first), each unlike it and the others kept (they do not
+/// [`agree`]).
+fn photo_candidates(main: Rigid, others: &[Rigid]) -> Vec<(CandidateSource, Rigid)> {
+    let mut kept = vec![(CandidateSource::PhotoPose, main)];
+    for &t in others {
+        if kept.len() > PHOTO_OTHERS {
+            break;
+        }
+        if !kept.iter().any(|(_, k)| agree(k, &t)) {
+            kept.push((CandidateSource::PhotoPoseOther, t));
+        }
+    }
+    kept
 }
 
 /// The choice among `all` candidates (the network's first): the evidence about each (with the
@@ -745,10 +766,30 @@ fn choose(network: RegistrationResult, allowed: bool, candidates: Vec<Registrati
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::se3::{axis_angle, rigid};
+    use nalgebra::Vector3;
 
     fn result(fitness: f64, x: f64) -> RegistrationResult {
         let transform = Rigid::translation(x, 0.0, 0.0);
         RegistrationResult { transform, fitness, inlier_rmse: 0.0, correspondences: Vec::new() }
+    }
+
+    #[test]
+    fn photo_poses_at_other_fields_of_view_join_where_they_differ() {
+        let turned = |deg: f64, x: f64| rigid(axis_angle([0.0, 0.0, 1.0], deg.to_radians()), Vector3::new(x, 0.0, 0.0));
+        let main = turned(0.0, 0.0);
+        // Like the main one (5 cm off), a 30 degree turn, like that turn, then five more turns.
+        let others = [turned(0.0, 0.05), turned(30.0, 0.0), turned(32.0, 0.1), turned(60.0, 0.0), turned(90.0, 0.0)]
+            .into_iter()
+            .chain([120.0, 150.0, 180.0].map(|d| turned(d, 0.0)))
+            .collect::<Vec<_>>();
+        let kept = photo_candidates(main, &others);
+        let sources: Vec<CandidateSource> = kept.iter().map(|c| c.0).collect();
+        assert_eq!(
+            sources,
+            [CandidateSource::PhotoPose].into_iter().chain([CandidateSource::PhotoPoseOther; PHOTO_OTHERS]).collect::<Vec<_>>()
+        );
+        assert_eq!(kept.iter().skip(1).map(|c| c.1).collect::<Vec<_>>(), vec![others[1], others[3], others[4], others[5]]);
     }
 
     #[test]

@@ -224,7 +224,7 @@ pub fn features(candidates: &[(Rigid, Evidence)]) -> Vec<[f64; FEATURES]> {
         .iter()
         .enumerate()
         .map(|(i, (t, e))| {
-            let agree = candidates.iter().enumerate().filter(|&(j, (o, _))| j != i && agrees(t, o)).count();
+            let agreeing = candidates.iter().enumerate().filter(|&(j, (o, _))| j != i && agree(t, o)).count();
             let count = |n: Option<usize>| (n.unwrap_or(0) as f64).ln_1p();
             [
                 e.learned.unwrap_or(0.0),
@@ -238,7 +238,7 @@ pub fn features(candidates: &[(Rigid, Evidence)]) -> Vec<[f64; FEATURES]> {
                 e.colour_difference.unwrap_or(f64::NAN),
                 e.inlier_spread,
                 e.inlier_thickness,
-                agree as f64,
+                agreeing as f64,
                 e.pooled,
                 if e.pooled >= best_pooled { 1.0 } else { 0.0 },
                 e.photo_support.map_or(f64::NAN, |n| (n as f64).ln_1p()),
@@ -247,7 +247,8 @@ pub fn features(candidates: &[(Rigid, Evidence)]) -> Vec<[f64; FEATURES]> {
         .collect()
 }
 
-fn agrees(a: &Rigid, b: &Rigid) -> bool {
+/// Whether two candidates agree: within [`AGREE_DEG`] and [`AGREE_M`] of each other.
+pub fn agree(a: &Rigid, b: &Rigid) -> bool {
     (a.rotation.inverse() * b.rotation).angle().to_degrees() < AGREE_DEG && (a.translation.vector - b.translation.vector).norm() < AGREE_M
 }
 
