@@ -5,8 +5,8 @@
 //! finds it again: the position that sees the most of the points and whose view of them fills a
 //! rectangle best ([`ViewScore`]), the nearest such to the cloud, looking along the mean direction
 //! of its points, then sharpened at its frustum edges (`crate::geometry::frustum_edges`), from it
-//! and from further starts, keeping the sharpened pose whose outline lies most on its edge planes
-//! (`edge_support`). A scene
+//! and from further starts and their mirrors through the cloud's centroid, keeping the sharpened
+//! pose whose outline lies most on its edge planes (`edge_support`). A scene
 //! that looks alike from both sides (a wall, a desk) can put it behind the cloud; the pipeline
 //! therefore also registers as given and keeps the more confident estimate
 //! (`crate::pipeline::sensor_frame`).
@@ -58,7 +58,8 @@ const DISTANCE_PENALTY: f64 = 0.002;
 const SHARPENED_SEEN_LOSS: f64 = 0.05;
 
 /// The frustum edges are also tried from this many further positions of the search (the best in
-/// distinct directions, at least [`STARTS_APART_DEG`] apart seen from the centroid), each also
+/// distinct directions, at least [`STARTS_APART_DEG`] apart seen from the centroid) and from
+/// their and the searched position's mirrors through the centroid (`with_mirrors`), each also
 /// moved nearer the cloud along its view by [`NEARER_M`]: from behind its sensor a view sees all
 /// it sees, so the search often ends 0.5-2 m behind it and 10-20 degrees off, too far for the
 /// edges to fix.
@@ -82,9 +83,10 @@ pub struct SensorPose {
 /// are seen from the origin looking along +z (the cloud is in its sensor's frame), else the
 /// position of the best [`ViewScore::total`] (the nearest of equals) looking along the mean
 /// direction of its points: 200 directions at 6 distances from the centroid, then steps along the
-/// axes; that pose and [`FURTHER_STARTS`] × [`NEARER_M`] further ones then sharpened where the
-/// cloud's frustum edges meet ([`refine_at_frustum_edges`]), and of those the edges fix the one
-/// with the most outline on its edge planes ([`edge_support`]; of equals the searched one's) kept.
+/// axes; that pose and ([`FURTHER_STARTS`] and their and its mirrors) × [`NEARER_M`] further
+/// ones then sharpened where the cloud's frustum edges meet ([`refine_at_frustum_edges`]), and
+/// of those the edges fix the one with the most outline on its edge planes ([`edge_support`]; of
+/// equals the searched one's) kept.
 /// For a cloud that is no single view (a fused fragment) it is the position that sees the most of
 /// it; its `seen` says how much.
 pub fn sensor_pose(points: &[[f32; 3]]) -> SensorPose {
@@ -124,7 +126,7 @@ pub fn sensor_pose(points: &[[f32; 3]]) -> SensorPose {
         SensorPose { pose: rigid(view_rotation(&pts, &c, &axis), c), seen: view_score(&pts, spacing, &c, &axis).seen, estimated: true };
     // The searched pose and further starts, each sharpened at the frustum edges; of those the
     // edges fix, the one whose outline lies most on its edge planes.
-    let further: Vec<Vector3<f64>> = further_starts(&starts, &scored, &centroid)
+    let further: Vec<Vector3<f64>> = with_mirrors(further_starts(&starts, &scored, &centroid), &c, &centroid)
         .into_iter()
         .flat_map(|s| {
             let axis = mean_direction(&pts, &s);
@@ -159,6 +161,15 @@ fn further_starts(starts: &[Vector3<f64>], scored: &[f64], centroid: &Vector3<f6
         }
     }
     picked.into_iter().map(|(s, _)| s).collect()
+}
+
+/// `starts` and, after them, the searched position `searched` and each start mirrored through the
+/// `centroid`: a height field is one from both sides, so the search can end on the far side of
+/// the cloud (150-170 degrees off, 4 m from its sensor), where no start of the near side is
+/// among its best.
+fn with_mirrors(starts: Vec<Vector3<f64>>, searched: &Vector3<f64>, centroid: &Vector3<f64>) -> Vec<Vector3<f64>> {
+    let mirrored: Vec<Vector3<f64>> = std::iter::once(searched).chain(&starts).map(|s| 2.0 * centroid - s).collect();
+    starts.into_iter().chain(mirrored).collect()
 }
 
 /// `rough` sharpened at the cloud's frustum edges ([`refine_at_frustum_edges`]), unless the
@@ -367,6 +378,15 @@ mod tests {
             let place = (s.pose.translation.vector - m.translation.vector).norm();
             assert!(axis < 2.0 && place < 0.1, "seed {seed}: axis {axis:.1} deg, {place:.2} m off");
         }
+    }
+
+    #[test]
+    fn the_starts_are_mirrored_through_the_centroid() {
+        let centroid = Vector3::new(1.0, 2.0, 3.0);
+        let (a, b) = (Vector3::new(1.0, 2.0, 0.0), Vector3::new(4.0, 2.0, 3.0));
+        let tried = with_mirrors(vec![a], &b, &centroid);
+        // The start first, then the searched position's mirror and the start's.
+        assert_eq!(tried, vec![a, Vector3::new(-2.0, 2.0, 3.0), Vector3::new(1.0, 2.0, 6.0)]);
     }
 
     #[test]
