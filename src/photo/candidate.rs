@@ -80,7 +80,8 @@ pub enum ViewUp {
 /// `up` is [`ViewUp::EitherWay`] is also matched with the photo turned by a half turn, and at
 /// each field of view the way that gives its pose more inliers is kept. The poses of the
 /// [`SEEN_AGAIN`] best fields of view are then solved again from each cloud rendered from them
-/// ([`seen_again`]), and the field of view whose two poses explain the most matches is kept.
+/// ([`seen_again`]), and the field of view whose two poses explain the most matches is kept; the
+/// poses at the other fields of view are composed too ([`PhotoCandidate::others`]).
 pub fn photo_candidate(p: &PointCloud, q: &PointCloud, image: &RgbImage, voxel: f32, up: [ViewUp; 2]) -> Result<PhotoCandidate, PhotoSkip> {
     let photo = reduced(image);
     let (width, height) = (photo.width() as usize, photo.height() as usize);
@@ -159,14 +160,15 @@ pub fn photo_candidate(p: &PointCloud, q: &PointCloud, image: &RgbImage, voxel: 
             (fov, sp, sq)
         })
         .collect();
-    let explained = |(_, sp, sq): &(f64, Side, Side)| sp.pose.inliers + sq.pose.inliers;
-    let best = (0..seen_best.len()).fold(0, |b, i| if explained(&seen_best[i]) > explained(&seen_best[b]) { i } else { b });
-    let others = (seen_best.iter().enumerate().filter(|&(i, _)| i != best).map(|(_, (_, sp, sq))| composed(&sp.pose, &sq.pose)))
-        .chain(solved.iter().skip(SEEN_AGAIN).map(|(_, (_, pp), (_, pq))| composed(pp, pq)))
-        .collect();
     if seen_best.is_empty() {
         return Err(PhotoSkip::NoPose);
     }
+    let explained = |(_, sp, sq): &(f64, Side, Side)| sp.pose.inliers + sq.pose.inliers;
+    let best = (0..seen_best.len()).fold(0, |b, i| if explained(&seen_best[i]) > explained(&seen_best[b]) { i } else { b });
+    // The poses at the other fields of view, for the candidates beside this one.
+    let others = (seen_best.iter().enumerate().filter(|&(i, _)| i != best).map(|(_, (_, sp, sq))| composed(&sp.pose, &sq.pose)))
+        .chain(solved.iter().skip(SEEN_AGAIN).map(|(_, (_, pp), (_, pq))| composed(pp, pq)))
+        .collect();
     let (fov, sp, sq) = seen_best.swap_remove(best);
     let summary = PhotoSummary {
         fov_deg: fov,
