@@ -3,12 +3,13 @@
 # them; nothing is chosen on these), beside the default without the photo-pose candidate
 # (--photo-pose false), the native FPFH + RANSAC alone (fpfh_peer) and the learned matches alone;
 # then the same pairs with the clouds moved by random rigid motions (--move 1).
-# Usage: scripts/test_splits.sh [OUT]      (about 20 minutes on 2 cores)
+# Usage: scripts/test_splits.sh [OUT]      (about 20 minutes on 2 cores before synth-vlow-test2 and
+#        -test3, 121 pairs more, were added on 2026-12-24)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-out/test-splits}
 B=./target/release/imlove
-TEST=(redkitchen-low-test tum-rpy-low-test tum-rpy-vlow-test livingroom-test synth-low-test synth-vlow-test)
+TEST=(redkitchen-low-test tum-rpy-low-test tum-rpy-vlow-test livingroom-test synth-low-test synth-vlow-test synth-vlow-test2 synth-vlow-test3)
 for s in "${TEST[@]}"; do
   D=data/$s; O=$OUT/$s
   [ -f "$D/manifest.json" ] || { echo "== $s: missing (scripts/make_domains.sh)"; continue; }
