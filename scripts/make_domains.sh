@@ -21,7 +21,7 @@
 #   synth-vlow-val2, -vlow-test2, -vlow-test3   more rooms, very low overlap only, as above: seeds
 #               104 / 103 / 105 (the next three seeds, taken as they came; 2026-12-24): 80 / 59 / 62
 #   synth-vlow-val3, -val4, -val5   three more validation rooms, very low overlap only: seeds
-#               106 / 107 / 108 (the next seeds, taken as they came; 2026-12-24)
+#               106 / 107 / 108 (the next seeds, taken as they came; 2026-12-24): 35 / 30 / 58
 # Overlap ranges, means and rotations of each split: docs/formats.md ("The splits").
 # Usage: scripts/make_domains.sh [SHARED_DATA_DIR]
 # Time: `time bash scripts/make_domains.sh` from nothing took 5 min 25 s on 2 cores (2026-12-18),
