@@ -11,7 +11,8 @@
 //!   of fields of view (the photo's focal length is unknown; principal point at its centre),
 //!   polished by Gauss-Newton on its inliers
 //! - `candidate`: both poses at the field of view that suits both, the best solved again from
-//!   each cloud rendered from the photo's first pose in it, composed into T
+//!   each cloud rendered from the photo's first pose in it, composed into T (and the poses at the
+//!   other fields of view, composed too, for the pipeline's further candidates)
 
 pub mod candidate;
 pub mod keypoints;
