@@ -71,6 +71,25 @@ fn a_view_found_upside_down_is_matched_with_the_photo_turned() {
 }
 
 #[test]
+fn a_view_found_turned_aslant_is_turned_the_photos_way_up() {
+    // Q: P turned 40 degrees about its sensor's axis, as a sensor found for a moved cloud may be
+    // (its frustum edges fix the lines of its axes only to some degrees); neither the view as it
+    // is nor the photo turned by a half turn is the same way up as the photo.
+    let p = example_p();
+    let photo = photo_of(&p);
+    let m = Rigid::from_parts(Translation3::new(0.0, 0.0, 0.0), UnitQuaternion::from_euler_angles(0.0, 0.0, 40f64.to_radians()));
+    let q = moved(&p, &m);
+    let c = photo_candidate(&p, &q, &photo, 0.025, [ViewUp::Known, ViewUp::EitherWay]).expect("a photo-pose candidate");
+    let d = m.inverse() * c.transform;
+    assert!(d.rotation.angle().to_degrees() < 2.0 && d.translation.vector.norm() < 0.05, "off by {d} ({:?})", c.summary);
+    // Q's view was turned back by about the 40 degrees; P's, known to be the photo's way up, not.
+    let turn = c.summary.view_turned_deg[1].unwrap_or_else(|| panic!("Q's view not turned ({:?})", c.summary));
+    assert!((turn + 40.0).abs() < 5.0, "turned by {turn:.1} deg");
+    assert_eq!(c.summary.view_turned_deg[0], None);
+    assert!(c.summary.inliers_q >= 20, "{:?}", c.summary);
+}
+
+#[test]
 fn a_cloud_not_in_its_sensors_frame_gives_no_candidate_and_says_why() {
     let p = example_p();
     let photo = photo_of(&p);

@@ -6,7 +6,7 @@ use rayon::prelude::*;
 
 use super::keypoints::{guided_matches, ratio_matches, Descriptors, Keypoints};
 use super::pose::{camera_pose, focal_for, inliers, polished, CameraPose, PixelMatch};
-use super::render::{luminance, render, render_from_sensor};
+use super::render::{luminance, render, render_from_sensor, Rendering};
 use crate::geometry::sampling::voxel_downsample;
 use crate::geometry::se3::RigidExt;
 use crate::geometry::{PointCloud, Rigid};
@@ -40,6 +40,10 @@ pub struct PhotoSummary {
     /// sensor's view that was upside down).
     #[serde(default)]
     pub half_turned: [bool; 2],
+    /// Where P's or Q's matches are those of its view turned the way up of the photo (a found
+    /// sensor's view), the turn (degrees) about the view's axis.
+    #[serde(default)]
+    pub view_turned_deg: [Option<f64>; 2],
     /// Whether P's and Q's poses were solved again from the clouds rendered from their first
     /// estimates (with more inliers).
     #[serde(default)]
@@ -67,8 +71,8 @@ pub const MIN_INLIERS: usize = 5;
 const MAX_WIDTH: u32 = 640;
 
 /// Whether a cloud's view is known to be the same way up as the photo (a cloud in its own
-/// sensor's frame) or only up to a half turn about its axis (a sensor found for a moved cloud:
-/// its frustum edges fix the axes' lines, not their signs).
+/// sensor's frame) or not (a sensor found for a moved cloud: its frustum edges fix the axes'
+/// lines, not their signs, and those lines only to some degrees).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ViewUp {
     Known,
@@ -77,8 +81,9 @@ pub enum ViewUp {
 
 /// The photo-pose candidate of `p` and `q` (single views in their sensors' frames, with colours,
 /// which are rendered after averaging on voxels of `voxel` metres) with `image`. A view whose
-/// `up` is [`ViewUp::EitherWay`] is also matched with the photo turned by a half turn, and at
-/// each field of view the way that gives its pose more inliers is kept. The poses of the
+/// `up` is [`ViewUp::EitherWay`] is also matched with the photo turned by a half turn, and
+/// rendered again turned the way up of the photo ([`view_turn`]) and matched; at each field of
+/// view the match set that gives its pose the most inliers is kept. The poses of the
 /// [`SEEN_AGAIN`] best fields of view are then solved again from each cloud rendered from them
 /// ([`seen_again`]), and the field of view whose two poses explain the most matches is kept; the
 /// poses at the other fields of view are composed too ([`PhotoCandidate::others`]).
@@ -99,24 +104,14 @@ pub fn photo_candidate(p: &PointCloud, q: &PointCloud, image: &RgbImage, voxel: 
         },
         || found = views.par_iter().map(|&(name, cloud)| view_keypoints(name, cloud, voxel, width, height)).collect(),
     );
-    // Each side's match sets: with the photo as it is, and turned where the view's way up is unknown.
-    let mut sides: Vec<Vec<Vec<PixelMatch>>> = Vec::new();
-    let mut downs: Vec<PointCloud> = Vec::new();
-    for (side, way) in found.into_iter().zip(up) {
-        let (keys, points, down) = side?;
-        downs.push(down);
-        let matched = |photo: &Keypoints| -> Vec<PixelMatch> {
-            ratio_matches(photo, &keys, Descriptors::Both)
-                .iter()
-                .map(|&(i, j)| PixelMatch { pixel: photo.points[i], point: points[j] })
-                .collect()
-        };
-        let mut sets = vec![matched(&photo_keys)];
-        if way == ViewUp::EitherWay {
-            sets.push(matched(&turned_keys));
-        }
-        sides.push(sets);
-    }
+    // Each side's match sets: with the photo as it is and, where the view's way up is unknown,
+    // with the photo turned by a half turn and with the view turned the photo's way up.
+    let found: Vec<ViewKeypoints> = found.into_iter().collect::<Result<_, _>>()?;
+    let photos = [&photo_keys, &turned_keys];
+    let matched_sets: Vec<(Vec<Vec<PixelMatch>>, Option<f64>)> =
+        found.par_iter().zip(up).map(|(view, way)| match_sets(photos, view, way, voxel, (width, height))).collect();
+    let (sides, turns): (Vec<Vec<Vec<PixelMatch>>>, Vec<Option<f64>>) = matched_sets.into_iter().unzip();
+    let downs: Vec<PointCloud> = found.into_iter().map(|(_, _, down)| down).collect();
     let (cx, cy) = (width as f64 / 2.0, height as f64 / 2.0);
     // The pose of one side at focal length f: the best of its match sets (index, pose).
     let best_pose = |sets: &[Vec<PixelMatch>], f: f64, seed: u64| -> Option<(usize, CameraPose)> {
@@ -143,7 +138,7 @@ pub fn photo_candidate(p: &PointCloud, q: &PointCloud, image: &RgbImage, voxel: 
     // keypoints matched with the photo's near their places, the pose solved again from them and
     // kept where it explains more. The field of view whose two poses explain the most wins.
     let seen = |rank: usize, fov: f64, side: usize, (way, pose): (usize, CameraPose)| -> Side {
-        let first = Side { matches: sides[side][way].clone(), pose, half_turned: way == 1, seen_again: false };
+        let first = Side { matches: sides[side][way].clone(), pose, way, seen_again: false };
         let again =
             seen_again(&downs[side], voxel, width, height, &photo_keys, &pose, focal_for(fov, width), 100 + 2 * rank as u64 + side as u64);
         match again {
@@ -176,7 +171,9 @@ pub fn photo_candidate(p: &PointCloud, q: &PointCloud, image: &RgbImage, voxel: 
         matches_q: sq.matches.len(),
         inliers_p: sp.pose.inliers,
         inliers_q: sq.pose.inliers,
-        half_turned: [sp.half_turned, sq.half_turned],
+        half_turned: [sp.way == HALF_TURNED_PHOTO, sq.way == HALF_TURNED_PHOTO],
+        view_turned_deg: [(sp.way == TURNED_VIEW).then(|| turns[0]).flatten(), (sq.way == TURNED_VIEW).then(|| turns[1]).flatten()]
+            .map(|t| t.map(f64::to_degrees)),
         seen_again: [sp.seen_again, sq.seen_again],
     };
     Ok(PhotoCandidate {
@@ -204,8 +201,9 @@ const SEEN_AGAIN: usize = 3;
 struct Side {
     matches: Vec<PixelMatch>,
     pose: CameraPose,
-    /// The matches are with the photo turned by a half turn.
-    half_turned: bool,
+    /// The match set it was solved from: 0 (the photo and the view as they are),
+    /// [`HALF_TURNED_PHOTO`] or [`TURNED_VIEW`].
+    way: usize,
     /// The pose was solved again from the view rendered from the first.
     seen_again: bool,
 }
@@ -243,6 +241,91 @@ fn seen_again(
     Some((polished(&solved, &matches, f, cx, cy), matches))
 }
 
+/// A side's match sets after the first (the photo and the view as they are): the photo turned by
+/// a half turn, then the view turned the photo's way up.
+const HALF_TURNED_PHOTO: usize = 1;
+const TURNED_VIEW: usize = 2;
+
+/// A side's match sets and, where its view was turned the photo's way up, the turn (radians):
+/// `photos` holds the photo's keypoints as it is and turned by a half turn.
+fn match_sets(
+    photos: [&Keypoints; 2],
+    (keys, points, down): &ViewKeypoints,
+    way: ViewUp,
+    voxel: f32,
+    (width, height): (usize, usize),
+) -> (Vec<Vec<PixelMatch>>, Option<f64>) {
+    let mut sets = vec![matched(photos[0], keys, points)];
+    if way != ViewUp::EitherWay {
+        return (sets, None);
+    }
+    sets.push(matched(photos[1], keys, points));
+    let turn = view_turn(photos[0], keys);
+    let turned = turn.and_then(|t| turned_view_keypoints(down, voxel, width, height, t));
+    if let Some((keys, points)) = &turned {
+        sets.push(matched(photos[0], keys, points));
+    }
+    (sets, turned.and(turn))
+}
+
+/// The matches of the photo's keypoints with a view's (`points`: the point seen at each).
+fn matched(photo: &Keypoints, keys: &Keypoints, points: &[[f64; 3]]) -> Vec<PixelMatch> {
+    ratio_matches(photo, keys, Descriptors::Both).iter().map(|&(i, j)| PixelMatch { pixel: photo.points[i], point: points[j] }).collect()
+}
+
+/// The turn (radians, about the view's axis) that brings a view the photo's way up: the most
+/// common difference of orientation between the keypoints matched by their turned descriptors
+/// (the circular mean of those within [`TURN_WINDOW_DEG`] of the fullest bins). `None` where
+/// fewer than [`MIN_TURN_VOTES`] agree, or the turn is within [`MIN_TURN_DEG`] of none (the
+/// view is the photo's way up already). The upright descriptors, which tell apart more
+/// keypoints, match only within some degrees of the same way up; the turned ones find the turn.
+fn view_turn(photo: &Keypoints, view: &Keypoints) -> Option<f64> {
+    use std::f64::consts::{PI, TAU};
+    const BINS: usize = 36;
+    let diffs: Vec<f64> = ratio_matches(photo, view, Descriptors::Oriented)
+        .iter()
+        .map(|&(i, j)| (f64::from(photo.angles[i]) - f64::from(view.angles[j])).rem_euclid(TAU))
+        .collect();
+    let mut bins = [0usize; BINS];
+    for d in &diffs {
+        bins[((d / TAU * BINS as f64) as usize).min(BINS - 1)] += 1;
+    }
+    let window = |b: usize| bins[(b + BINS - 1) % BINS] + bins[b] + bins[(b + 1) % BINS];
+    let peak = (0..BINS).max_by_key(|&b| window(b))?;
+    let centre = (peak as f64 + 0.5) / BINS as f64 * TAU;
+    let off: Vec<f64> =
+        diffs.iter().map(|d| (d - centre + PI).rem_euclid(TAU) - PI).filter(|e| e.abs() <= TURN_WINDOW_DEG.to_radians()).collect();
+    if off.len() < MIN_TURN_VOTES {
+        return None;
+    }
+    let turn = (centre + off.iter().sum::<f64>() / off.len() as f64 + PI).rem_euclid(TAU) - PI;
+    (turn.abs() > MIN_TURN_DEG.to_radians()).then_some(turn)
+}
+
+/// [`view_turn`]'s window about the fullest bins (degrees), the votes it needs, and the least
+/// turn worth a view of its own (degrees).
+const TURN_WINDOW_DEG: f64 = 15.0;
+const MIN_TURN_VOTES: usize = 6;
+const MIN_TURN_DEG: f64 = 8.0;
+
+/// The keypoints of the view of `down` (a cloud averaged on voxels of `voxel` metres) from its
+/// sensor turned by `turn` radians about its axis, with the point (in `down`'s frame) seen at
+/// each; `None` without colours or a view.
+fn turned_view_keypoints(down: &PointCloud, voxel: f32, width: usize, height: usize, turn: f64) -> Option<(Keypoints, Vec<[f64; 3]>)> {
+    let colors = down.colors.as_ref()?;
+    let (c, s) = (turn.cos() as f32, turn.sin() as f32);
+    let turned: Vec<[f32; 3]> = down.points.iter().map(|p| [c * p[0] - s * p[1], s * p[0] + c * p[1], p[2]]).collect();
+    let view = render_from_sensor(&turned, colors, voxel, width, height)?;
+    Some(seen_keypoints(&view, down))
+}
+
+/// The keypoints of a rendered view of `down` where a point is seen, with those points.
+fn seen_keypoints(view: &Rendering, down: &PointCloud) -> (Keypoints, Vec<[f64; 3]>) {
+    let keys = Keypoints::detect(&view.gray, view.width, view.height, |x, y| view.point_at(x, y).is_some());
+    let points = keys.points.iter().map(|k| view.point_at(k[0], k[1]).map_or([0.0; 3], |i| down.points[i].map(f64::from))).collect();
+    (keys, points)
+}
+
 /// The keypoints of the grey picture turned by a half turn, at their places in the picture as
 /// it is (upright descriptors of the turned picture: a view that is upside down matches them).
 fn half_turned_keypoints(gray: &[u8], width: usize, height: usize) -> Keypoints {
@@ -277,8 +360,7 @@ fn view_keypoints(name: &'static str, cloud: &PointCloud, voxel: f32, width: usi
     let down = voxel_downsample(cloud, voxel);
     let colors = down.colors.as_ref().ok_or(PhotoSkip::NoColours(name))?;
     let view = render_from_sensor(&down.points, colors, voxel, width, height).ok_or(PhotoSkip::NotSensorView(name))?;
-    let keys = Keypoints::detect(&view.gray, width, height, |x, y| view.point_at(x, y).is_some());
-    let points = keys.points.iter().map(|k| view.point_at(k[0], k[1]).map_or([0.0; 3], |i| down.points[i].map(f64::from))).collect();
+    let (keys, points) = seen_keypoints(&view, &down);
     Ok((keys, points, down))
 }
 

@@ -15,6 +15,8 @@ pub struct Keypoints {
     pub points: Vec<[f32; 2]>,
     pub upright: Vec<[u8; 64]>,
     pub oriented: Vec<[u8; 64]>,
+    /// Each keypoint's orientation (radians; x right, y down), as its turned descriptor is taken.
+    pub angles: Vec<f32>,
 }
 
 /// AKAZE's detector threshold (its default, 0.001, finds too few in a rendered view; chosen on
@@ -46,6 +48,7 @@ impl Keypoints {
                 out.points.push([x, y]);
                 out.oriented.push(*d.bytes());
                 out.upright.push(*u.bytes());
+                out.angles.push(k.angle);
             }
         }
         out

@@ -10,7 +10,9 @@
 //! - `pose`: the photo's pose in a cloud by P3P (`lambda-twist`) in ARRSAC (`arrsac`), over a range
 //!   of fields of view (the photo's focal length is unknown; principal point at its centre),
 //!   polished by Gauss-Newton on its inliers
-//! - `candidate`: both poses at the field of view that suits both, the best solved again from
+//! - `candidate`: each cloud's view matched with the photo (a found sensor's view also with the
+//!   photo turned by a half turn and turned the photo's way up by the keypoints' orientations),
+//!   both poses at the field of view that suits both, the best solved again from
 //!   each cloud rendered from the photo's first pose in it, composed into T (and the poses at the
 //!   other fields of view, composed too, for the pipeline's further candidates)
 
