@@ -172,7 +172,7 @@ pub fn photo_candidate(p: &PointCloud, q: &PointCloud, image: &RgbImage, voxel: 
         inliers_p: sp.pose.inliers,
         inliers_q: sq.pose.inliers,
         half_turned: [sp.way == HALF_TURNED_PHOTO, sq.way == HALF_TURNED_PHOTO],
-        view_turned_deg: [(sp.way == TURNED_VIEW).then(|| turns[0]).flatten(), (sq.way == TURNED_VIEW).then(|| turns[1]).flatten()]
+        view_turned_deg: [turns[0].filter(|_| sp.way == TURNED_VIEW), turns[1].filter(|_| sq.way == TURNED_VIEW)]
             .map(|t| t.map(f64::to_degrees)),
         seen_again: [sp.seen_again, sq.seen_again],
     };
