@@ -21,8 +21,19 @@ const OUTLINE_BINS: usize = 32;
 const PLANE_TOLERANCE: f64 = 0.02;
 
 /// An edge plane must hold at least this fraction of its side's outline points (a side with
-/// holes in its depth, or cut at the far limit, holds fewer and is left out).
-const MIN_ON_PLANE: f64 = 0.5;
+/// holes in its depth, or cut at the far limit, holds fewer and is left out). A Kinect's
+/// registered depth leaves ragged bands at its left and right edges, whose outermost points lie
+/// on the edge plane in only 10-15 of the 32 bins.
+const MIN_ON_PLANE: f64 = 0.35;
+
+/// A plane fitted to a side loses this many of its points on it for each outline point beyond it
+/// (outside the frustum it would bound): a plane through a ragged side's inner points leaves the
+/// side's outermost points outside, while the frustum holds every point.
+const OUTSIDE_WEIGHT: f64 = 3.0;
+
+/// A step needs planes on at least this many sides; with two they must be opposite (left and
+/// right, or top and bottom), which fix the axes and the position but along one line.
+const MIN_SIDES: usize = 2;
 
 /// An edge plane's points must spread at least this far (RMS, metres) off their line: a side
 /// that meets a single flat surface gives a line, which lies in many planes.
@@ -71,7 +82,7 @@ impl Plane {
 
 /// `rough` (sensor → cloud: the sensor at its translation looking along its +z) sharpened to
 /// the pose where the frustum edges of `points` meet; `None` where the edges do not fix it (fewer
-/// than three sides on planes), it does not settle, or it moves further than the rough search
+/// than [`MIN_SIDES`] sides on planes, or two that are not opposite), it does not settle, or it moves further than the rough search
 /// errs. The search tries it from several starts and keeps the pose with the most
 /// [`edge_support`] (`crate::geometry::viewpoint::sensor_pose`).
 pub fn refine_at_frustum_edges(points: &[Vector3<f64>], rough: &Rigid) -> Option<Rigid> {
@@ -107,7 +118,7 @@ fn side_planes(points: &[Vector3<f64>], r: &Rotation3<f64>, c: &Vector3<f64>, rn
     let outline = outline(points, r, c)?;
     let mut planes = [None; 4];
     for (k, (&(inward, contained), side)) in sides.iter().zip(&outline).enumerate() {
-        let Some((mut p, on)) = fit_plane(side, rng) else { continue };
+        let Some((mut p, on)) = fit_plane(side, &inward, rng) else { continue };
         if p.normal.dot(&inward) < 0.0 {
             p = Plane { normal: -p.normal, offset: -p.offset };
         }
@@ -134,7 +145,7 @@ fn edge_step(points: &[Vector3<f64>], r: &Rotation3<f64>, c: &Vector3<f64>, rng:
     let planes: Vec<Option<Plane>> = side_planes(points, r, c, rng)?.iter().map(|p| p.map(|p| p.0)).collect();
     let (left, right, top, bottom) = (planes[0], planes[1], planes[2], planes[3]);
     let found: Vec<Plane> = planes.iter().flatten().copied().collect();
-    if found.len() < 3 {
+    if found.len() < MIN_SIDES {
         return None;
     }
     // The position nearest to every plane (and, along a direction none fixes, the rough one).
@@ -212,25 +223,31 @@ fn outline(points: &[Vector3<f64>], r: &Rotation3<f64>, c: &Vector3<f64>) -> Opt
     Some([side(false, -1.0), side(false, 1.0), side(true, -1.0), side(true, 1.0)])
 }
 
-/// The plane through the most of `points` within [`PLANE_TOLERANCE`] (RANSAC over triples, then
+/// The plane through the most of a side's outline `points` within [`PLANE_TOLERANCE`], less
+/// [`OUTSIDE_WEIGHT`] for each point beyond it (away from `inward`) (RANSAC over triples, then
 /// least squares on its inliers), with the number of points on it; `None` when it holds under
 /// [`MIN_ON_PLANE`] of the outline's bins or its points lie about a line.
-fn fit_plane(points: &[Vector3<f64>], rng: &mut Rng) -> Option<(Plane, usize)> {
+fn fit_plane(points: &[Vector3<f64>], inward: &Vector3<f64>, rng: &mut Rng) -> Option<(Plane, usize)> {
     if points.len() < 8 {
         return None;
     }
     let on = |p: &Plane| points.iter().filter(|x| p.distance(x) < PLANE_TOLERANCE).count();
-    let mut best: Option<(usize, Plane)> = None;
+    let beyond = |p: &Plane| points.iter().filter(|x| p.normal.dot(x) + p.offset < -PLANE_TOLERANCE).count();
+    let mut best: Option<(f64, usize, Plane)> = None;
     for _ in 0..PLANE_DRAWS {
         let [a, b, c] = [0; 3].map(|_| points[rng.index(points.len())]);
-        let Some(normal) = (b - a).cross(&(c - a)).try_normalize(1e-9) else { continue };
+        let Some(mut normal) = (b - a).cross(&(c - a)).try_normalize(1e-9) else { continue };
+        if normal.dot(inward) < 0.0 {
+            normal = -normal;
+        }
         let plane = Plane { normal, offset: -normal.dot(&a) };
         let n = on(&plane);
-        if best.is_none_or(|(m, _)| n > m) {
-            best = Some((n, plane));
+        let score = n as f64 - OUTSIDE_WEIGHT * beyond(&plane) as f64;
+        if best.is_none_or(|(m, _, _)| score > m) {
+            best = Some((score, n, plane));
         }
     }
-    let (n, plane) = best?;
+    let (_, n, plane) = best?;
     if (n as f64) < MIN_ON_PLANE * OUTLINE_BINS as f64 {
         return None;
     }
@@ -293,6 +310,41 @@ mod tests {
             let (angle, offset) = (sharp.rotation.angle().to_degrees(), sharp.translation.vector.norm());
             assert!(angle < 1.0 && offset < 0.03, "trial {trial}: {angle:.2} deg, {offset:.3} m off (from {rough})");
         }
+    }
+
+    #[test]
+    fn a_view_whose_left_and_right_edges_are_ragged_is_turned_by_its_top_and_bottom() {
+        // As a Kinect's registered depth: on three rows in four the first and last 1-6 columns
+        // hold no depth. Here the left and right sides give no plane (this room's left and right
+        // columns meet one wall each), and the top and bottom planes alone fix the sensor's axes;
+        // the position keeps the rough one's along the line they leave free.
+        let mut rng = Rng::new(5);
+        let ragged: Vec<Vector3<f64>> = depth_view()
+            .into_iter()
+            .enumerate()
+            .filter(|(k, _)| {
+                let (i, j) = (k / 60, k % 60);
+                let cut = if j % 4 == 0 { 0 } else { 1 + (j * 7 + 3) % 6 };
+                i >= cut && i < 80 - cut
+            })
+            .map(|(_, p)| p)
+            .collect();
+        // Of ten rough poses 5-15 degrees and up to 0.3 m off, three are sharpened (the rest are
+        // left as they were: a step that does not settle keeps the rough pose). With three sides
+        // needed, at half their bins each, as before 2026-12-24, none is.
+        let mut sharpened = 0;
+        for trial in 0..10 {
+            let axis = [rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)];
+            let turn = axis_angle(axis, rng.range(5.0, 15.0).to_radians());
+            let shift = Vector3::new(rng.range(-0.3, 0.3), rng.range(-0.3, 0.3), rng.range(-0.3, 0.3));
+            let rough = Rigid::from_parts(Translation3::from(shift), turn.into());
+            let Some(sharp) = refine_at_frustum_edges(&ragged, &rough) else { continue };
+            let angle = sharp.rotation.angle().to_degrees();
+            assert!(angle < 1.5, "trial {trial}: axes {angle:.2} deg off (from {rough})");
+            assert!(sharp.translation.vector.norm() < shift.norm() + 0.05, "trial {trial}: moved away from the sensor (from {rough})");
+            sharpened += 1;
+        }
+        assert!(sharpened >= 3, "{sharpened} of 10 sharpened");
     }
 
     #[test]
