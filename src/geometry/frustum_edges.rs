@@ -23,7 +23,7 @@ const PLANE_TOLERANCE: f64 = 0.02;
 /// An edge plane must hold at least this fraction of its side's outline points (a side with
 /// holes in its depth, or cut at the far limit, holds fewer and is left out). A Kinect's
 /// registered depth leaves ragged bands at its left and right edges, whose outermost points lie
-/// on the edge plane in only 10-15 of the 32 bins.
+/// on the edge plane in only 10-13 of the 32 bins on some TUM clouds.
 const MIN_ON_PLANE: f64 = 0.35;
 
 /// A plane fitted to a side loses this many of its points on it for each outline point beyond it
@@ -82,8 +82,8 @@ impl Plane {
 
 /// `rough` (sensor → cloud: the sensor at its translation looking along its +z) sharpened to
 /// the pose where the frustum edges of `points` meet; `None` where the edges do not fix it (fewer
-/// than [`MIN_SIDES`] sides on planes, or two that are not opposite), it does not settle, or it moves further than the rough search
-/// errs. The search tries it from several starts and keeps the pose with the most
+/// than [`MIN_SIDES`] sides on planes, or two that are not opposite), it does not settle, or it
+/// moves further than the rough search errs. The search tries it from several starts and keeps the pose with the most
 /// [`edge_support`] (`crate::geometry::viewpoint::sensor_pose`).
 pub fn refine_at_frustum_edges(points: &[Vector3<f64>], rough: &Rigid) -> Option<Rigid> {
     let start = (rough.rotation.to_rotation_matrix(), rough.translation.vector);
@@ -315,9 +315,9 @@ mod tests {
     #[test]
     fn a_view_whose_left_and_right_edges_are_ragged_is_turned_by_its_top_and_bottom() {
         // As a Kinect's registered depth: on three rows in four the first and last 1-6 columns
-        // hold no depth. Here the left and right sides give no plane (this room's left and right
-        // columns meet one wall each), and the top and bottom planes alone fix the sensor's axes;
-        // the position keeps the rough one's along the line they leave free.
+        // hold no depth, so few of the left and right sides' outline bins lie on their planes.
+        // Where only two opposite sides give a plane they still fix the sensor's axes; the
+        // position keeps the rough one's along the line they leave free.
         let mut rng = Rng::new(5);
         let ragged: Vec<Vector3<f64>> = depth_view()
             .into_iter()
