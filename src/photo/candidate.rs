@@ -4,7 +4,7 @@
 use image::RgbImage;
 use rayon::prelude::*;
 
-use super::keypoints::{guided_matches, ratio_matches, Descriptors, Keypoints};
+use super::keypoints::{either, guided_matches, ratio_matches, Descriptors, Keypoints};
 use super::pose::{camera_pose, focal_for, inliers, polished, CameraPose, PixelMatch};
 use super::render::{luminance, render, render_from_sensor, Rendering};
 use crate::geometry::sampling::voxel_downsample;
@@ -255,12 +255,14 @@ fn match_sets(
     voxel: f32,
     (width, height): (usize, usize),
 ) -> (Vec<Vec<PixelMatch>>, Option<f64>) {
-    let mut sets = vec![matched(photos[0], keys, points)];
     if way != ViewUp::EitherWay {
-        return (sets, None);
+        return (vec![matched(photos[0], keys, points)], None);
     }
-    sets.push(matched(photos[1], keys, points));
-    let turn = view_turn(photos[0], keys);
+    // The turned descriptors' matches serve the first set and find the view's turn.
+    let oriented = ratio_matches(photos[0], keys, Descriptors::Oriented);
+    let as_is = either(ratio_matches(photos[0], keys, Descriptors::Upright), &oriented);
+    let mut sets = vec![pixel_matches(photos[0], points, &as_is), matched(photos[1], keys, points)];
+    let turn = view_turn(photos[0], keys, &oriented);
     let turned = turn.and_then(|t| turned_view_keypoints(down, voxel, width, height, t));
     if let Some((keys, points)) = &turned {
         sets.push(matched(photos[0], keys, points));
@@ -270,22 +272,24 @@ fn match_sets(
 
 /// The matches of the photo's keypoints with a view's (`points`: the point seen at each).
 fn matched(photo: &Keypoints, keys: &Keypoints, points: &[[f64; 3]]) -> Vec<PixelMatch> {
-    ratio_matches(photo, keys, Descriptors::Both).iter().map(|&(i, j)| PixelMatch { pixel: photo.points[i], point: points[j] }).collect()
+    pixel_matches(photo, points, &ratio_matches(photo, keys, Descriptors::Both))
+}
+
+/// Keypoint matches (photo's index, view's index) as the photo's pixels and the points seen there.
+fn pixel_matches(photo: &Keypoints, points: &[[f64; 3]], pairs: &[(usize, usize)]) -> Vec<PixelMatch> {
+    pairs.iter().map(|&(i, j)| PixelMatch { pixel: photo.points[i], point: points[j] }).collect()
 }
 
 /// The turn (radians, about the view's axis) that brings a view the photo's way up: the most
 /// common difference of orientation between the keypoints matched by their turned descriptors
-/// (the circular mean of those within [`TURN_WINDOW_DEG`] of the fullest bins). `None` where
+/// (`oriented`, photo's index and view's) (the circular mean of those within [`TURN_WINDOW_DEG`] of the fullest bins). `None` where
 /// fewer than [`MIN_TURN_VOTES`] agree, or the turn is within [`MIN_TURN_DEG`] of none (the
 /// view is the photo's way up already). The upright descriptors, which tell apart more
 /// keypoints, match only within some degrees of the same way up; the turned ones find the turn.
-fn view_turn(photo: &Keypoints, view: &Keypoints) -> Option<f64> {
+fn view_turn(photo: &Keypoints, view: &Keypoints, oriented: &[(usize, usize)]) -> Option<f64> {
     use std::f64::consts::{PI, TAU};
     const BINS: usize = 36;
-    let diffs: Vec<f64> = ratio_matches(photo, view, Descriptors::Oriented)
-        .iter()
-        .map(|&(i, j)| (f64::from(photo.angles[i]) - f64::from(view.angles[j])).rem_euclid(TAU))
-        .collect();
+    let diffs: Vec<f64> = oriented.iter().map(|&(i, j)| (f64::from(photo.angles[i]) - f64::from(view.angles[j])).rem_euclid(TAU)).collect();
     let mut bins = [0usize; BINS];
     for d in &diffs {
         bins[((d / TAU * BINS as f64) as usize).min(BINS - 1)] += 1;

@@ -82,14 +82,16 @@ pub fn ratio_matches(from: &Keypoints, to: &Keypoints, which: Descriptors) -> Ve
     match which {
         Descriptors::Upright => nearest_passing(&from.upright, &to.upright),
         Descriptors::Oriented => nearest_passing(&from.oriented, &to.oriented),
-        Descriptors::Both => {
-            let mut m = nearest_passing(&from.upright, &to.upright);
-            m.extend(nearest_passing(&from.oriented, &to.oriented));
-            m.sort_unstable();
-            m.dedup();
-            m
-        }
+        Descriptors::Both => either(nearest_passing(&from.upright, &to.upright), &nearest_passing(&from.oriented, &to.oriented)),
     }
+}
+
+/// The matches in `a` or in `b`, each pair of keypoints once (in order).
+pub fn either(mut a: Vec<(usize, usize)>, b: &[(usize, usize)]) -> Vec<(usize, usize)> {
+    a.extend_from_slice(b);
+    a.sort_unstable();
+    a.dedup();
+    a
 }
 
 /// For each keypoint of `from`, its nearest by upright descriptor among the keypoints of `to`
