@@ -1,7 +1,8 @@
 //! A cloud that is not in its sensor's frame (moved by a large rigid motion, as fused or exported
 //! clouds are) is registered from the sensor found for it: the shipped example with P turned by
 //! 130 degrees and moved, against Q as it is, gives the true T in the moved frame, and the output
-//! says where P's sensor was found and which frames the kept estimate was made in.
+//! says where P's sensor was found and which frames the kept estimate was made in; a found
+//! sensor is also tried turned by a half turn, and the output says so.
 
 mod common;
 
@@ -39,6 +40,38 @@ fn a_moved_cloud_is_registered_from_the_sensor_found_for_it() {
     let t = imlove::geometry::se3::rigid_from_matrix(&imlove::io::matrix::parse_matrix4(&rows_text(&json["T"])).unwrap(), 1e-4).unwrap();
     let (rre, rte) = isotropic_errors(&t, &(gt * m.inverse()));
     assert!(rre < 5.0 && rte < 0.3, "RRE {rre} deg, RTE {rte} m");
+}
+
+#[test]
+fn a_found_sensor_is_also_tried_turned_by_a_half_turn_and_the_more_confident_kept() {
+    let e = example();
+    let p = read_ply(&e.join("P.ply")).unwrap();
+    let gt = read_rigid(&e.join("gt.txt"), 1e-4).unwrap();
+    let m = rigid(axis_angle([-0.5, 0.2, 1.0], 100f64.to_radians()), Vector3::new(-1.0, 0.5, 1.5));
+    let dir = tempfile::tempdir().unwrap();
+    let moved = dir.path().join("P_moved.ply");
+    write_ply(&moved, &imlove::geometry::PointCloud { points: m.apply_all(&p.points), colors: p.colors.clone() }).unwrap();
+    let (q, img) = (e.join("Q.ply"), e.join("I.png"));
+    let run = |gate: &str| {
+        let o =
+            imlove(&["register", moved.to_str().unwrap(), q.to_str().unwrap(), img.to_str().unwrap(), "--json", "--half-turn-gate", gate]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    // Always tried (gate 1): reported, and the found frames' confidence is the higher of the two.
+    let json = run("1");
+    let s = &json["sensors"];
+    let turned = s["half_turn"]["confidence"].as_f64().unwrap_or_else(|| panic!("no half turn: {s}"));
+    let found = s["confidence_found"].as_f64().unwrap();
+    assert!(found >= turned, "{s}");
+    if s["half_turn"]["kept"].as_bool().unwrap() {
+        assert_eq!(found, turned, "{s}");
+    }
+    let t = imlove::geometry::se3::rigid_from_matrix(&imlove::io::matrix::parse_matrix4(&rows_text(&json["T"])).unwrap(), 1e-4).unwrap();
+    let (rre, rte) = isotropic_errors(&t, &(gt * m.inverse()));
+    assert!(rre < 5.0 && rte < 0.3, "RRE {rre} deg, RTE {rte} m");
+    // Never tried (gate 0).
+    assert!(run("0")["sensors"]["half_turn"].is_null());
 }
 
 /// A JSON 4 x 4 array of rows as the text of a matrix file.

@@ -126,6 +126,12 @@ pub struct PipelineArgs {
     /// `origin` takes the origin. The output says where a sensor was found.
     #[arg(long, value_enum, default_value_t = SensorArg::Auto)]
     pub sensor: SensorArg,
+    /// Where a sensor was found and the estimate in its frame has a confidence under this, the
+    /// pair is also registered with that sensor turned by a half turn about its view axis (the
+    /// turn a view's outline does not tell), and the more confident estimate kept (0 = never,
+    /// 1 = always).
+    #[arg(long, default_value_t = imlove::pipeline::estimate::HALF_TURN_GATE, value_parser = parse_probability, value_name = "C")]
+    pub half_turn_gate: f64,
     /// The clouds' length unit: detected from each cloud's extent and point spacing (`auto`), or
     /// given. The pipeline works in metres; T is given in the clouds' own unit.
     #[arg(long, value_enum, default_value_t = UnitsArg::Auto)]
@@ -204,6 +210,7 @@ impl From<&PipelineArgs> for PipelineOptions {
             frustum_cut: a.frustum_cut,
             photo_pose: a.photo_pose,
             photo_gate: a.photo_gate,
+            half_turn_gate: a.half_turn_gate,
             sensor: match a.sensor {
                 SensorArg::Auto => SensorChoice::Auto,
                 SensorArg::Found => SensorChoice::Found,

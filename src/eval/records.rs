@@ -64,6 +64,10 @@ pub struct SensorRecord {
     /// With the verified selection: the confidences in the found frames and as given.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub confidences: Option<[f64; 2]>,
+    /// Where the found frames were also tried with a sensor turned by a half turn: that
+    /// estimate's confidence, and whether it was kept.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub half_turn: Option<(f64, bool)>,
     /// With P moved by `--move` and its sensor found: how far the found sensor's view axis turns
     /// from the true one (degrees), how far it lies from the true sensor (metres) and the angle
     /// of the whole rotation between them (degrees).

@@ -185,6 +185,7 @@ impl MethodRun {
                     found: [r.sensors.p.estimated, r.sensors.q.estimated],
                     registered_in_found: r.sensors.registered_in_found(),
                     confidences: r.sensors.trial.map(|t| [t.found, t.given]),
+                    half_turn: r.sensors.half_turn.map(|h| (h.confidence, h.kept)),
                     p_view_error: moved_by.filter(|_| r.sensors.p.estimated).map(|m| view_error(&r.sensors.p.pose, &m)),
                 });
                 let ov = r.estimated_overlap().0;

@@ -27,7 +27,7 @@ use crate::registration::ransac::{ransac, ransac_with_prior, Ransac, RansacCrite
 use crate::photo::{photo_candidate, PhotoCandidate, ViewUp};
 
 use super::photo_path::{NoPhotoPose, PhotoPath};
-use super::sensor_frame::{FrameTrial, SensorFrames};
+use super::sensor_frame::{FrameTrial, HalfTurnTrial, SensorFrames};
 use super::verification::{agree, confidence, features, Evidence, IndexedOverlap, MatchSets, OverlapCheck, LIKELY_WRONG_BELOW, VERIFIER};
 
 /// How the final transform is estimated from the network's correspondences.
@@ -121,6 +121,10 @@ pub struct PipelineOptions {
     pub photo_gate: f64,
     /// Where each cloud's sensor is taken to be ([`SensorChoice`]).
     pub sensor: SensorChoice,
+    /// Where a sensor was found and the estimate in the found frames has a calibrated confidence
+    /// under this, the pair is also registered with that sensor turned by a half turn (0 = never,
+    /// 1 = always).
+    pub half_turn_gate: f64,
 }
 
 /// Where a cloud's sensor is taken to be.
@@ -161,6 +165,7 @@ impl Default for PipelineOptions {
             frustum_cut: 0.0,
             photo_pose: true,
             photo_gate: PHOTO_GATE,
+            half_turn_gate: HALF_TURN_GATE,
             sensor: SensorChoice::Auto,
         }
     }
@@ -272,8 +277,16 @@ pub struct Candidate {
     pub kept: bool,
 }
 
+/// The default [`PipelineOptions::half_turn_gate`]: where the estimate in the found frames has a
+/// confidence under this, the pair is also registered with a found sensor turned by a half turn ([`SensorFrames::half_turned`]), and the
+/// more confident estimate kept. On the moved validation pairs, trying it always gains 13 pairs
+/// and loses 2 (both found at 0.996 or more); under 0.99, the 13 and none lost, with the turn
+/// tried on 66% of the pairs with a sensor found (docs/results.md).
+pub const HALF_TURN_GATE: f64 = 0.99;
+
 /// Registers one pair from already loaded inputs, in their sensors' frames ([`SensorFrames`]):
-/// where a cloud is not in its own, in the frames found for it, with every transform and point of
+/// where a cloud is not in its own, in the frames found for it (and, where unsure there, with a
+/// found sensor turned by a half turn: [`HALF_TURN_GATE`]), with every transform and point of
 /// the result given back in the clouds' own frames; with [`SensorChoice::Auto`] and the verified
 /// selection also as given, keeping the more confident estimate.
 pub fn register_pair(
@@ -290,9 +303,18 @@ pub fn register_pair(
         let r = register_in_sensor_frames(graphs, p, q, image, opts, t0, [ViewUp::Known; 2])?;
         return Ok(PairResult { sensors, seconds_sensors, ..r });
     }
-    let found = register_in_found_frames(graphs, p, q, image, opts, &sensors, t0)?;
+    let mut found = register_in_found_frames(graphs, p, q, image, opts, &sensors, t0)?;
+    if found.calibrated && (found.confidence < opts.half_turn_gate || opts.half_turn_gate >= 1.0) {
+        let turned_sensors = sensors.half_turned();
+        let turned = register_in_found_frames(graphs, p, q, image, opts, &turned_sensors, Instant::now())?;
+        let kept = turned.confidence > found.confidence;
+        sensors.half_turn = Some(HalfTurnTrial { confidence: turned.confidence, kept });
+        if kept {
+            (sensors.p, sensors.q, found) = (turned_sensors.p, turned_sensors.q, turned);
+        }
+    }
     if !found.calibrated || opts.sensor == SensorChoice::Found {
-        return Ok(PairResult { sensors, seconds_sensors, ..found });
+        return Ok(PairResult { sensors, seconds_sensors, seconds_total: t0.elapsed().as_secs_f64(), ..found });
     }
     let given = register_in_sensor_frames(graphs, p, q, image, opts, Instant::now(), [ViewUp::Known; 2])?;
     sensors.trial = Some(FrameTrial { found: found.confidence, given: given.confidence });

@@ -37,6 +37,7 @@ pub fn report_json(r: &PairResult, units: &UnitsUsed, opts: &PipelineOptions) ->
             "registered_in": if r.sensors.registered_in_found() { "found" } else { "given" },
             "confidence_found": r.sensors.trial.map(|t| t.found),
             "confidence_given": r.sensors.trial.map(|t| t.given),
+            "half_turn": r.sensors.half_turn.map(|h| json!({"confidence": h.confidence, "kept": h.kept})),
         },
         "max_rotation_deg": opts.max_rotation,
         "rotation_prior_deg": (opts.rotation_prior < opts.max_rotation).then_some(opts.rotation_prior),

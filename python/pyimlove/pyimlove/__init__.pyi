@@ -49,6 +49,7 @@ class Options(TypedDict, total=False):
     photo_pose: bool
     photo_gate: float
     sensor: Literal["auto", "found", "origin"]
+    half_turn_gate: float
     units: Literal["auto", "m", "cm", "mm"]
 
 def default_model_dir() -> str: ...

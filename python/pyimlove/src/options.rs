@@ -48,6 +48,7 @@ pub const NAMES: &[&str] = &[
     "photo_pose",
     "photo_gate",
     "sensor",
+    "half_turn_gate",
     "units",
 ];
 
@@ -125,6 +126,7 @@ pub fn parse(options: Option<&Bound<'_, PyDict>>) -> PyResult<Options> {
             "photo_pose" => p.photo_pose = boolean(&key, v)?,
             "photo_gate" => p.photo_gate = number(&key, v, |x| (0.0..=1.0).contains(&x), "a probability in [0, 1]")?,
             "sensor" => p.sensor = choice(&key, v, SENSORS)?,
+            "half_turn_gate" => p.half_turn_gate = number(&key, v, |x| (0.0..=1.0).contains(&x), "a probability in [0, 1]")?,
             "units" => o.units = choice(&key, v, UNITS)?,
             _ => return Err(PyTypeError::new_err(format!("unknown option '{key}' (the options: {})", NAMES.join(", ")))),
         }
@@ -159,6 +161,7 @@ pub fn defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("photo_pose", p.photo_pose)?;
     d.set_item("photo_gate", p.photo_gate)?;
     d.set_item("sensor", name_of(SENSORS, p.sensor))?;
+    d.set_item("half_turn_gate", p.half_turn_gate)?;
     d.set_item("units", name_of(UNITS, o.units))?;
     Ok(d)
 }
