@@ -278,10 +278,11 @@ pub struct Candidate {
 }
 
 /// The default [`PipelineOptions::half_turn_gate`]: where the estimate in the found frames has a
-/// confidence under this, the pair is also registered with a found sensor turned by a half turn ([`SensorFrames::half_turned`]), and the
-/// more confident estimate kept. On the moved validation pairs, trying it always gains 13 pairs
-/// and loses 2 (both found at 0.996 or more); under 0.99, the 13 and none lost, with the turn
-/// tried on 66% of the pairs with a sensor found (docs/results.md).
+/// confidence under this, the pair is also registered with a found sensor turned by a half turn
+/// ([`SensorFrames::half_turned`]), and the more confident estimate kept. On the moved validation
+/// pairs, trying it always gains 13 pairs and loses 2 (both found at 0.996 or more); under 0.99,
+/// the 13 and none lost, with the turn tried on 66% of the pairs with a sensor found
+/// (docs/results.md).
 pub const HALF_TURN_GATE: f64 = 0.99;
 
 /// Registers one pair from already loaded inputs, in their sensors' frames ([`SensorFrames`]):
@@ -303,16 +304,8 @@ pub fn register_pair(
         let r = register_in_sensor_frames(graphs, p, q, image, opts, t0, [ViewUp::Known; 2])?;
         return Ok(PairResult { sensors, seconds_sensors, ..r });
     }
-    let mut found = register_in_found_frames(graphs, p, q, image, opts, &sensors, t0)?;
-    if found.calibrated && (found.confidence < opts.half_turn_gate || opts.half_turn_gate >= 1.0) {
-        let turned_sensors = sensors.half_turned();
-        let turned = register_in_found_frames(graphs, p, q, image, opts, &turned_sensors, Instant::now())?;
-        let kept = turned.confidence > found.confidence;
-        sensors.half_turn = Some(HalfTurnTrial { confidence: turned.confidence, kept });
-        if kept {
-            (sensors.p, sensors.q, found) = (turned_sensors.p, turned_sensors.q, turned);
-        }
-    }
+    let found = register_in_found_frames(graphs, p, q, image, opts, &sensors, t0)?;
+    let found = also_half_turned(graphs, p, q, image, opts, &mut sensors, found)?;
     if !found.calibrated || opts.sensor == SensorChoice::Found {
         return Ok(PairResult { sensors, seconds_sensors, seconds_total: t0.elapsed().as_secs_f64(), ..found });
     }
@@ -320,6 +313,34 @@ pub fn register_pair(
     sensors.trial = Some(FrameTrial { found: found.confidence, given: given.confidence });
     let kept = if sensors.registered_in_found() { found } else { given };
     Ok(PairResult { sensors, seconds_sensors, seconds_total: t0.elapsed().as_secs_f64(), ..kept })
+}
+
+/// `found`, the estimate in the found frames, against the one made with a found sensor turned by
+/// a half turn ([`SensorFrames::half_turned`]) where `found` is calibrated and its confidence
+/// under [`PipelineOptions::half_turn_gate`]: the more confident (ties: `found`), `sensors`
+/// turned with it and the trial recorded in them.
+fn also_half_turned(
+    graphs: &mut Graphs,
+    p: &PointCloud,
+    q: &PointCloud,
+    image: Option<&RgbImage>,
+    opts: &PipelineOptions,
+    sensors: &mut SensorFrames,
+    found: PairResult,
+) -> Result<PairResult, ModelError> {
+    let unsure = found.confidence < opts.half_turn_gate || opts.half_turn_gate >= 1.0;
+    if !found.calibrated || !unsure {
+        return Ok(found);
+    }
+    let turned_sensors = sensors.half_turned();
+    let turned = register_in_found_frames(graphs, p, q, image, opts, &turned_sensors, Instant::now())?;
+    let kept = turned.confidence > found.confidence;
+    sensors.half_turn = Some(HalfTurnTrial { confidence: turned.confidence, kept });
+    if !kept {
+        return Ok(found);
+    }
+    (sensors.p, sensors.q) = (turned_sensors.p, turned_sensors.q);
+    Ok(turned)
 }
 
 /// [`register_in_sensor_frames`] on the clouds moved into the `sensors` found, the result given
