@@ -83,8 +83,8 @@ impl Plane {
 /// `rough` (sensor → cloud: the sensor at its translation looking along its +z) sharpened to
 /// the pose where the frustum edges of `points` meet; `None` where the edges do not fix it (fewer
 /// than [`MIN_SIDES`] sides on planes, or two that are not opposite), it does not settle, or it
-/// moves further than the rough search errs. The search tries it from several starts and keeps the pose with the most
-/// [`edge_support`] (`crate::geometry::viewpoint::sensor_pose`).
+/// moves further than the rough search errs. The search tries it from several starts and keeps
+/// the pose with the most [`edge_support`] (`crate::geometry::viewpoint::sensor_pose`).
 pub fn refine_at_frustum_edges(points: &[Vector3<f64>], rough: &Rigid) -> Option<Rigid> {
     let start = (rough.rotation.to_rotation_matrix(), rough.translation.vector);
     let (mut r, mut c) = start;
