@@ -132,6 +132,11 @@ pub struct PipelineArgs {
     /// 1 = always).
     #[arg(long, default_value_t = imlove::pipeline::estimate::HALF_TURN_GATE, value_parser = parse_probability, value_name = "C")]
     pub half_turn_gate: f64,
+    /// Which draw of the clouds' samples and RANSAC's hypotheses to register with (0 = the
+    /// default; another number gives another draw, as good a registration: where results differ
+    /// across draws, the pair is one the pipeline finds only sometimes).
+    #[arg(long, default_value_t = 0, value_name = "K")]
+    pub draw: u64,
     /// The clouds' length unit: detected from each cloud's extent and point spacing (`auto`), or
     /// given. The pipeline works in metres; T is given in the clouds' own unit.
     #[arg(long, value_enum, default_value_t = UnitsArg::Auto)]
@@ -211,6 +216,7 @@ impl From<&PipelineArgs> for PipelineOptions {
             photo_pose: a.photo_pose,
             photo_gate: a.photo_gate,
             half_turn_gate: a.half_turn_gate,
+            draw: a.draw,
             sensor: match a.sensor {
                 SensorArg::Auto => SensorChoice::Auto,
                 SensorArg::Found => SensorChoice::Found,

@@ -58,7 +58,8 @@ pub fn sample_matches(
 }
 
 /// `count - 1` further samples of both voxelised clouds (their colours follow): farthest point
-/// sampling from start points spread evenly through each cloud; a cloud of at most `n` points
+/// sampling from start points spread evenly through each cloud after the network's sample's
+/// start ([`Sampled::start`]); a cloud of at most `n` points
 /// gives all its points each time (none when both are that small: every pair would repeat the
 /// network's own).
 pub fn further_samples(p: &Sampled, q: &Sampled, n: usize, count: usize) -> Vec<SamplePair> {
@@ -68,7 +69,7 @@ pub fn further_samples(p: &Sampled, q: &Sampled, n: usize, count: usize) -> Vec<
         if pts.len() <= n {
             return PointCloud { points: s.points.clone(), colors: s.colors.clone() };
         }
-        s.voxelised.select(&farthest_point_sampling_from(pts, n, k * pts.len() / count))
+        s.voxelised.select(&farthest_point_sampling_from(pts, n, s.start + k * pts.len() / count))
     };
     if p.voxelised.len() <= n && q.voxelised.len() <= n {
         return Vec::new();

@@ -4,7 +4,7 @@
 use image::imageops::{resize, FilterType};
 use image::RgbImage;
 
-use crate::geometry::sampling::{farthest_point_sampling, voxel_downsample};
+use crate::geometry::sampling::{farthest_point_sampling_from, voxel_downsample};
 use crate::geometry::PointCloud;
 use crate::model::manifest::ImageSpec;
 
@@ -18,15 +18,33 @@ pub struct Sampled {
     pub points: Vec<[f32; 3]>,
     /// Their colours (the voxel averages at `indices`), when the cloud has colours.
     pub colors: Option<Vec<[u8; 3]>>,
+    /// The index in `voxelised` the sampling started from ([`draw_start`]).
+    pub start: usize,
 }
 
 /// Voxel averaging (`voxel` metres; 0 skips it), then FPS to `n` points when there are more
-/// (the rule of `imlove.indices.sample_input`).
+/// (the rule of `imlove.indices.sample_input`), from the first point.
 pub fn sample_cloud(cloud: &PointCloud, voxel: f32, n: usize) -> Sampled {
+    sample_cloud_drawn(cloud, voxel, n, 0)
+}
+
+/// [`sample_cloud`] with FPS from the point [`draw_start`] gives for `draw` (draw 0: the first
+/// point, as the model was trained and exported).
+pub fn sample_cloud_drawn(cloud: &PointCloud, voxel: f32, n: usize, draw: u64) -> Sampled {
     let voxelised = voxel_downsample(cloud, voxel);
-    let indices = if voxelised.len() > n { farthest_point_sampling(&voxelised.points, n) } else { (0..voxelised.len()).collect() };
+    let start = draw_start(voxelised.len(), draw);
+    let indices =
+        if voxelised.len() > n { farthest_point_sampling_from(&voxelised.points, n, start) } else { (0..voxelised.len()).collect() };
     let PointCloud { points, colors } = voxelised.select(&indices);
-    Sampled { voxelised, indices, points, colors }
+    Sampled { voxelised, indices, points, colors, start }
+}
+
+/// The index among `len` points that draw `draw`'s farthest point sampling starts from: 0 for
+/// draw 0, then the fractional parts of multiples of the golden ratio (0.618, 0.236, 0.854, ...
+/// of the way through the points), so that any number of draws start far apart.
+pub fn draw_start(len: usize, draw: u64) -> usize {
+    const GOLDEN: f64 = 0.618_033_988_749_894_9;
+    ((draw as f64 * GOLDEN).fract() * len as f64) as usize % len.max(1)
 }
 
 /// The image resized to the model's size (the 8-bit RGB image, bilinear/triangle filter).
@@ -47,4 +65,31 @@ pub fn image_tensor(resized: &RgbImage, spec: &ImageSpec) -> Vec<f32> {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn draws_start_their_sampling_far_apart_and_draw_0_at_the_first_point() {
+        assert_eq!(draw_start(1000, 0), 0);
+        let starts: Vec<usize> = (1..=5).map(|d| draw_start(1000, d)).collect();
+        assert_eq!(starts, vec![618, 236, 854, 472, 90]);
+        assert_eq!(draw_start(0, 3), 0, "an empty cloud");
+        assert!((0..50).all(|d| draw_start(7, d) < 7));
+    }
+
+    #[test]
+    fn a_draw_samples_from_its_start_and_draw_0_as_before() {
+        let points: Vec<[f32; 3]> = (0..400).map(|i| [(i % 20) as f32 * 0.1, (i / 20) as f32 * 0.1, 2.0]).collect();
+        let cloud = PointCloud::new(points);
+        let (plain, zero, one) =
+            (sample_cloud(&cloud, 0.0, 64), sample_cloud_drawn(&cloud, 0.0, 64, 0), sample_cloud_drawn(&cloud, 0.0, 64, 1));
+        assert_eq!(plain.indices, zero.indices);
+        assert_eq!((zero.start, one.start), (0, draw_start(400, 1)));
+        assert_eq!(one.indices[0], one.start);
+        assert_ne!(zero.indices, one.indices);
+        assert_eq!(one.points.len(), 64);
+    }
 }

@@ -16,7 +16,7 @@ use crate::geometry::{PointCloud, Rigid};
 use crate::model::{Graphs, ModelError};
 use crate::network::aligned_overlap::{aligned_overlap, AlignedOverlap};
 use crate::network::learned_matches::further_samples;
-use crate::network::prepare::{image_tensor, resize_image, sample_cloud};
+use crate::network::prepare::{image_tensor, resize_image, sample_cloud_drawn};
 use crate::network::register::{register, Direction, Registration, INLIER_DISTANCE};
 use crate::registration::checkers::{EdgeLength, MaxRotation, RotationMeasure};
 use crate::registration::correspondences::{Correspondences, RegistrationResult};
@@ -125,6 +125,11 @@ pub struct PipelineOptions {
     /// under this, the pair is also registered with that sensor turned by a half turn (0 = never,
     /// 1 = always).
     pub half_turn_gate: f64,
+    /// Which draw of the clouds' samples and of RANSAC's hypotheses the pair is registered with:
+    /// the farthest point samplings' start points ([`crate::network::prepare::draw_start`]) and every RANSAC's seed. 0 is
+    /// the default; every draw is as good a registration, and the spread of results across
+    /// draws says how repeatable they are (docs/results.md).
+    pub draw: u64,
 }
 
 /// Where a cloud's sensor is taken to be.
@@ -167,6 +172,7 @@ impl Default for PipelineOptions {
             photo_gate: PHOTO_GATE,
             half_turn_gate: HALF_TURN_GATE,
             sensor: SensorChoice::Auto,
+            draw: 0,
         }
     }
 }
@@ -396,7 +402,7 @@ fn register_in_sensor_frames(
     // 1. Inputs: both clouds voxelised and sampled to the model's N, the image resized and
     // normalised, further samples for the matches.
     let n = graphs.manifest.points.num_points;
-    let (sp, sq) = rayon::join(|| sample_cloud(p, opts.voxel, n), || sample_cloud(q, opts.voxel, n));
+    let (sp, sq) = rayon::join(|| sample_cloud_drawn(p, opts.voxel, n, opts.draw), || sample_cloud_drawn(q, opts.voxel, n, opts.draw));
     let tensor = match (&graphs.manifest.image, image) {
         (Some(spec), Some(img)) if graphs.manifest.uses_image => Some(image_tensor(&resize_image(img, spec), spec)),
         _ => None,
@@ -571,13 +577,10 @@ fn choose_estimate(
         return None;
     }
     let max_rotation = MaxRotation { degrees: opts.max_rotation, measure };
-    let on_soft = Ransac { max_rotation, ..Ransac::new(RansacCriteria::default(), INLIER_DISTANCE) };
+    let seeded = RansacCriteria { seed: opts.draw, ..RansacCriteria::default() };
+    let on_soft = Ransac { max_rotation, ..Ransac::new(seeded, INLIER_DISTANCE) };
     let on_matches = Ransac {
-        criteria: RansacCriteria {
-            max_iterations: opts.ransac_iterations,
-            confidence: opts.ransac_confidence,
-            ..RansacCriteria::default()
-        },
+        criteria: RansacCriteria { max_iterations: opts.ransac_iterations, confidence: opts.ransac_confidence, ..seeded },
         sampling: Sampling::EdgeLength(EdgeLength { tolerance: INLIER_DISTANCE }),
         ..on_soft
     };

@@ -48,6 +48,7 @@ pub fn report_json(r: &PairResult, units: &UnitsUsed, opts: &PipelineOptions) ->
         }),
         "candidates": r.candidates.iter().map(|c| json!({"source": c.source, "kept": c.kept, "evidence": c.evidence})).collect::<Vec<_>>(),
         "selection": opts.selection.name(),
+        "draw": opts.draw,
         "network_T": units.to_own_unit(&reg.transform).to_rows(),
         "direction": reg.chosen,
         "estimator_kept": if r.robust_kept { "robust" } else { "soft" },

@@ -50,6 +50,7 @@ class Options(TypedDict, total=False):
     photo_gate: float
     sensor: Literal["auto", "found", "origin"]
     half_turn_gate: float
+    draw: int
     units: Literal["auto", "m", "cm", "mm"]
 
 def default_model_dir() -> str: ...

@@ -1,0 +1,44 @@
+//! Draws: `--draw K` registers with other farthest-point samples of the clouds and other RANSAC
+//! seeds. The same draw repeats bit for bit; another registers the shipped example as well from
+//! other samples, and says which draw it was.
+
+mod common;
+
+use common::*;
+use imlove::geometry::se3::{isotropic_errors, rigid_from_matrix};
+use imlove::io::matrix::{parse_matrix4, read_rigid};
+
+fn register_json(draw: &str) -> serde_json::Value {
+    let e = example();
+    let (p, q, img) = (e.join("P.ply"), e.join("Q.ply"), e.join("I.png"));
+    let o = imlove(&["register", p.to_str().unwrap(), q.to_str().unwrap(), img.to_str().unwrap(), "--json", "--draw", draw]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+/// A JSON 4 x 4 array of rows as a rigid transform.
+fn rigid_of(rows: &serde_json::Value) -> imlove::geometry::Rigid {
+    let text: String = rows
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| format!("{}\n", r.as_array().unwrap().iter().map(|x| x.to_string()).collect::<Vec<_>>().join(" ")))
+        .collect();
+    rigid_from_matrix(&parse_matrix4(&text).unwrap(), 1e-4).unwrap()
+}
+
+#[test]
+fn another_draw_samples_anew_and_still_recovers_the_example_and_a_draw_repeats() {
+    let gt = read_rigid(&example().join("gt.txt"), 1e-4).unwrap();
+    let (first, again, other) = (register_json("0"), register_json("0"), register_json("2"));
+    assert_eq!(first["T"], again["T"], "the same draw gives the same T");
+    assert_eq!(first["network_T"], again["network_T"]);
+    assert_eq!((first["draw"].as_u64(), other["draw"].as_u64()), (Some(0), Some(2)));
+    // Another draw's network saw other samples: its soft-SVD estimate differs...
+    assert_ne!(first["network_T"], other["network_T"], "draw 2 sampled the clouds as draw 0 did");
+    // ...and both draws register the pair.
+    for json in [&first, &other] {
+        let (rre, rte) = isotropic_errors(&rigid_of(&json["T"]), &gt);
+        assert!(rre < 5.0 && rte < 0.3, "draw {}: RRE {rre} deg, RTE {rte} m", json["draw"]);
+    }
+}
