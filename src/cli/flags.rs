@@ -137,6 +137,10 @@ pub struct PipelineArgs {
     /// across draws, the pair is one the pipeline finds only sometimes).
     #[arg(long, default_value_t = 0, value_name = "K")]
     pub draw: u64,
+    /// Where the estimate's confidence is under this, the pair is registered again with the
+    /// next draw and the more confident estimate kept (0 = never, 1 = always).
+    #[arg(long, default_value_t = imlove::pipeline::estimate::REDRAW_GATE, value_parser = parse_probability, value_name = "C")]
+    pub redraw_gate: f64,
     /// The clouds' length unit: detected from each cloud's extent and point spacing (`auto`), or
     /// given. The pipeline works in metres; T is given in the clouds' own unit.
     #[arg(long, value_enum, default_value_t = UnitsArg::Auto)]
@@ -217,6 +221,7 @@ impl From<&PipelineArgs> for PipelineOptions {
             photo_gate: a.photo_gate,
             half_turn_gate: a.half_turn_gate,
             draw: a.draw,
+            redraw_gate: a.redraw_gate,
             sensor: match a.sensor {
                 SensorArg::Auto => SensorChoice::Auto,
                 SensorArg::Found => SensorChoice::Found,

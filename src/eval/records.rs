@@ -52,6 +52,10 @@ pub struct PairRecord {
     /// frames the kept estimate was made in.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sensors: Option<SensorRecord>,
+    /// Where the first draw was unsure (`--redraw-gate`): the next draw's confidence, and
+    /// whether it was kept.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub redraw: Option<(f64, bool)>,
 }
 
 /// The sensor frames of a pair whose P or Q was not in its sensor's frame.
@@ -318,6 +322,7 @@ mod tests {
             candidates: None,
             photo: None,
             sensors: None,
+            redraw: None,
         }
     }
 

@@ -118,6 +118,7 @@ impl MethodRun {
             candidates: None,
             photo: None,
             sensors: None,
+            redraw: None,
         };
         let mut extra_seconds = None;
         let outcome = self.estimate(plan, dataset, i, &mut rec, &mut extra_seconds);
@@ -196,6 +197,7 @@ impl MethodRun {
                 counts.add(&MaskCounts::of(pq, threshold, &lq));
                 rec.overlap_masks = Some(counts);
                 rec.calibrated = r.calibrated;
+                rec.redraw = r.redraw.map(|d| (d.confidence, d.kept));
                 let candidate = |c: &Candidate| CandidateRecord {
                     source: c.source,
                     transform: c.transform.to_rows(),

@@ -130,6 +130,10 @@ pub struct PipelineOptions {
     /// the default; every draw is as good a registration, and the spread of results across
     /// draws says how repeatable they are (docs/results.md).
     pub draw: u64,
+    /// Where the estimate has a calibrated confidence under this, the pair is registered again
+    /// with the next draw ([`PipelineOptions::draw`] + 1) and the more confident estimate kept
+    /// (0 = never, 1 = always).
+    pub redraw_gate: f64,
 }
 
 /// Where a cloud's sensor is taken to be.
@@ -173,6 +177,7 @@ impl Default for PipelineOptions {
             half_turn_gate: HALF_TURN_GATE,
             sensor: SensorChoice::Auto,
             draw: 0,
+            redraw_gate: REDRAW_GATE,
         }
     }
 }
@@ -223,6 +228,17 @@ pub struct PairResult {
     /// Finding the sensors (part of the total; with a sensor found, the total holds both
     /// registrations).
     pub seconds_sensors: f64,
+    /// Where the first draw was unsure: the next draw's confidence, and whether it was kept.
+    pub redraw: Option<Redraw>,
+}
+
+/// The pair registered again with the next draw ([`PipelineOptions::redraw_gate`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Redraw {
+    /// The confidence of the estimate the next draw made.
+    pub confidence: f64,
+    /// Whether it was kept (it was the more confident).
+    pub kept: bool,
 }
 
 impl PairResult {
@@ -291,12 +307,37 @@ pub struct Candidate {
 /// (docs/results.md).
 pub const HALF_TURN_GATE: f64 = 0.99;
 
+/// The default [`PipelineOptions::redraw_gate`]: where the estimate's confidence is under this,
+/// the pair is registered again with the next draw of the samples and RANSAC's seeds, and the
+/// more confident estimate kept (docs/results.md, "A second draw where unsure").
+pub const REDRAW_GATE: f64 = 0.9;
+
 /// Registers one pair from already loaded inputs, in their sensors' frames ([`SensorFrames`]):
 /// where a cloud is not in its own, in the frames found for it (and, where unsure there, with a
 /// found sensor turned by a half turn: [`HALF_TURN_GATE`]), with every transform and point of
 /// the result given back in the clouds' own frames; with [`SensorChoice::Auto`] and the verified
 /// selection also as given, keeping the more confident estimate.
 pub fn register_pair(
+    graphs: &mut Graphs,
+    p: &PointCloud,
+    q: &PointCloud,
+    image: Option<&RgbImage>,
+    opts: &PipelineOptions,
+) -> Result<PairResult, ModelError> {
+    let t0 = Instant::now();
+    let first = register_drawn(graphs, p, q, image, opts)?;
+    let unsure = first.confidence < opts.redraw_gate || opts.redraw_gate >= 1.0;
+    if !first.calibrated || !unsure {
+        return Ok(first);
+    }
+    let again = register_drawn(graphs, p, q, image, &PipelineOptions { draw: opts.draw + 1, ..opts.clone() })?;
+    let redraw = Redraw { confidence: again.confidence, kept: again.confidence > first.confidence };
+    let kept = if redraw.kept { again } else { first };
+    Ok(PairResult { redraw: Some(redraw), seconds_total: t0.elapsed().as_secs_f64(), ..kept })
+}
+
+/// [`register_pair`] with one draw ([`PipelineOptions::draw`]).
+fn register_drawn(
     graphs: &mut Graphs,
     p: &PointCloud,
     q: &PointCloud,
@@ -504,6 +545,7 @@ fn register_in_sensor_frames(
         registration,
         sensors: SensorFrames::given(),
         seconds_sensors: 0.0,
+        redraw: None,
     })
 }
 

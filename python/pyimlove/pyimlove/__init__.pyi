@@ -51,6 +51,7 @@ class Options(TypedDict, total=False):
     sensor: Literal["auto", "found", "origin"]
     half_turn_gate: float
     draw: int
+    redraw_gate: float
     units: Literal["auto", "m", "cm", "mm"]
 
 def default_model_dir() -> str: ...

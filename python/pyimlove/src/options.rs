@@ -50,6 +50,7 @@ pub const NAMES: &[&str] = &[
     "sensor",
     "half_turn_gate",
     "draw",
+    "redraw_gate",
     "units",
 ];
 
@@ -128,6 +129,7 @@ pub fn parse(options: Option<&Bound<'_, PyDict>>) -> PyResult<Options> {
             "photo_gate" => p.photo_gate = number(&key, v, |x| (0.0..=1.0).contains(&x), "a probability in [0, 1]")?,
             "sensor" => p.sensor = choice(&key, v, SENSORS)?,
             "half_turn_gate" => p.half_turn_gate = number(&key, v, |x| (0.0..=1.0).contains(&x), "a probability in [0, 1]")?,
+            "redraw_gate" => p.redraw_gate = number(&key, v, |x| (0.0..=1.0).contains(&x), "a probability in [0, 1]")?,
             "draw" => p.draw = integer(&key, v, 0..=usize::MAX, "a whole number, 0 or more")? as u64,
             "units" => o.units = choice(&key, v, UNITS)?,
             _ => return Err(PyTypeError::new_err(format!("unknown option '{key}' (the options: {})", NAMES.join(", ")))),
@@ -165,6 +167,7 @@ pub fn defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("sensor", name_of(SENSORS, p.sensor))?;
     d.set_item("half_turn_gate", p.half_turn_gate)?;
     d.set_item("draw", p.draw)?;
+    d.set_item("redraw_gate", p.redraw_gate)?;
     d.set_item("units", name_of(UNITS, o.units))?;
     Ok(d)
 }
