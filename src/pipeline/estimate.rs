@@ -312,11 +312,10 @@ pub const HALF_TURN_GATE: f64 = 0.99;
 /// more confident estimate kept (docs/results.md, "A second draw where unsure").
 pub const REDRAW_GATE: f64 = 0.9;
 
-/// Registers one pair from already loaded inputs, in their sensors' frames ([`SensorFrames`]):
-/// where a cloud is not in its own, in the frames found for it (and, where unsure there, with a
-/// found sensor turned by a half turn: [`HALF_TURN_GATE`]), with every transform and point of
-/// the result given back in the clouds' own frames; with [`SensorChoice::Auto`] and the verified
-/// selection also as given, keeping the more confident estimate.
+/// Registers one pair from already loaded inputs with draw [`PipelineOptions::draw`]
+/// ([`register_drawn`]) and, where its calibrated confidence is under
+/// [`PipelineOptions::redraw_gate`], again with the next draw, keeping the more confident
+/// estimate (ties: the first) and saying so in [`PairResult::redraw`].
 pub fn register_pair(
     graphs: &mut Graphs,
     p: &PointCloud,
@@ -330,13 +329,17 @@ pub fn register_pair(
     if !first.calibrated || !unsure {
         return Ok(first);
     }
-    let again = register_drawn(graphs, p, q, image, &PipelineOptions { draw: opts.draw + 1, ..opts.clone() })?;
+    let again = register_drawn(graphs, p, q, image, &PipelineOptions { draw: opts.draw.wrapping_add(1), ..opts.clone() })?;
     let redraw = Redraw { confidence: again.confidence, kept: again.confidence > first.confidence };
     let kept = if redraw.kept { again } else { first };
     Ok(PairResult { redraw: Some(redraw), seconds_total: t0.elapsed().as_secs_f64(), ..kept })
 }
 
-/// [`register_pair`] with one draw ([`PipelineOptions::draw`]).
+/// Registers one pair with one draw, in their sensors' frames ([`SensorFrames`]): where a cloud
+/// is not in its own, in the frames found for it (and, where unsure there, with a found sensor
+/// turned by a half turn: [`HALF_TURN_GATE`]), with every transform and point of the result given
+/// back in the clouds' own frames; with [`SensorChoice::Auto`] and the verified selection also as
+/// given, keeping the more confident estimate.
 fn register_drawn(
     graphs: &mut Graphs,
     p: &PointCloud,

@@ -49,7 +49,7 @@ pub fn report_json(r: &PairResult, units: &UnitsUsed, opts: &PipelineOptions) ->
         "candidates": r.candidates.iter().map(|c| json!({"source": c.source, "kept": c.kept, "evidence": c.evidence})).collect::<Vec<_>>(),
         "selection": opts.selection.name(),
         "draw": opts.draw,
-        "redraw": r.redraw.map(|d| json!({"draw": opts.draw + 1, "confidence": d.confidence, "kept": d.kept})),
+        "redraw": r.redraw.map(|d| json!({"draw": opts.draw.wrapping_add(1), "confidence": d.confidence, "kept": d.kept})),
         "network_T": units.to_own_unit(&reg.transform).to_rows(),
         "direction": reg.chosen,
         "estimator_kept": if r.robust_kept { "robust" } else { "soft" },
