@@ -126,9 +126,9 @@ pub struct PipelineOptions {
     /// 1 = always).
     pub half_turn_gate: f64,
     /// Which draw of the clouds' samples and of RANSAC's hypotheses the pair is registered with:
-    /// the farthest point samplings' start points ([`crate::network::prepare::draw_start`]) and every RANSAC's seed. 0 is
-    /// the default; every draw is as good a registration, and the spread of results across
-    /// draws says how repeatable they are (docs/results.md).
+    /// the farthest point samplings' start points ([`crate::network::prepare::draw_start`]) and
+    /// every RANSAC's seed. 0 is the default; every draw is as good a registration, and the
+    /// spread of results across draws says how repeatable they are (docs/results.md).
     pub draw: u64,
     /// Where the estimate has a calibrated confidence under this, the pair is registered again
     /// with the next draw ([`PipelineOptions::draw`] + 1) and the more confident estimate kept
