@@ -59,9 +59,8 @@ pub fn sample_matches(
 
 /// `count - 1` further samples of both voxelised clouds (their colours follow): farthest point
 /// sampling from start points spread evenly through each cloud after the network's sample's
-/// start ([`Sampled::start`]); a cloud of at most `n` points
-/// gives all its points each time (none when both are that small: every pair would repeat the
-/// network's own).
+/// start ([`Sampled::start`]); a cloud of at most `n` points gives all its points each time
+/// (none when both are that small: every pair would repeat the network's own).
 pub fn further_samples(p: &Sampled, q: &Sampled, n: usize, count: usize) -> Vec<SamplePair> {
     use rayon::prelude::*;
     let resample = |s: &Sampled, k: usize| -> PointCloud {
