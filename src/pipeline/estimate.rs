@@ -248,6 +248,12 @@ impl PairResult {
         self.overlap.as_ref().map_or(self.registration.estimated_overlap, |o| o.ratios())
     }
 
+    /// Whether a gate of trying again (`--redraw-gate`, `--half-turn-gate`) opens: the confidence
+    /// is calibrated and under `gate`, or the gate is 1 (always).
+    pub fn unsure_under(&self, gate: f64) -> bool {
+        self.calibrated && (self.confidence < gate || gate >= 1.0)
+    }
+
     /// With a calibrated confidence: whether the estimate is likely wrong (below
     /// [`LIKELY_WRONG_BELOW`]).
     pub fn likely_wrong(&self) -> Option<bool> {
@@ -325,8 +331,7 @@ pub fn register_pair(
 ) -> Result<PairResult, ModelError> {
     let t0 = Instant::now();
     let first = register_drawn(graphs, p, q, image, opts)?;
-    let unsure = first.confidence < opts.redraw_gate || opts.redraw_gate >= 1.0;
-    if !first.calibrated || !unsure {
+    if !first.unsure_under(opts.redraw_gate) {
         return Ok(first);
     }
     let again = register_drawn(graphs, p, q, image, &PipelineOptions { draw: opts.draw.wrapping_add(1), ..opts.clone() })?;
@@ -378,8 +383,7 @@ fn also_half_turned(
     sensors: &mut SensorFrames,
     found: PairResult,
 ) -> Result<PairResult, ModelError> {
-    let unsure = found.confidence < opts.half_turn_gate || opts.half_turn_gate >= 1.0;
-    if !found.calibrated || !unsure {
+    if !found.unsure_under(opts.half_turn_gate) {
         return Ok(found);
     }
     let turned_sensors = sensors.half_turned();
