@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # How repeatable a split's recall is: the real validation splits registered by the default with
-# draws 0, 1 and 2 of the clouds' samples and RANSAC's seeds (--draw), each draw alone
+# draws 0, 1 and 2 of the clouds' voxel grids, samples and RANSAC's seeds (--draw), each draw alone
 # (--redraw-gate 0), as the clouds are and with each P moved by a random rigid motion
 # (--move 1). Prints, per split, one table of the six runs, then each run's recall, the means
 # over the draws, and what the default's second draw where unsure (--redraw-gate) would have

@@ -5,6 +5,7 @@
 use std::path::Path;
 
 use image::RgbImage;
+use imlove::geometry::sampling::GridShift;
 use imlove::geometry::se3::RigidExt;
 use imlove::geometry::{PointCloud, Rigid};
 use imlove::io::ply::read_ply;
@@ -36,7 +37,7 @@ fn the_photo_pose_candidate_recovers_a_known_motion() {
     // Q: P turned 6 degrees about the vertical and moved 10 cm, still in front of its sensor.
     let m = Rigid::from_parts(Translation3::new(0.1, 0.0, 0.05), UnitQuaternion::from_euler_angles(0.0, 6f64.to_radians(), 0.0));
     let q = moved(&p, &m);
-    let c = photo_candidate(&p, &q, &photo, 0.025, [ViewUp::Known; 2]).expect("a photo-pose candidate");
+    let c = photo_candidate(&p, &q, &photo, 0.025, GridShift::NONE, [ViewUp::Known; 2]).expect("a photo-pose candidate");
     let d = m.inverse() * c.transform;
     assert!(
         d.rotation.angle().to_degrees() < 2.0 && d.translation.vector.norm() < 0.05,
@@ -64,7 +65,7 @@ fn a_view_found_upside_down_is_matched_with_the_photo_turned() {
     let photo = photo_of(&p);
     let m = Rigid::from_parts(Translation3::new(0.0, 0.0, 0.0), UnitQuaternion::from_euler_angles(0.0, 0.0, std::f64::consts::PI));
     let q = moved(&p, &m);
-    let c = photo_candidate(&p, &q, &photo, 0.025, [ViewUp::Known, ViewUp::EitherWay]).expect("a photo-pose candidate");
+    let c = photo_candidate(&p, &q, &photo, 0.025, GridShift::NONE, [ViewUp::Known, ViewUp::EitherWay]).expect("a photo-pose candidate");
     let d = m.inverse() * c.transform;
     assert!(d.rotation.angle().to_degrees() < 2.0 && d.translation.vector.norm() < 0.05, "off by {d} ({:?})", c.summary);
     assert_eq!(c.summary.half_turned, [false, true], "{:?}", c.summary);
@@ -79,7 +80,7 @@ fn a_view_found_turned_aslant_is_turned_the_photos_way_up() {
     let photo = photo_of(&p);
     let m = Rigid::from_parts(Translation3::new(0.0, 0.0, 0.0), UnitQuaternion::from_euler_angles(0.0, 0.0, 40f64.to_radians()));
     let q = moved(&p, &m);
-    let c = photo_candidate(&p, &q, &photo, 0.025, [ViewUp::Known, ViewUp::EitherWay]).expect("a photo-pose candidate");
+    let c = photo_candidate(&p, &q, &photo, 0.025, GridShift::NONE, [ViewUp::Known, ViewUp::EitherWay]).expect("a photo-pose candidate");
     let d = m.inverse() * c.transform;
     assert!(d.rotation.angle().to_degrees() < 2.0 && d.translation.vector.norm() < 0.05, "off by {d} ({:?})", c.summary);
     // Q's view was turned back by about the 40 degrees; P's, known to be the photo's way up, not.
@@ -95,9 +96,9 @@ fn a_cloud_not_in_its_sensors_frame_gives_no_candidate_and_says_why() {
     let photo = photo_of(&p);
     let turned =
         moved(&p, &Rigid::from_parts(Translation3::new(0.0, 0.0, -3.0), UnitQuaternion::from_euler_angles(0.0, std::f64::consts::PI, 0.0)));
-    let err = photo_candidate(&turned, &p, &photo, 0.025, [ViewUp::Known; 2]).unwrap_err();
+    let err = photo_candidate(&turned, &p, &photo, 0.025, GridShift::NONE, [ViewUp::Known; 2]).unwrap_err();
     assert_eq!(err, PhotoSkip::NotSensorView("P"));
     assert_eq!(err.to_string(), "P is not a single view in its sensor's frame");
     let grey = PointCloud { points: p.points.clone(), colors: None };
-    assert_eq!(photo_candidate(&p, &grey, &photo, 0.025, [ViewUp::Known; 2]).unwrap_err(), PhotoSkip::NoColours("Q"));
+    assert_eq!(photo_candidate(&p, &grey, &photo, 0.025, GridShift::NONE, [ViewUp::Known; 2]).unwrap_err(), PhotoSkip::NoColours("Q"));
 }

@@ -132,9 +132,9 @@ pub struct PipelineArgs {
     /// 1 = always).
     #[arg(long, default_value_t = imlove::pipeline::estimate::HALF_TURN_GATE, value_parser = parse_probability, value_name = "C")]
     pub half_turn_gate: f64,
-    /// Which draw of the clouds' samples and RANSAC's hypotheses to register with (0 = the
-    /// default; another number gives another draw, as good a registration: where results differ
-    /// across draws, the pair is one the pipeline finds only sometimes).
+    /// Which draw of the clouds' voxel grids, samples and RANSAC's hypotheses to register with
+    /// (0 = the default; another number gives another draw, as good a registration: where results
+    /// differ across draws, the pair is one the pipeline finds only sometimes).
     #[arg(long, default_value_t = 0, value_name = "K")]
     pub draw: u64,
     /// Where the estimate's confidence is under this, the pair is registered again with the

@@ -8,17 +8,39 @@ use std::collections::HashMap;
 
 use crate::geometry::cloud::PointCloud;
 
-/// Averages the points (and colours) falling in each cube of side `voxel`. Voxels appear in the
-/// order of their first point, so the result is deterministic. `voxel <= 0` returns a copy.
+/// Where a voxel grid's cubes lie: their corners at (k − shift) sides along x, y and z for every
+/// integer k. Which points share a cube depends on it, and with them every result computed on
+/// the averages.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct GridShift(pub [f64; 3]);
+
+impl GridShift {
+    /// The grid with a corner at the origin.
+    pub const NONE: GridShift = GridShift([0.0; 3]);
+}
+
+/// Averages the points (and colours) falling in each cube of side `voxel`, on the grid with a
+/// corner at the origin. Voxels appear in the order of their first point, so the result is
+/// deterministic. `voxel <= 0` returns a copy.
 pub fn voxel_downsample(cloud: &PointCloud, voxel: f32) -> PointCloud {
+    voxel_downsample_shifted(cloud, voxel, GridShift::NONE)
+}
+
+/// [`voxel_downsample`] on the grid shifted by `shift`.
+pub fn voxel_downsample_shifted(cloud: &PointCloud, voxel: f32, shift: GridShift) -> PointCloud {
     if voxel <= 0.0 || cloud.is_empty() {
         return cloud.clone();
     }
     let inv = 1.0 / voxel as f64;
+    let off = shift.0;
     let mut slot: HashMap<(i64, i64, i64), usize> = HashMap::with_capacity(cloud.len() / 4 + 1);
     let mut sums: Vec<([f64; 3], [u32; 3], u32)> = Vec::new();
     for (i, p) in cloud.points.iter().enumerate() {
-        let key = ((p[0] as f64 * inv).floor() as i64, (p[1] as f64 * inv).floor() as i64, (p[2] as f64 * inv).floor() as i64);
+        let key = (
+            (p[0] as f64 * inv + off[0]).floor() as i64,
+            (p[1] as f64 * inv + off[1]).floor() as i64,
+            (p[2] as f64 * inv + off[2]).floor() as i64,
+        );
         let s = *slot.entry(key).or_insert_with(|| {
             sums.push(([0.0; 3], [0; 3], 0));
             sums.len() - 1
@@ -238,6 +260,18 @@ mod tests {
         assert_eq!(v.len(), 2);
         assert!((v.points[0][0] - 0.02).abs() < 1e-6);
         assert_eq!(v.colors.unwrap()[0], [50, 100, 25]);
+    }
+
+    #[test]
+    fn a_shifted_grid_joins_points_the_grid_at_the_origin_keeps_apart() {
+        // 0.08 and 0.12 lie on either side of the plane x = 0.1; shifted by half a side, the cube
+        // [0.05, 0.15) holds both. y and z shifted by a quarter keep them in one cube.
+        let cloud = PointCloud::new(vec![[0.08, 0.01, 0.01], [0.12, 0.01, 0.01]]);
+        assert_eq!(voxel_downsample(&cloud, 0.1).len(), 2);
+        let shifted = voxel_downsample_shifted(&cloud, 0.1, GridShift([0.5, 0.25, 0.25]));
+        assert_eq!(shifted.len(), 1);
+        assert!((shifted.points[0][0] - 0.1).abs() < 1e-6);
+        assert_eq!(voxel_downsample_shifted(&cloud, 0.1, GridShift::NONE).points, voxel_downsample(&cloud, 0.1).points);
     }
 
     #[test]

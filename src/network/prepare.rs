@@ -4,7 +4,7 @@
 use image::imageops::{resize, FilterType};
 use image::RgbImage;
 
-use crate::geometry::sampling::{farthest_point_sampling_from, voxel_downsample};
+use crate::geometry::sampling::{farthest_point_sampling_from, voxel_downsample_shifted, GridShift};
 use crate::geometry::PointCloud;
 use crate::model::manifest::ImageSpec;
 
@@ -28,10 +28,11 @@ pub fn sample_cloud(cloud: &PointCloud, voxel: f32, n: usize) -> Sampled {
     sample_cloud_drawn(cloud, voxel, n, 0)
 }
 
-/// [`sample_cloud`] with FPS from the point [`draw_start`] gives for `draw` (draw 0: the first
-/// point, as the model was trained and exported).
+/// [`sample_cloud`] on the voxel grid of `draw` ([`draw_grid`]) with FPS from the point
+/// [`draw_start`] gives for it (draw 0: the grid at the origin and the first point, as the model
+/// was trained and exported).
 pub fn sample_cloud_drawn(cloud: &PointCloud, voxel: f32, n: usize, draw: u64) -> Sampled {
-    let voxelised = voxel_downsample(cloud, voxel);
+    let voxelised = voxel_downsample_shifted(cloud, voxel, draw_grid(draw));
     let start = draw_start(voxelised.len(), draw);
     let indices =
         if voxelised.len() > n { farthest_point_sampling_from(&voxelised.points, n, start) } else { (0..voxelised.len()).collect() };
@@ -46,6 +47,19 @@ pub fn draw_start(len: usize, draw: u64) -> usize {
     const GOLDEN: f64 = 0.618_033_988_749_894_9;
     ((draw as f64 * GOLDEN).fract() * len as f64) as usize % len.max(1)
 }
+
+/// The voxel grid every cloud of draw `draw` is averaged on (the network's samples, the FPFH
+/// features, the verifier's and the photo's clouds): the grid at the origin for draw 0, then
+/// shifted by `draw` times ([`GRID_STEP`]) sides, modulo one. A scene's results depend on which
+/// points share a voxel about as much as on where the cloud lies (a cloud turned by 0.01 degrees
+/// registers other pairs), so another draw is another grid.
+pub fn draw_grid(draw: u64) -> GridShift {
+    GridShift(GRID_STEP.map(|s| (draw as f64 * s).fract()))
+}
+
+/// How far ([`draw_grid`]) each draw moves the voxel grid along x, y and z (fractions of a side):
+/// draws 1 and 2 are half a side and nothing along x, and apart from each other along y and z.
+pub const GRID_STEP: [f64; 3] = [0.5, 0.309, 0.809];
 
 /// The image resized to the model's size (the 8-bit RGB image, bilinear/triangle filter).
 pub fn resize_image(img: &RgbImage, spec: &ImageSpec) -> RgbImage {
@@ -78,6 +92,22 @@ mod tests {
         assert_eq!(starts, vec![618, 236, 854, 472, 90]);
         assert_eq!(draw_start(0, 3), 0, "an empty cloud");
         assert!((0..50).all(|d| draw_start(7, d) < 7));
+    }
+
+    #[test]
+    fn each_draw_averages_on_its_own_voxel_grid_and_draw_0_on_the_grid_at_the_origin() {
+        assert_eq!(draw_grid(0), GridShift::NONE);
+        assert_eq!(draw_grid(1), GridShift(GRID_STEP));
+        let two = draw_grid(2).0;
+        assert!(two[0].abs() < 1e-12 && (two[1] - 0.618).abs() < 1e-12 && (two[2] - 0.618).abs() < 1e-12, "{two:?}");
+        assert!((0..100).all(|d| draw_grid(d).0.iter().all(|s| (0.0..1.0).contains(s))));
+        // Points at 0, 4, 8, 12 and 16 cm on 10 cm voxels: the grid at the origin averages the
+        // first three and the last two; half a side along x, 0 and 4, 8 and 12, and 16 alone.
+        let cloud = PointCloud::new((0..5).map(|i| [i as f32 * 0.04 + 0.001, 0.02, 0.02]).collect());
+        let (zero, one) = (sample_cloud_drawn(&cloud, 0.1, 64, 0), sample_cloud_drawn(&cloud, 0.1, 64, 1));
+        assert_eq!(zero.voxelised.len(), 2);
+        assert_eq!(one.voxelised.len(), 3);
+        assert_eq!(zero.voxelised.points, sample_cloud(&cloud, 0.1, 64).voxelised.points);
     }
 
     #[test]

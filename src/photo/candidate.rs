@@ -7,7 +7,7 @@ use rayon::prelude::*;
 use super::keypoints::{either, guided_matches, ratio_matches, Descriptors, Keypoints};
 use super::pose::{camera_pose, focal_for, inliers, polished, CameraPose, PixelMatch};
 use super::render::{luminance, render, render_from_sensor, Rendering};
-use crate::geometry::sampling::voxel_downsample;
+use crate::geometry::sampling::{voxel_downsample_shifted, GridShift};
 use crate::geometry::se3::RigidExt;
 use crate::geometry::{PointCloud, Rigid};
 
@@ -80,14 +80,21 @@ pub enum ViewUp {
 }
 
 /// The photo-pose candidate of `p` and `q` (single views in their sensors' frames, with colours,
-/// which are rendered after averaging on voxels of `voxel` metres) with `image`. A view whose
+/// which are rendered after averaging on voxels of `voxel` metres on the `grid`) with `image`. A view whose
 /// `up` is [`ViewUp::EitherWay`] is also matched with the photo turned by a half turn, and
 /// rendered again turned the way up of the photo ([`view_turn`]) and matched; at each field of
 /// view the match set that gives its pose the most inliers is kept. The poses of the
 /// [`SEEN_AGAIN`] best fields of view are then solved again from each cloud rendered from them
 /// ([`seen_again`]), and the field of view whose two poses explain the most matches is kept; the
 /// poses at the other fields of view are composed too ([`PhotoCandidate::others`]).
-pub fn photo_candidate(p: &PointCloud, q: &PointCloud, image: &RgbImage, voxel: f32, up: [ViewUp; 2]) -> Result<PhotoCandidate, PhotoSkip> {
+pub fn photo_candidate(
+    p: &PointCloud,
+    q: &PointCloud,
+    image: &RgbImage,
+    voxel: f32,
+    grid: GridShift,
+    up: [ViewUp; 2],
+) -> Result<PhotoCandidate, PhotoSkip> {
     let photo = reduced(image);
     let (width, height) = (photo.width() as usize, photo.height() as usize);
     let gray: Vec<u8> = photo.pixels().map(|px| luminance(px.0)).collect();
@@ -102,7 +109,7 @@ pub fn photo_candidate(p: &PointCloud, q: &PointCloud, image: &RgbImage, voxel: 
                 || turned_keys = if either { half_turned_keypoints(&gray, width, height) } else { Keypoints::default() },
             )
         },
-        || found = views.par_iter().map(|&(name, cloud)| view_keypoints(name, cloud, voxel, width, height)).collect(),
+        || found = views.par_iter().map(|&(name, cloud)| view_keypoints(name, cloud, voxel, grid, width, height)).collect(),
     );
     // Each side's match sets: with the photo as it is and, where the view's way up is unknown,
     // with the photo turned by a half turn and with the view turned the photo's way up.
@@ -360,8 +367,15 @@ impl PhotoCandidate {
 type ViewKeypoints = (Keypoints, Vec<[f64; 3]>, PointCloud);
 
 /// A cloud's view from its sensor: its keypoints where a point is seen, with those points.
-fn view_keypoints(name: &'static str, cloud: &PointCloud, voxel: f32, width: usize, height: usize) -> Result<ViewKeypoints, PhotoSkip> {
-    let down = voxel_downsample(cloud, voxel);
+fn view_keypoints(
+    name: &'static str,
+    cloud: &PointCloud,
+    voxel: f32,
+    grid: GridShift,
+    width: usize,
+    height: usize,
+) -> Result<ViewKeypoints, PhotoSkip> {
+    let down = voxel_downsample_shifted(cloud, voxel, grid);
     let colors = down.colors.as_ref().ok_or(PhotoSkip::NoColours(name))?;
     let view = render_from_sensor(&down.points, colors, voxel, width, height).ok_or(PhotoSkip::NotSensorView(name))?;
     let (keys, points) = seen_keypoints(&view, &down);

@@ -9,14 +9,14 @@ use std::time::Instant;
 use image::RgbImage;
 
 use crate::geometry::icp::{point_to_plane, IcpOptions, IcpResult};
-use crate::geometry::sampling::voxel_downsample;
+use crate::geometry::sampling::{voxel_downsample_shifted, GridShift};
 use crate::geometry::se3::RigidExt;
 use crate::geometry::viewpoint::SensorPose;
 use crate::geometry::{PointCloud, Rigid};
 use crate::model::{Graphs, ModelError};
 use crate::network::aligned_overlap::{aligned_overlap, AlignedOverlap};
 use crate::network::learned_matches::further_samples;
-use crate::network::prepare::{image_tensor, resize_image, sample_cloud_drawn};
+use crate::network::prepare::{draw_grid, image_tensor, resize_image, sample_cloud_drawn};
 use crate::network::register::{register, Direction, Registration, INLIER_DISTANCE};
 use crate::registration::checkers::{EdgeLength, MaxRotation, RotationMeasure};
 use crate::registration::correspondences::{Correspondences, RegistrationResult};
@@ -126,8 +126,9 @@ pub struct PipelineOptions {
     /// 1 = always).
     pub half_turn_gate: f64,
     /// Which draw of the clouds' samples and of RANSAC's hypotheses the pair is registered with:
-    /// the farthest point samplings' start points ([`crate::network::prepare::draw_start`]) and
-    /// every RANSAC's seed. 0 is the default; every draw is as good a registration, and the
+    /// the voxel grid every cloud is averaged on ([`crate::network::prepare::draw_grid`]), the
+    /// farthest point samplings' start points ([`crate::network::prepare::draw_start`]) and every
+    /// RANSAC's seed. 0 is the default; every draw is as good a registration, and the
     /// spread of results across draws says how repeatable they are (docs/results.md).
     pub draw: u64,
     /// Where the estimate has a calibrated confidence under this, the pair is registered again
@@ -450,6 +451,7 @@ fn register_in_sensor_frames(
     // 1. Inputs: both clouds voxelised and sampled to the model's N, the image resized and
     // normalised, further samples for the matches.
     let n = graphs.manifest.points.num_points;
+    let grid = draw_grid(opts.draw);
     let (sp, sq) = rayon::join(|| sample_cloud_drawn(p, opts.voxel, n, opts.draw), || sample_cloud_drawn(q, opts.voxel, n, opts.draw));
     let tensor = match (&graphs.manifest.image, image) {
         (Some(spec), Some(img)) if graphs.manifest.uses_image => Some(image_tensor(&resize_image(img, spec), spec)),
@@ -473,10 +475,10 @@ fn register_in_sensor_frames(
                 (further_samples(&sp, &sq, n, opts.match_samples), t.elapsed().as_secs_f64())
             })
         });
-        let fpfh = fpfh_wanted.then(|| s.spawn(move || fpfh_side(p, q, guided, keep_features)));
-        let clouds = robust.then(|| s.spawn(|| OverlapCheck::new(p, q)));
+        let fpfh = fpfh_wanted.then(|| s.spawn(move || fpfh_side(p, q, grid, guided, keep_features)));
+        let clouds = robust.then(|| s.spawn(|| OverlapCheck::new(p, q, grid)));
         let photo = match image {
-            Some(img) if photo_wanted && !gated => Some(s.spawn(move || photo_candidate(p, q, img, opts.voxel, up))),
+            Some(img) if photo_wanted && !gated => Some(s.spawn(move || photo_candidate(p, q, img, opts.voxel, grid, up))),
             _ => None,
         };
         let mut seconds_samples = 0.0;
@@ -501,7 +503,7 @@ fn register_in_sensor_frames(
         fpfh_sets(side.map(|s| s.work), &registration, &sp.points, &sq.points, opts);
     let mut photo = match (photo, image) {
         (Some(found), _) => PhotoPath::Ready(found.map_err(NoPhotoPose::from)),
-        (None, Some(image)) if photo_wanted => PhotoPath::Gated { p, q, image, voxel: opts.voxel, up, gate: opts.photo_gate },
+        (None, Some(image)) if photo_wanted => PhotoPath::Gated { p, q, image, voxel: opts.voxel, grid, up, gate: opts.photo_gate },
         _ => PhotoPath::Off,
     };
     let kept = if robust {
@@ -520,7 +522,7 @@ fn register_in_sensor_frames(
     let (transform, refined) = match opts.refine {
         Refine::None => (network_t, None),
         Refine::Icp => {
-            let (ps, qs) = (voxel_downsample(p, opts.icp_voxel), voxel_downsample(q, opts.icp_voxel));
+            let (ps, qs) = (voxel_downsample_shifted(p, opts.icp_voxel, grid), voxel_downsample_shifted(q, opts.icp_voxel, grid));
             let r = point_to_plane(&ps.points, &qs.points, &network_t, &IcpOptions::default());
             (r.transform, Some(r))
         }
@@ -800,11 +802,11 @@ struct FpfhSide {
     seconds: f64,
 }
 
-/// The FPFH features of both clouds with [`FpfhOptions::default`] and, unless `guided`, their
-/// mutual matches (and the features too when `keep_features`).
-fn fpfh_side(p: &PointCloud, q: &PointCloud, guided: bool, keep_features: bool) -> FpfhSide {
+/// The FPFH features of both clouds with [`FpfhOptions::default`] on the voxel `grid` and, unless
+/// `guided`, their mutual matches (and the features too when `keep_features`).
+fn fpfh_side(p: &PointCloud, q: &PointCloud, grid: GridShift, guided: bool, keep_features: bool) -> FpfhSide {
     let t0 = Instant::now();
-    let opts = FpfhOptions::default();
+    let opts = FpfhOptions { grid, ..FpfhOptions::default() };
     let (fp, fq) = rayon::join(|| fpfh_cloud(p, &opts), || fpfh_cloud(q, &opts));
     let work = match (fp, fq) {
         (Ok(fp), Ok(fq)) if guided => FpfhWork::Features(fp, fq),

@@ -4,6 +4,7 @@
 
 use image::RgbImage;
 
+use crate::geometry::sampling::GridShift;
 use crate::geometry::PointCloud;
 use crate::photo::{photo_candidate, PhotoCandidate, PhotoSkip, ViewUp};
 
@@ -26,7 +27,7 @@ pub(super) enum PhotoPath<'a> {
     /// Computed beside the network.
     Ready(Result<PhotoCandidate, NoPhotoPose>),
     /// To compute when the estimate without it is unsure; then `Ready`.
-    Gated { p: &'a PointCloud, q: &'a PointCloud, image: &'a RgbImage, voxel: f32, up: [ViewUp; 2], gate: f64 },
+    Gated { p: &'a PointCloud, q: &'a PointCloud, image: &'a RgbImage, voxel: f32, grid: GridShift, up: [ViewUp; 2], gate: f64 },
 }
 
 impl PhotoPath<'_> {
@@ -41,9 +42,9 @@ impl PhotoPath<'_> {
     /// A gated path's candidate, computed now if the estimate without it has the verified
     /// `confidence` under the gate (`None` when it has not, or there is no pose).
     pub fn when_unsure(&mut self, confidence: f64) -> Option<&PhotoCandidate> {
-        let PhotoPath::Gated { p, q, image, voxel, up, gate } = *self else { return None };
+        let PhotoPath::Gated { p, q, image, voxel, grid, up, gate } = *self else { return None };
         *self = PhotoPath::Ready(if confidence < gate {
-            photo_candidate(p, q, image, voxel, up).map_err(NoPhotoPose::from)
+            photo_candidate(p, q, image, voxel, grid, up).map_err(NoPhotoPose::from)
         } else {
             Err(NoPhotoPose::Sure { confidence, gate })
         });
@@ -69,7 +70,15 @@ mod tests {
         // Colourless clouds: computing the photo pose says so, so the outcome tells whether it ran.
         let cloud = PointCloud { points: vec![[0.0, 0.0, 1.0]; 10], colors: None };
         let image = RgbImage::new(64, 48);
-        let gated = || PhotoPath::Gated { p: &cloud, q: &cloud, image: &image, voxel: 0.025, up: [ViewUp::Known; 2], gate: 0.9 };
+        let gated = || PhotoPath::Gated {
+            p: &cloud,
+            q: &cloud,
+            image: &image,
+            voxel: 0.025,
+            grid: GridShift::NONE,
+            up: [ViewUp::Known; 2],
+            gate: 0.9,
+        };
         let mut sure = gated();
         assert!(sure.when_unsure(0.95).is_none());
         let why = sure.outcome().expect("an outcome").unwrap_err();

@@ -9,7 +9,7 @@ use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
 use crate::geometry::neighbours::NeighbourIndex;
 use crate::geometry::normals::estimate_normals;
-use crate::geometry::sampling::voxel_downsample;
+use crate::geometry::sampling::{voxel_downsample_shifted, GridShift};
 use crate::geometry::se3::{rotation_angle_deg, RigidExt};
 use crate::geometry::{PointCloud, Rigid};
 use crate::registration::correspondences::Correspondences;
@@ -56,7 +56,7 @@ pub struct Evidence {
     pub photo_support: Option<usize>,
 }
 
-/// The clouds on 5 cm voxels with their unoriented normals, for measuring the overlap a candidate
+/// The clouds on 5 cm voxels (on a draw's grid) with their unoriented normals, for measuring the overlap a candidate
 /// makes (built while the network runs).
 pub struct OverlapCheck {
     p: PointCloud,
@@ -96,9 +96,9 @@ impl OverlapCounts {
 const NORMAL_NEIGHBOURS: usize = 10;
 
 impl OverlapCheck {
-    pub fn new(p: &PointCloud, q: &PointCloud) -> OverlapCheck {
+    pub fn new(p: &PointCloud, q: &PointCloud, grid: GridShift) -> OverlapCheck {
         let with_normals = |c: &PointCloud| {
-            let c = voxel_downsample(c, CHECK_VOXEL);
+            let c = voxel_downsample_shifted(c, CHECK_VOXEL, grid);
             let normals = estimate_normals(&c.points, &NeighbourIndex::new(&c.points), NORMAL_NEIGHBOURS);
             (c, normals)
         };
@@ -358,7 +358,7 @@ mod tests {
         let p = corner();
         let truth = rigid(axis_angle([0.0, 0.0, 1.0], 0.4), Vector3::new(0.3, -0.2, 0.1));
         let q = PointCloud::new(truth.apply_all(&p.points));
-        let check = OverlapCheck::new(&p, &q);
+        let check = OverlapCheck::new(&p, &q, GridShift::NONE);
         let clouds = check.indexed();
         let (ov, tight, normals, colour) = clouds.measure(&truth);
         assert!(ov > 0.99 && tight > 0.9 && normals > 0.95 && colour.is_none(), "{ov} {tight} {normals}");

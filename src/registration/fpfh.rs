@@ -9,7 +9,7 @@ use crate::geometry::cloud::PointCloud;
 use crate::geometry::fpfh::{compute_fpfh, FpfhError, Histogram};
 use crate::geometry::hybrid::HybridSearch;
 use crate::geometry::normals::hybrid_sensor_facing_normals;
-use crate::geometry::sampling::voxel_downsample;
+use crate::geometry::sampling::{voxel_downsample_shifted, GridShift};
 use crate::geometry::Rigid;
 use crate::registration::checkers::EdgeLength;
 use crate::registration::correspondences::Correspondences;
@@ -21,16 +21,19 @@ use crate::registration::ransac::{ransac, Ransac, RansacCriteria, Refinement, Sa
 pub struct FpfhOptions {
     /// Voxel side (metres); 0 keeps every point.
     pub voxel: f32,
+    /// Where the voxel grid lies.
+    pub grid: GridShift,
     pub normal_search: HybridSearch,
     pub feature_search: HybridSearch,
 }
 
 impl FpfhOptions {
-    /// Open3D's pipeline for `voxel`: normals over 2 voxels / 30, FPFH over 5 voxels / 100.
+    /// Open3D's pipeline for `voxel` (on the grid at the origin): normals over 2 voxels / 30, FPFH over 5 voxels / 100.
     pub fn for_voxel(voxel: f32) -> Self {
         let v = voxel as f64;
         FpfhOptions {
             voxel,
+            grid: GridShift::NONE,
             normal_search: HybridSearch { radius: 2.0 * v, max_nn: 30 },
             feature_search: HybridSearch { radius: 5.0 * v, max_nn: 100 },
         }
@@ -82,7 +85,7 @@ pub struct FpfhRegistration {
 pub fn fpfh_cloud(cloud: &PointCloud, opts: &FpfhOptions) -> Result<FpfhCloud, FpfhError> {
     let mut finite = PointCloud::new(cloud.points.clone());
     finite.retain_finite();
-    let down = voxel_downsample(&finite, opts.voxel);
+    let down = voxel_downsample_shifted(&finite, opts.voxel, opts.grid);
     let normals = hybrid_sensor_facing_normals(&down.points, &opts.normal_search);
     let points: Vec<[f64; 3]> = down.points.iter().map(|p| p.map(|c| c as f64)).collect();
     let features = compute_fpfh(&points, &normals, &opts.feature_search)?;
