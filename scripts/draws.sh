@@ -25,32 +25,4 @@ for s in "${VAL[@]}"; do
 done
 echo "== registration recall (%) by draw, and the means"
 GATE=$(sed -n 's/^pub const REDRAW_GATE: f64 = \(.*\);/\1/p' src/pipeline/estimate.rs)
-.venv/bin/python - "$OUT" "${GATE:-0.9}" "${VAL[@]}" <<'PY'
-import json, sys
-out, gate, splits = sys.argv[1], float(sys.argv[2]), sys.argv[3:]
-def load(d):
-    return {r["name"]: r for r in map(json.loads, open(f"{d}/pairs.jsonl"))}
-def right(r):
-    return bool(r.get("errors")) and r["errors"]["rre_deg"] < 15 and r["errors"]["rte_m"] < 0.3
-def recall(runs, k):
-    return 100 * sum(right(r) for r in runs[k].values()) / len(runs[k])
-def redrawn(runs, k):
-    first, nxt = runs[k], runs[(k + 1) % 3]
-    def kept(name):
-        a, b = first[name], nxt[name]
-        unsure = a["calibrated"] and (a["confidence"] or 0) < gate
-        return b if unsure and (b["confidence"] or 0) > (a["confidence"] or 0) else a
-    return 100 * sum(right(kept(n)) for n in first) / len(first)
-f = lambda v: " / ".join(f"{x:.1f}" for x in v)
-print(f"second draw where the confidence is under {gate}")
-print("| split | as they are, draws 0 / 1 / 2 | mean | with a second draw | mean "
-      "| moved, draws 0 / 1 / 2 | mean | with a second draw | mean |")
-print("|---|---|---|---|---|---|---|---|---|")
-for s in splits:
-    row = []
-    for moved in ("", "-moved"):
-        runs = [load(f"{out}/draw{d}{moved}/{s}") for d in range(3)]
-        one, two = [recall(runs, k) for k in range(3)], [redrawn(runs, k) for k in range(3)]
-        row += [f(one), f"{sum(one) / 3:.1f}", f(two), f"{sum(two) / 3:.1f}"]
-    print(f"| {s} | " + " | ".join(row) + " |")
-PY
+.venv/bin/python -m imlove.draws by-draw "$OUT" "${GATE:-0.9}" "${VAL[@]}"
