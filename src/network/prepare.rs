@@ -49,7 +49,7 @@ pub fn draw_start(len: usize, draw: u64) -> usize {
 }
 
 /// The voxel grid every cloud of draw `draw` is averaged on (the network's samples, the FPFH
-/// features, the verifier's and the photo's clouds): the grid at the origin for draw 0, then
+/// features, the verifier's, the photo's and ICP's clouds): the grid at the origin for draw 0, then
 /// shifted by `draw` times ([`GRID_STEP`]) sides, modulo one. A scene's results depend on which
 /// points share a voxel about as much as on where the cloud lies (a cloud turned by 0.01 degrees
 /// registers other pairs), so another draw is another grid.

@@ -80,9 +80,9 @@ pub enum ViewUp {
 }
 
 /// The photo-pose candidate of `p` and `q` (single views in their sensors' frames, with colours,
-/// which are rendered after averaging on voxels of `voxel` metres on the `grid`) with `image`. A view whose
-/// `up` is [`ViewUp::EitherWay`] is also matched with the photo turned by a half turn, and
-/// rendered again turned the way up of the photo ([`view_turn`]) and matched; at each field of
+/// which are rendered after averaging on voxels of `voxel` metres on the `grid`) with `image`. A
+/// view whose `up` is [`ViewUp::EitherWay`] is also matched with the photo turned by a half turn,
+/// and rendered again turned the way up of the photo ([`view_turn`]) and matched; at each field of
 /// view the match set that gives its pose the most inliers is kept. The poses of the
 /// [`SEEN_AGAIN`] best fields of view are then solved again from each cloud rendered from them
 /// ([`seen_again`]), and the field of view whose two poses explain the most matches is kept; the
