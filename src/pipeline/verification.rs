@@ -56,8 +56,8 @@ pub struct Evidence {
     pub photo_support: Option<usize>,
 }
 
-/// The clouds on 5 cm voxels (on a draw's grid) with their unoriented normals, for measuring the overlap a candidate
-/// makes (built while the network runs).
+/// The clouds on 5 cm voxels (on a draw's grid) with their unoriented normals, for measuring the
+/// overlap a candidate makes (built while the network runs).
 pub struct OverlapCheck {
     p: PointCloud,
     q: PointCloud,

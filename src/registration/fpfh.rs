@@ -28,7 +28,8 @@ pub struct FpfhOptions {
 }
 
 impl FpfhOptions {
-    /// Open3D's pipeline for `voxel` (on the grid at the origin): normals over 2 voxels / 30, FPFH over 5 voxels / 100.
+    /// Open3D's pipeline for `voxel` (on the grid at the origin): normals over 2 voxels / 30, FPFH
+    /// over 5 voxels / 100.
     pub fn for_voxel(voxel: f32) -> Self {
         let v = voxel as f64;
         FpfhOptions {
