@@ -9,6 +9,8 @@
 # kept, so a rerun with new weights gives a slightly different fit. Last, the default
 # itself (the photo pose only where the estimate without it is unsure) on the same pairs, and the
 # shipped confidence's AUROC over all of them as `imlove eval --compare` reports it.
+# The VERIFIER it prints is the shipped one; the CONFIDENCE is then refitted on what the
+# default keeps by scripts/confidence.sh (after scripts/second_draw.sh).
 # Usage: scripts/verifier.sh [OUT]      (about 30 minutes on 2 cores)
 set -euo pipefail
 cd "$(dirname "$0")/.."

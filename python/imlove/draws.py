@@ -4,6 +4,7 @@
 
     python -m imlove.draws by-draw OUT GATE SPLIT...   recall by draw 0-2, and the means
     python -m imlove.draws second OUT GATE SPLIT...    draws 0 and 1: per split, then by gate
+    python -m imlove.draws refit OUT GATE SPLIT...     the confidence fitted on what they kept
 """
 
 from __future__ import annotations
@@ -12,7 +13,22 @@ import argparse
 import json
 from pathlib import Path
 
-from .verifier import auroc, success
+import numpy as np
+
+from .verifier import (
+    FEATURES,
+    Model,
+    auroc,
+    features,
+    fit_masked,
+    kept_row,
+    logit,
+    probability,
+    rust_constant,
+    shipped,
+    success,
+    without_photo,
+)
 
 #: The gates the second draw is tabled at (1.01: always).
 GATES = (0.0, 0.5, 0.7, 0.8, 0.85, 0.9, 0.95, 0.99, 1.01)
@@ -111,14 +127,156 @@ def second(out: Path, gate: float, splits: list[str]) -> str:
     return "\n".join(lines)
 
 
+#: The confidence's inputs: the kept candidate's features and the verifier's logit.
+CONFIDENCE_INPUTS = [*FEATURES, "verifier_logit"]
+#: The refit drops features while a drop raises the left-out AUROC by at least this much.
+MIN_GAIN = 0.001
+
+
+def refit(out: Path, gate: float, splits: list[str]) -> str:
+    """The confidence fitted on the estimates the default keeps: each calibrated record of draws 0
+    and 1, as they are and moved, its kept candidate's row (`kept_row`, the shipped verifier's
+    logit) against whether the pair is registered. Judged by the AUROC of what the default's rule
+    keeps at `gate`, rescored with the fitted confidence: fitted on every split (in sample) and
+    on the others only (left out: each split's confidences from a fit without it, as they are and
+    moved). Features are dropped one at a time, each time the one whose drop raises the left-out
+    AUROC most (mean of as they are and moved), while that gain is at least MIN_GAIN; then the
+    fit on every split as the Rust constant. The decisions a confidence makes inside a draw (the
+    photo gate, the found frames' trials) are the shipped one's: rerun the default to measure."""
+    verifier = shipped("VERIFIER")
+    data = {(s, m): runs(out, 2, s, m) for s in splits for m in (False, True)}
+    rows = {
+        (s, m, d): {n: kept_row(r, verifier) if r.get("calibrated") else None for n, r in recs.items()}
+        for (s, m), draws in data.items()
+        for d, recs in enumerate(draws)
+    }
+
+    def fitted(used: list[int], without: str | None = None) -> Model:
+        xs, ys = [], []
+        for (s, m), draws in data.items():
+            for d, recs in enumerate(draws):
+                for n, r in recs.items():
+                    if s != without and rows[(s, m, d)][n] is not None:
+                        xs.append(rows[(s, m, d)][n])
+                        ys.append(float(right(r)))
+        return fit_masked(np.asarray(xs), np.asarray(ys), used)
+
+    def kept_by(model_of) -> dict[bool, list[dict]]:
+        """Per moved: what the rule keeps on every split, confidences from `model_of(split)`."""
+        out = {False: [], True: []}
+        for (s, m), draws in data.items():
+            model = model_of(s)
+            again = []
+            for d, recs in enumerate(draws):
+                rescored = {}
+                for n, r in recs.items():
+                    x = rows[(s, m, d)][n]
+                    c = r.get("confidence") if model is None or x is None else float(probability(x[None], model)[0])
+                    rescored[n] = {**r, "confidence": c}
+                again.append(rescored)
+            out[m] += with_second(again[0], again[1], gate).values()
+        return out
+
+    def judged(model_of) -> tuple[float, float, int, int]:
+        k = kept_by(model_of)
+        a = [
+            auroc([confidence(r) for r in k[m] if right(r)], [confidence(r) for r in k[m] if not right(r)])
+            for m in (False, True)
+        ]
+        return a[0], a[1], sum(map(right, k[False])), sum(map(right, k[True]))
+
+    def both(used: list[int]) -> tuple[tuple, tuple]:
+        full = fitted(used)
+        left = {s: fitted(used, s) for s in splits}
+        return judged(lambda s: full), judged(lambda s: left[s])
+
+    n = sum(len(d[0]) for d in data.values()) // 2
+    lines = [
+        f"== the confidence refitted on what draws 0 and 1 keep at gate {gate}, {n} pairs a side",
+        "| features | AUROC in sample, as they are / moved | left out, as they are / moved "
+        "| registered, as they are / moved |",
+        "|---|---|---|---|",
+    ]
+    a, b, ra, rm = judged(lambda s: None)
+    lines.append(f"| shipped | {a:.3f} / {b:.3f} | - | {ra} / {rm} |")
+    used = list(range(len(CONFIDENCE_INPUTS)))
+    row = lambda label, i, o: f"| {label} | {i[0]:.3f} / {i[1]:.3f} | {o[0]:.3f} / {o[1]:.3f} | {i[2]} / {i[3]} |"  # noqa: E731
+    inside, left = both(used)
+    lines.append(row(f"all {len(used)}", inside, left))
+    while len(used) > 1:
+        score = lambda r: (r[0] + r[1]) / 2  # noqa: E731
+        trials = {f: both([u for u in used if u != f]) for f in used}
+        drop = max(trials, key=lambda f: score(trials[f][1]))
+        if score(trials[drop][1]) < score(left) + MIN_GAIN:
+            break
+        used = [u for u in used if u != drop]
+        inside, left = trials[drop]
+        lines.append(row(f"without {CONFIDENCE_INPUTS[drop]}", inside, left))
+    lines.append("kept: " + ", ".join(CONFIDENCE_INPUTS[u] for u in used))
+    model = fitted(used)
+    lines += photo_gates({k: v[0] for k, v in data.items()}, verifier, model)
+    lines.append(rust_constant("CONFIDENCE", model))
+    return "\n".join(lines)
+
+
+#: The photo gates tabled on the refitted confidence.
+PHOTO_GATES = (0.7, 0.8, 0.85, 0.9, 0.95)
+
+
+def photo_computed(record: dict) -> bool:
+    """Whether the record's pipeline computed the photo pose (not skipped as not needed)."""
+    photo = record.get("photo") or {}
+    return bool(photo) and not str(photo.get("skipped", "")).startswith("not needed")
+
+
+def without_photo_choice(record: dict, verifier: Model) -> tuple[np.ndarray, bool]:
+    """The confidence's row of the verifier's choice among a record's candidates without the
+    photo's (what the photo gate reads), and whether that choice is right."""
+    candidates = without_photo(record["candidates"])
+    x = features(candidates)
+    p = probability(x, verifier)
+    k = int(np.argmax(p))
+    return np.append(x[k], logit(float(p[k]))), success(candidates[k]["errors"])
+
+
+def photo_gates(first: dict[tuple[str, bool], dict[str, dict]], verifier: Model, model: Model) -> list[str]:
+    """Per photo gate on `model`'s confidence, over draw 0's records (`first`, by split and
+    moved): pairs registered and pairs the photo pose is computed on, against the records' own.
+    A pair keeps its record's outcome where the gate decides as the record's run did, and where
+    the gate would compute the photo and the run did not (the photo's outcome unknown, taken as
+    without it); where the run computed it and the gate would not, the choice without it."""
+    lines = [
+        "== the photo gate on the refitted confidence, draw 0's records: registered / photo computed",
+        "| | records | " + " | ".join(f"{g}" for g in PHOTO_GATES) + " |",
+        "|---|---|" + "---|" * len(PHOTO_GATES),
+    ]
+    for moved in (False, True):
+        recs = [r for (_, m), rs in first.items() if m == moved for r in rs.values()]
+        cells = []
+        for g in PHOTO_GATES:
+            ok = computed = 0
+            for r in recs:
+                if not (r.get("calibrated") and r.get("candidates")):
+                    ok += right(r)
+                    continue
+                row, right_without = without_photo_choice(r, verifier)
+                opens = float(probability(row[None], model)[0]) < g
+                computed += opens
+                ok += right(r) if opens or not photo_computed(r) else right_without
+            cells.append(f"{ok} / {computed}")
+        own = f"{sum(map(right, recs))} / {sum(map(photo_computed, recs))}"
+        lines.append(f"| {'moved' if moved else 'as they are'} | {own} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("table", choices=["by-draw", "second"])
+    ap.add_argument("table", choices=["by-draw", "second", "refit"])
     ap.add_argument("out", type=Path)
     ap.add_argument("gate", type=float)
     ap.add_argument("splits", nargs="+")
     a = ap.parse_args(argv)
-    print((by_draw if a.table == "by-draw" else second)(a.out, a.gate, a.splits))
+    print({"by-draw": by_draw, "second": second, "refit": refit}[a.table](a.out, a.gate, a.splits))
 
 
 if __name__ == "__main__":

@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -224,6 +225,50 @@ def chosen(recs: list[dict], model) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(xs), np.asarray(ys)
 
 
+def kept_row(record: dict, verifier: Model) -> np.ndarray | None:
+    """The confidence's row of the estimate a record kept: its candidate's features and the
+    verifier's logit (None without candidates). On a moved pair registered in the frames found for
+    its sensors the candidates are recorded in the clouds' own frames, so that the agreement
+    feature (translations within AGREE_M) can differ from the pipeline's."""
+    candidates = record.get("candidates") or []
+    k = next((i for i, c in enumerate(candidates) if c.get("kept")), None)
+    if k is None:
+        return None
+    x = features(candidates)
+    return np.append(x[k], logit(float(probability(x[k : k + 1], verifier)[0])))
+
+
+def fit_masked(x: np.ndarray, y: np.ndarray, used: list[int], l2: float = L2) -> Model:
+    """`fit` on the columns `used` alone, as a model over every column: the others weigh nothing
+    (weight 0, mean 0, scale 1), so that the Rust side needs no other features."""
+    w, b, mean, scale = fit(x[:, used], y, l2)
+
+    def full(values: np.ndarray, fill: float) -> np.ndarray:
+        out = np.full(x.shape[1], fill)
+        out[used] = values
+        return out
+
+    return full(w, 0.0), b, full(mean, 0.0), full(scale, 1.0)
+
+
+#: Where the shipped models are written (`rust_constants`).
+SHIPPED = Path(__file__).resolve().parents[2] / "src" / "pipeline" / "verification.rs"
+
+
+def shipped(name: str, source: Path = SHIPPED) -> Model:
+    """A shipped model (`VERIFIER` or `CONFIDENCE`) read back from its Rust constant."""
+    body = re.search(rf"pub const {name}: Logistic<\w+> = Logistic \{{(.*?)\}};", source.read_text(), re.S)
+    if body is None:
+        raise ValueError(f"{source}: no constant {name}")
+
+    def array(key: str) -> np.ndarray:
+        values = re.search(rf"{key}: \[(.*?)\]", body[1], re.S)[1]
+        return np.array([float(v) for v in values.split(",") if v.strip()])
+
+    bias = float(re.search(r"bias: ([-+\d.e]+)", body[1])[1])
+    return array("weights"), bias, array("mean"), array("scale")
+
+
 def fit_both(domains: dict[str, list[dict]], ranking: bool = False) -> tuple[Model, Model]:
     """The verifier fitted on every candidate of `domains` (as a ranking of each pair's candidates,
     `fit_ranking`, or as a classifier of each candidate on its own, `fit`), and the confidence on
@@ -310,16 +355,19 @@ def split_of(name: str) -> str:
     return name.rsplit("/", 1)[-1]
 
 
-def rust_constants(models: tuple[Model, Model]) -> str:
+def rust_constant(name: str, model: Model) -> str:
+    """A model as the Rust constant `name` of src/pipeline/verification.rs."""
     arr = lambda v: "[" + ", ".join(f"{x:.6}" for x in v) + "]"  # noqa: E731
-    out = []
-    names = (("VERIFIER", "FEATURES"), ("CONFIDENCE", "CONFIDENCE_FEATURES"))
-    for (name, n), (w, b, mean, scale) in zip(names, models):
-        out.append(
-            f"pub const {name}: Logistic<{n}> = Logistic {{ mean: {arr(mean)}, scale: {arr(scale)}, "
-            f"weights: {arr(w)}, bias: {b:.6} }};"
-        )
-    return "\n".join(out)
+    n = {"VERIFIER": "FEATURES", "CONFIDENCE": "CONFIDENCE_FEATURES"}[name]
+    w, b, mean, scale = model
+    return (
+        f"pub const {name}: Logistic<{n}> = Logistic {{ mean: {arr(mean)}, scale: {arr(scale)}, "
+        f"weights: {arr(w)}, bias: {b:.6} }};"
+    )
+
+
+def rust_constants(models: tuple[Model, Model]) -> str:
+    return "\n".join(rust_constant(name, m) for name, m in zip(("VERIFIER", "CONFIDENCE"), models))
 
 
 def main(argv=None):

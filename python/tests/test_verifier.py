@@ -114,3 +114,41 @@ def test_the_ranking_orders_each_pairs_candidates_where_a_classifier_is_misled()
     # Its bias puts the mean probability at the rate of right candidates.
     p = np.concatenate([V.probability(x, ranking) for x, _ in pairs])
     assert math.isclose(p.mean(), 2 / 3, rel_tol=1e-6)
+
+
+def test_a_shipped_model_reads_back_what_its_rust_constant_writes(tmp_path):
+    rng = np.random.default_rng(2)
+    model = (rng.normal(size=16), -1.25, rng.normal(size=16), rng.random(16) + 0.5)
+    source = tmp_path / "verification.rs"
+    source.write_text("// the shipped models\n" + V.rust_constant("CONFIDENCE", model) + "\n")
+    w, b, mean, scale = V.shipped("CONFIDENCE", source)
+    assert np.allclose(w, model[0], rtol=1e-5) and b == -1.25
+    assert np.allclose(mean, model[2], rtol=1e-5) and np.allclose(scale, model[3], rtol=1e-5)
+    # The repo's own constants: one weight per feature.
+    assert len(V.shipped("VERIFIER")[0]) == len(V.FEATURES)
+    assert len(V.shipped("CONFIDENCE")[0]) == len(V.FEATURES) + 1
+
+
+def test_a_fit_on_some_columns_gives_the_others_no_weight():
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=(300, 3))
+    y = (x[:, 0] + x[:, 2] > 0).astype(float)
+    w, b, mean, scale = V.fit_masked(x, y, [0, 2])
+    assert w[1] == 0.0 and mean[1] == 0.0 and scale[1] == 1.0
+    assert np.allclose(V.probability(x, (w, b, mean, scale)), V.probability(x[:, [0, 2]], V.fit(x[:, [0, 2]], y)))
+    # Whatever the dropped column holds, missing included, the probability is the same.
+    probe = x[:5].copy()
+    probe[:, 1] = [1e3, -7.0, np.nan, 0.0, 42.0]
+    assert np.allclose(V.probability(probe, (w, b, mean, scale)), V.probability(x[:5], (w, b, mean, scale)))
+
+
+def test_the_kept_row_is_the_kept_candidates_features_and_the_verifiers_logit():
+    cs = [candidate([0, 0, 0], overlap=0.1), candidate([1, 0, 0], overlap=0.4)]
+    cs[1]["kept"] = True
+    verifier = V.fit(V.features(cs), np.array([0.0, 1.0]))
+    row = V.kept_row({"candidates": cs}, verifier)
+    x = V.features(cs)
+    p = V.probability(x[1:], verifier)[0]
+    assert np.allclose(row[:-1], x[1], equal_nan=True) and math.isclose(row[-1], math.log(p / (1 - p)))
+    assert V.kept_row({"candidates": [candidate([0, 0, 0])]}, verifier) is None
+    assert V.kept_row({"error": "unreadable"}, verifier) is None
