@@ -151,10 +151,11 @@ pub enum SensorChoice {
     Origin,
 }
 
-/// The default [`PipelineOptions::photo_gate`]: on every validation domain, each gate from 0.8 to
-/// 0.99 registers as many pairs as computing it always; at 0.95 it runs on 0-28% of the
-/// low-overlap pairs as they are and 71-77% of the very-low-overlap ones (docs/results.md).
-pub const PHOTO_GATE: f64 = 0.95;
+/// The default [`PipelineOptions::photo_gate`]. With the confidence refitted on what the default
+/// keeps (lower than the one before on the sure pairs), 0.9 computes the photo pose on about as
+/// many validation pairs as 0.95 did before; on draw 0's records (`python -m imlove.draws refit`)
+/// it registers as many as 0.95 as they are and 2 fewer of 561 moved (docs/results.md).
+pub const PHOTO_GATE: f64 = 0.9;
 
 impl Default for PipelineOptions {
     /// The defaults of `register` and `eval` (the CLI's flags default to these; a test checks).

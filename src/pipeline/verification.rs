@@ -292,9 +292,10 @@ pub fn confidence(x: &[f64; FEATURES], p: f64) -> f64 {
     CONFIDENCE.probability(&row)
 }
 
-// The shipped models, fitted by `python -m imlove.verifier --ranking --rust` on the default model's
-// candidates over every validation domain, unmoved and moved (`scripts/verifier.sh` makes them;
-// docs/results.md, "Verification", has the numbers).
+// The shipped models. The verifier was fitted by `python -m imlove.verifier --ranking --rust` on
+// the default model's candidates over every validation domain, unmoved and moved
+// (`scripts/verifier.sh`; docs/results.md, "A ranking verifier"); the confidence then refitted on
+// what the default keeps (`scripts/confidence.sh`; docs/results.md, "The confidence refitted").
 
 /// The verifier: a ranking of a pair's candidates (a conditional logit over each pair's
 /// candidates; its bias then set over every candidate, so that its probability is on the scale of
@@ -314,22 +315,25 @@ pub const VERIFIER: Logistic<FEATURES> = Logistic {
     ],
     bias: -1.76531,
 };
-/// The confidence: P(the chosen candidate is right | its features, the verifier's logit), over
-/// the verifier's choices.
+/// The confidence: P(the kept estimate is right | its candidate's features, the verifier's logit),
+/// fitted by `python -m imlove.draws refit` on the estimates the default keeps (draws 0 and 1, with
+/// its second draw where unsure) on every validation split, as they are and moved
+/// (`scripts/confidence.sh`). The features its fit dropped (the learned inliers, the normals'
+/// agreement, the colour difference, the inliers' thickness) weigh nothing: weight 0.
 pub const CONFIDENCE: Logistic<CONFIDENCE_FEATURES> = Logistic {
     mean: [
-        0.0754399, 0.163186, 2.14839, 3.66255, 0.350116, 0.190463, 0.519812, 0.894731, 0.107988, 0.408532, 0.0868625, 0.548883, 0.131728,
-        0.861732, 0.740032, 1.05098,
+        0.0549452, 0.121084, 0.0, 3.25016, 0.289236, 0.154058, 0.508491, 0.0, 0.0, 0.36711, 0.0, 0.413993, 0.0971436, 0.729501, 2.07009,
+        1.13002,
     ],
     scale: [
-        0.0876128, 0.18341, 1.60697, 1.30489, 0.187675, 0.1394, 0.185599, 0.0782988, 0.0597123, 0.188013, 0.0490043, 0.917923, 0.130293,
-        0.345181, 1.1262, 1.574,
+        0.076297, 0.16043, 1.0, 1.45069, 0.181086, 0.12648, 0.176347, 1.0, 1.0, 0.196514, 1.0, 0.747664, 0.115198, 0.444218, 1.48233,
+        1.35448,
     ],
     weights: [
-        0.896802, 0.585343, 0.322129, 0.373521, -0.38722, 0.127508, 0.801631, 0.143283, -0.207906, 0.134363, 0.916561, 0.392493, 0.791269,
-        -0.266109, 0.907887, 0.653643,
+        0.848563, 0.72083, 0.0, 0.366906, -0.750663, -0.198785, 0.327826, 0.0, 0.0, 0.423075, 0.0, 0.359901, 0.850087, -0.349921, 0.745179,
+        1.26703,
     ],
-    bias: 3.95935,
+    bias: 2.7014,
 };
 
 /// An estimate whose verified confidence is below this is likely wrong: `register` warns, and
