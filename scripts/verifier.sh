@@ -23,12 +23,4 @@ for s in "${VAL[@]}"; do
   $E --photo-gate 1 --move 1 --label "moved" --output "$OUT/moved/$s" >/dev/null
 done
 .venv/bin/python -m imlove.verifier "$OUT"/unmoved/* "$OUT"/moved/* --ranking --rust --gates 0.5,0.8,0.9,0.95,0.98,0.99
-for s in "${VAL[@]}"; do
-  E="$B -q eval --dataset triplets --root data/$s --jobs 2 --threads 1 --resume"
-  $E --output "$OUT/default/$s" >/dev/null
-  $E --move 1 --label "moved" --output "$OUT/default-moved/$s" >/dev/null
-done
-cat "$OUT"/default/*/pairs.jsonl > "$OUT/all-val-default.jsonl"
-cat "$OUT"/default-moved/*/pairs.jsonl > "$OUT/all-val-default-moved.jsonl"
-echo "== every validation split, as they are and moved: the default"
-$B eval --compare "$OUT/all-val-default.jsonl" "$OUT/all-val-default-moved.jsonl"
+bash scripts/val_default.sh "$OUT" "${VAL[@]}"
