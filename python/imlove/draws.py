@@ -19,10 +19,9 @@ from .verifier import (
     FEATURES,
     Model,
     auroc,
-    features,
+    choice_row,
     fit_masked,
     kept_row,
-    logit,
     probability,
     rust_constant,
     shipped,
@@ -233,10 +232,8 @@ def without_photo_choice(record: dict, verifier: Model) -> tuple[np.ndarray, boo
     """The confidence's row of the verifier's choice among a record's candidates without the
     photo's (what the photo gate reads), and whether that choice is right."""
     candidates = without_photo(record["candidates"])
-    x = features(candidates)
-    p = probability(x, verifier)
-    k = int(np.argmax(p))
-    return np.append(x[k], logit(float(p[k]))), success(candidates[k]["errors"])
+    row, k = choice_row(candidates, verifier)
+    return row, success(candidates[k]["errors"])
 
 
 def photo_gates(first: dict[tuple[str, bool], dict[str, dict]], verifier: Model, model: Model) -> list[str]:
@@ -252,17 +249,22 @@ def photo_gates(first: dict[tuple[str, bool], dict[str, dict]], verifier: Model,
     ]
     for moved in (False, True):
         recs = [r for (_, m), rs in first.items() if m == moved for r in rs.values()]
+        # Per record: its confidence without the photo (None: not calibrated) and that choice's outcome.
+        judged = []
+        for r in recs:
+            if r.get("calibrated") and r.get("candidates"):
+                row, right_without = without_photo_choice(r, verifier)
+                judged.append((float(probability(row[None], model)[0]), right_without))
+            else:
+                judged.append((None, False))
         cells = []
         for g in PHOTO_GATES:
             ok = computed = 0
-            for r in recs:
-                if not (r.get("calibrated") and r.get("candidates")):
-                    ok += right(r)
-                    continue
-                row, right_without = without_photo_choice(r, verifier)
-                opens = float(probability(row[None], model)[0]) < g
+            for r, (c, right_without) in zip(recs, judged):
+                opens = c is not None and c < g
                 computed += opens
-                ok += right(r) if opens or not photo_computed(r) else right_without
+                shut_on_a_computed_one = c is not None and not opens and photo_computed(r)
+                ok += right_without if shut_on_a_computed_one else right(r)
             cells.append(f"{ok} / {computed}")
         own = f"{sum(map(right, recs))} / {sum(map(photo_computed, recs))}"
         lines.append(f"| {'moved' if moved else 'as they are'} | {own} | " + " | ".join(cells) + " |")

@@ -217,12 +217,19 @@ def chosen(recs: list[dict], model) -> tuple[np.ndarray, np.ndarray]:
     it is right."""
     xs, ys = [], []
     for r in recs:
-        x = features(r["candidates"])
-        p = probability(x, model)
-        k = int(np.argmax(p))
-        xs.append(np.append(x[k], logit(float(p[k]))))
+        row, k = choice_row(r["candidates"], model)
+        xs.append(row)
         ys.append(float(success(r["candidates"][k]["errors"])))
     return np.asarray(xs), np.asarray(ys)
+
+
+def choice_row(candidates: list[dict], verifier: Model) -> tuple[np.ndarray, int]:
+    """The verifier's choice among a pair's candidates: the confidence's row (its features and the
+    verifier's logit) and its index."""
+    x = features(candidates)
+    p = probability(x, verifier)
+    k = int(np.argmax(p))
+    return np.append(x[k], logit(float(p[k]))), k
 
 
 def kept_row(record: dict, verifier: Model) -> np.ndarray | None:
