@@ -1,0 +1,123 @@
+"""Benchmark (not a test): seconds per pair of `imlove eval` on one split, the current binary (at
+its defaults and at any other settings) against a baseline binary, in the same run. The runs go
+in rotating order for several rounds, since the machine's speed drifts over minutes; each run's
+median, and per setting the median of its rounds and its ratio to the baseline's.
+
+    .venv/bin/python scripts/split_time.py SPLIT BASELINE [--rounds R] [--variant NAME=FLAGS]...
+
+SPLIT is a folder under data/ (scripts/make_splits.sh, make_domains.sh). BASELINE is a binary or
+a commit, built once into target/baseline/imlove-COMMIT. Each run is `imlove -q eval --dataset
+triplets --root data/SPLIT --jobs 2 --threads 1` and its records stay in --out.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import statistics
+import subprocess
+import tempfile
+from pathlib import Path
+
+from imlove.draws import load, photo_computed, right
+
+ROOT = Path(__file__).resolve().parents[1]
+CURRENT = ROOT / "target" / "release" / "imlove"
+
+
+def baseline_binary(spec: str) -> Path:
+    """The baseline: `spec` itself where it is a file, else the commit `spec` built once."""
+    if Path(spec).is_file():
+        return Path(spec).resolve()
+    rev = ["git", "rev-parse", "--short", spec]
+    commit = subprocess.run(rev, cwd=ROOT, check=True, capture_output=True, text=True).stdout.strip()
+    out = ROOT / "target" / "baseline" / f"imlove-{commit}"
+    if out.is_file():
+        return out
+    with tempfile.TemporaryDirectory() as tmp:
+        tree = Path(tmp) / "tree"
+        subprocess.run(
+            ["git", "worktree", "add", "--detach", str(tree), commit], cwd=ROOT, check=True, capture_output=True
+        )
+        try:
+            target = ROOT / "target" / "baseline" / "build"
+            build = ["cargo", "build", "--release", "--locked", "--bin", "imlove", "--target-dir", str(target)]
+            subprocess.run(build, cwd=tree, check=True)
+            out.parent.mkdir(parents=True, exist_ok=True)
+            (target / "release" / "imlove").replace(out)
+        finally:
+            subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=ROOT, check=True)
+    return out
+
+
+def summary(records: list[dict]) -> dict:
+    seconds = [r["seconds"] for r in records]
+    return {
+        "median": statistics.median(seconds),
+        "mean": statistics.mean(seconds),
+        "registered": sum(map(right, records)),
+        "photo": sum(map(photo_computed, records)),
+        "redraw": sum(1 for r in records if r.get("redraw")),
+        "pairs": len(records),
+    }
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("split")
+    ap.add_argument("baseline", help="a binary, or a commit to build")
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument(
+        "--variant", action="append", default=[], metavar="NAME=FLAGS", help="the current binary, with FLAGS"
+    )
+    ap.add_argument("--out", type=Path, help="where the runs' records go (default: a temporary folder)")
+    a = ap.parse_args(argv)
+    root = ROOT / "data" / a.split
+    if not (root / "manifest.json").is_file():
+        raise SystemExit(f"error: {root}: no triplet split (scripts/make_splits.sh, scripts/make_domains.sh)")
+    runs = {"baseline": [str(baseline_binary(a.baseline))], "default": [str(CURRENT)]}
+    for v in a.variant:
+        name, _, flags = v.partition("=")
+        runs[name] = [str(CURRENT), *shlex.split(flags)]
+    names = list(runs)
+    with tempfile.TemporaryDirectory() as tmp:
+        out = a.out or Path(tmp)
+        table: dict[str, list[dict]] = {n: [] for n in names}
+        print("| run | round | median s/pair | mean s/pair | registered | photo pose computed | drawn again |")
+        print("|---|---|---|---|---|---|---|")
+        for k in range(a.rounds):
+            # Rotate the order each round so that no setting always runs first.
+            for name in names[k % len(names) :] + names[: k % len(names)]:
+                folder = out / f"{name}-{k}"
+                binary, *flags = runs[name]
+                cmd = [
+                    binary,
+                    "-q",
+                    "eval",
+                    "--dataset",
+                    "triplets",
+                    "--root",
+                    str(root),
+                    "--jobs",
+                    "2",
+                    "--threads",
+                    "1",
+                ]
+                cmd += [*flags, "--output", str(folder)]
+                done = subprocess.run(cmd, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                if done.returncode != 0:
+                    last = (done.stderr.strip().splitlines() or ["no message"])[-1]
+                    raise SystemExit(f"error: the {name} run failed (exit {done.returncode}): {last}")
+                s = summary(list(load(folder).values()))
+                table[name].append(s)
+                cells = f"{s['median']:.3f} | {s['mean']:.3f} | {s['registered']} / {s['pairs']} | {s['photo']} | {s['redraw']}"
+                print(f"| {name} | {k} | {cells} |", flush=True)
+    base = statistics.median(s["median"] for s in table["baseline"])
+    print("\n| run | median of the rounds' medians (s/pair) | ratio to the baseline |\n|---|---|---|")
+    for name in names:
+        m = statistics.median(s["median"] for s in table[name])
+        print(f"| {name} | {m:.3f} | {m / base:.2f} |")
+
+
+if __name__ == "__main__":
+    main()
