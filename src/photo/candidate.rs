@@ -235,7 +235,7 @@ fn seen_again(
 ) -> Option<(CameraPose, Vec<PixelMatch>)> {
     let colors = down.colors.as_ref()?;
     let view = render(&pose.camera_from_cloud.apply_all(&down.points), colors, voxel, width, height, f);
-    let keys = Keypoints::detect(&view.gray, width, height, |x, y| view.point_at(x, y).is_some());
+    let keys = Keypoints::detect_upright(&view.gray, width, height, |x, y| view.point_at(x, y).is_some());
     let matches: Vec<PixelMatch> = guided_matches(photo, &keys, GUIDE_RADIUS_PX)
         .into_iter()
         .filter_map(|(i, j)| {

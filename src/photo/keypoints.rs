@@ -34,24 +34,13 @@ impl Keypoints {
     /// The keypoints of the grey `width` x `height` picture `gray`, those for which `keep`
     /// holds (for a rendered view: a point is seen there).
     pub fn detect(gray: &[u8], width: usize, height: usize, keep: impl Fn(f32, f32) -> bool) -> Keypoints {
-        if width.min(height) < MIN_SIDE {
-            return Keypoints::default();
-        }
-        let Some(img) = GrayImage::from_raw(width as u32, height as u32, gray.to_vec()) else {
-            return Keypoints::default();
-        };
-        let (kps, oriented, upright) = Akaze::new(THRESHOLD).extract_oriented_and_upright(&DynamicImage::ImageLuma8(img));
-        let mut out = Keypoints::default();
-        for ((k, d), u) in kps.iter().zip(&oriented).zip(&upright) {
-            let (x, y) = k.point;
-            if keep(x, y) {
-                out.points.push([x, y]);
-                out.oriented.push(*d.bytes());
-                out.upright.push(*u.bytes());
-                out.angles.push(k.angle);
-            }
-        }
-        out
+        detected(gray, width, height, keep, Described::OrientedAndUpright)
+    }
+
+    /// As [`Keypoints::detect`], with the upright descriptors alone (`oriented` stays empty): for
+    /// a picture matched only by [`guided_matches`], which compares upright descriptors.
+    pub fn detect_upright(gray: &[u8], width: usize, height: usize, keep: impl Fn(f32, f32) -> bool) -> Keypoints {
+        detected(gray, width, height, keep, Described::Upright)
     }
 
     pub fn len(&self) -> usize {
@@ -61,6 +50,46 @@ impl Keypoints {
     pub fn is_empty(&self) -> bool {
         self.points.is_empty()
     }
+}
+
+/// Which descriptors [`detected`] takes.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Described {
+    OrientedAndUpright,
+    Upright,
+}
+
+fn detected(gray: &[u8], width: usize, height: usize, keep: impl Fn(f32, f32) -> bool, described: Described) -> Keypoints {
+    if width.min(height) < MIN_SIDE {
+        return Keypoints::default();
+    }
+    let Some(img) = GrayImage::from_raw(width as u32, height as u32, gray.to_vec()) else {
+        return Keypoints::default();
+    };
+    let (akaze, img) = (Akaze::new(THRESHOLD), DynamicImage::ImageLuma8(img));
+    let (kps, oriented, upright) = match described {
+        Described::OrientedAndUpright => {
+            let (kps, oriented, upright) = akaze.extract_oriented_and_upright(&img);
+            (kps, oriented, upright)
+        }
+        Described::Upright => {
+            let (kps, upright) = akaze.extract_upright(&img);
+            (kps, Vec::new(), upright)
+        }
+    };
+    let mut out = Keypoints::default();
+    for (i, (k, u)) in kps.iter().zip(&upright).enumerate() {
+        let (x, y) = k.point;
+        if keep(x, y) {
+            out.points.push([x, y]);
+            out.upright.push(*u.bytes());
+            out.angles.push(k.angle);
+            if let Some(d) = oriented.get(i) {
+                out.oriented.push(*d.bytes());
+            }
+        }
+    }
+    out
 }
 
 fn hamming(a: &[u8; 64], b: &[u8; 64]) -> u32 {
@@ -178,6 +207,17 @@ mod tests {
                 (b.points[j][0] - e[0]).abs() < 1.5 && (b.points[j][1] - e[1]).abs() < 1.5
             })
             .count()
+    }
+
+    #[test]
+    fn upright_keypoints_alone_are_those_of_both_descriptors() {
+        let (w, h) = (160usize, 120usize);
+        let g = textured(w, h, 3.0, 2.0);
+        let keep = |x: f32, _: f32| x > 20.0;
+        let (both, upright) = (Keypoints::detect(&g, w, h, keep), Keypoints::detect_upright(&g, w, h, keep));
+        assert!(both.len() >= 10, "{} keypoints", both.len());
+        assert_eq!((&both.points, &both.upright, &both.angles), (&upright.points, &upright.upright, &upright.angles));
+        assert_eq!((both.oriented.len(), upright.oriented.len()), (both.upright.len(), 0));
     }
 
     #[test]
