@@ -53,7 +53,7 @@ impl Keypoints {
 }
 
 /// Which descriptors [`detected`] takes.
-#[derive(Clone, Copy, PartialEq, Eq)]
+#[derive(Clone, Copy)]
 enum Described {
     OrientedAndUpright,
     Upright,
@@ -68,10 +68,7 @@ fn detected(gray: &[u8], width: usize, height: usize, keep: impl Fn(f32, f32) ->
     };
     let (akaze, img) = (Akaze::new(THRESHOLD), DynamicImage::ImageLuma8(img));
     let (kps, oriented, upright) = match described {
-        Described::OrientedAndUpright => {
-            let (kps, oriented, upright) = akaze.extract_oriented_and_upright(&img);
-            (kps, oriented, upright)
-        }
+        Described::OrientedAndUpright => akaze.extract_oriented_and_upright(&img),
         Described::Upright => {
             let (kps, upright) = akaze.extract_upright(&img);
             (kps, Vec::new(), upright)
