@@ -3,8 +3,9 @@
 # on scripts/second_draw.sh's records in DRAWS (draws 0 and 1 alone on every validation split, as
 # the clouds are and moved), whose last line is the CONFIDENCE constant of
 # src/pipeline/verification.rs; then, with the binary built from it, the default on every
-# validation split as they are and moved (scripts/val_default.sh: OUT/default/SPLIT, OUT/default-moved/SPLIT) and the
-# kept confidences' AUROC over all of them as `imlove eval --compare` reports it.
+# validation split as they are and moved (scripts/val_default.sh: OUT/default/SPLIT,
+# OUT/default-moved/SPLIT) and the kept confidences' AUROC over all of them as `imlove eval
+# --compare` reports it.
 # Usage: scripts/confidence.sh DRAWS [OUT]      (the refit: seconds; the runs: about 45 minutes
 # on 2 cores; run the refit alone with: .venv/bin/python -m imlove.draws refit DRAWS 0.9 SPLIT...)
 set -euo pipefail

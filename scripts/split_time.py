@@ -23,6 +23,8 @@ from imlove.draws import load, photo_computed, right
 
 ROOT = Path(__file__).resolve().parents[1]
 CURRENT = ROOT / "target" / "release" / "imlove"
+#: Every run's eval flags but the split and the output.
+EVAL = ["--dataset", "triplets", "--jobs", "2", "--threads", "1"]
 
 
 def baseline_binary(spec: str) -> Path:
@@ -90,20 +92,7 @@ def main(argv=None) -> None:
             for name in names[k % len(names) :] + names[: k % len(names)]:
                 folder = out / f"{name}-{k}"
                 binary, *flags = runs[name]
-                cmd = [
-                    binary,
-                    "-q",
-                    "eval",
-                    "--dataset",
-                    "triplets",
-                    "--root",
-                    str(root),
-                    "--jobs",
-                    "2",
-                    "--threads",
-                    "1",
-                ]
-                cmd += [*flags, "--output", str(folder)]
+                cmd = [binary, "-q", "eval", *EVAL, "--root", str(root), *flags, "--output", str(folder)]
                 done = subprocess.run(cmd, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
                 if done.returncode != 0:
                     last = (done.stderr.strip().splitlines() or ["no message"])[-1]
@@ -113,7 +102,8 @@ def main(argv=None) -> None:
                 cells = f"{s['median']:.3f} | {s['mean']:.3f} | {s['registered']} / {s['pairs']} | {s['photo']} | {s['redraw']}"
                 print(f"| {name} | {k} | {cells} |", flush=True)
     base = statistics.median(s["median"] for s in table["baseline"])
-    print("\n| run | median of the rounds' medians (s/pair) | ratio to the baseline |\n|---|---|---|")
+    print("\n| run | median of the rounds' medians (s/pair) | ratio to the baseline |")
+    print("|---|---|---|")
     for name in names:
         m = statistics.median(s["median"] for s in table[name])
         print(f"| {name} | {m:.3f} | {m / base:.2f} |")
