@@ -140,12 +140,10 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
     ));
     match &r.photo {
         Some(Ok(c)) => {
-            let kept = r
-                .candidates
-                .iter()
-                .find(|c| c.kept)
-                .map(|c| c.source)
-                .filter(|s| matches!(s, CandidateSource::PhotoPose | CandidateSource::PhotoPoseOther));
+            let kept =
+                r.candidates.iter().find(|c| c.kept).map(|c| c.source).filter(|s| {
+                    matches!(s, CandidateSource::PhotoPose | CandidateSource::PhotoPosePolished | CandidateSource::PhotoPoseOther)
+                });
             let s = &c.summary;
             log.info(format!(
                 "photo pose: field of view {:.0} degrees, {} of {} matches in P and {} of {} in Q{}",
@@ -156,6 +154,7 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
                 s.matches_q,
                 match kept {
                     Some(CandidateSource::PhotoPose) => "; its T was kept",
+                    Some(CandidateSource::PhotoPosePolished) => "; its T polished on the clouds was kept",
                     Some(_) => "; its T at another field of view was kept",
                     None => "",
                 }

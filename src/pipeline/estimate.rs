@@ -10,7 +10,7 @@ use image::RgbImage;
 
 use crate::geometry::icp::{point_to_plane, IcpOptions, IcpResult};
 use crate::geometry::sampling::{voxel_downsample_shifted, GridShift};
-use crate::geometry::se3::RigidExt;
+use crate::geometry::se3::{rotation_angle_deg, RigidExt};
 use crate::geometry::viewpoint::SensorPose;
 use crate::geometry::{PointCloud, Rigid};
 use crate::model::{Graphs, ModelError};
@@ -295,6 +295,9 @@ pub enum CandidateSource {
     PhotoPose,
     /// The same at another field of view ([`PhotoCandidate::others`]; [`photo_candidates`]).
     PhotoPoseOther,
+    /// The photo-pose candidate polished by point-to-plane ICP on the verifier's clouds
+    /// ([`IndexedOverlap::polished`]).
+    PhotoPosePolished,
 }
 
 /// One candidate of the robust estimator.
@@ -690,12 +693,12 @@ fn choose_estimate(
         verdict(all, photo, &sets, indexed.as_ref(), opts.selection, max_rotation, &measure)
     };
     if let Some(c) = photo.ready() {
-        all.extend(photo_candidates(c.transform, &c.others));
+        all.extend(photo_candidates(c.transform, &c.others, indexed.as_ref()));
     }
     let choice = judge(&all, photo.ready());
     // Gated paths exist only with the verified selection, whose confidence is calibrated.
     if let Some(c) = photo.when_unsure(choice.confidence) {
-        all.extend(photo_candidates(c.transform, &c.others));
+        all.extend(photo_candidates(c.transform, &c.others, indexed.as_ref()));
         return Some(judge(&all, Some(c)));
     }
     Some(choice)
@@ -704,20 +707,35 @@ fn choose_estimate(
 /// At most this many of the photo-pose candidates at other fields of view join the candidates.
 const PHOTO_OTHERS: usize = 4;
 
-/// The photo-pose candidate `main` and, after it, up to [`PHOTO_OTHERS`] of its poses at other
-/// fields of view (`others`, best first), each unlike it and the others kept (they do not
-/// [`agree`]).
-fn photo_candidates(main: Rigid, others: &[Rigid]) -> Vec<(CandidateSource, Rigid)> {
+/// The photo pose polished on the clouds joins only where the polish turned it by less than this
+/// (degrees): one that turns it further has left the pose (at 6% overlap it turned a right one
+/// 29 degrees to a wrong alignment).
+const POLISH_TURN_DEG: f64 = 10.0;
+
+/// The photo-pose candidate `main`, its polish on the `clouds` ([`IndexedOverlap::polished`]) where
+/// that stays the same pose ([`polish_stays`]), and up to [`PHOTO_OTHERS`] of its poses at other
+/// fields of view (`others`, best first), each unlike it and the other poses kept (they do not
+/// [`agree`]; the polish is not compared, so that the same others join with it as without).
+fn photo_candidates(main: Rigid, others: &[Rigid], clouds: Option<&IndexedOverlap>) -> Vec<(CandidateSource, Rigid)> {
     let mut kept = vec![(CandidateSource::PhotoPose, main)];
+    if let Some(polished) = clouds.and_then(|c| c.polished(&main)).filter(|t| polish_stays(&main, t)) {
+        kept.push((CandidateSource::PhotoPosePolished, polished));
+    }
     for &t in others {
-        if kept.len() > PHOTO_OTHERS {
+        if kept.iter().filter(|c| c.0 == CandidateSource::PhotoPoseOther).count() >= PHOTO_OTHERS {
             break;
         }
-        if !kept.iter().any(|(_, k)| agree(k, &t)) {
+        if !kept.iter().any(|&(s, k)| s != CandidateSource::PhotoPosePolished && agree(&k, &t)) {
             kept.push((CandidateSource::PhotoPoseOther, t));
         }
     }
     kept
+}
+
+/// Whether the photo pose `main` polished into `polished` stays the same pose: turned by less than
+/// [`POLISH_TURN_DEG`].
+fn polish_stays(main: &Rigid, polished: &Rigid) -> bool {
+    rotation_angle_deg(&(main.rotation.inverse() * polished.rotation)) < POLISH_TURN_DEG
 }
 
 /// The choice among `all` candidates (the network's first): the evidence about each (with the
@@ -735,7 +753,11 @@ fn verdict(
     let evidence: Vec<Evidence> = match indexed {
         Some(clouds) => {
             use rayon::prelude::*;
-            all.par_iter().map(|(_, t)| Evidence { photo_support: photo.map(|c| c.support(t)), ..sets.evidence(t, clouds) }).collect()
+            // A polished photo pose is supported as far as the pose it was polished from.
+            let support = |&(s, t): &(CandidateSource, Rigid)| {
+                photo.map(|c| c.support(if s == CandidateSource::PhotoPosePolished { &c.transform } else { &t }))
+            };
+            all.par_iter().map(|c| Evidence { photo_support: support(c), ..sets.evidence(&c.1, clouds) }).collect()
         }
         None => Vec::new(),
     };
@@ -881,13 +903,43 @@ mod tests {
             .into_iter()
             .chain([120.0, 150.0, 180.0].map(|d| turned(d, 0.0)))
             .collect::<Vec<_>>();
-        let kept = photo_candidates(main, &others);
+        let kept = photo_candidates(main, &others, None);
         let sources: Vec<CandidateSource> = kept.iter().map(|c| c.0).collect();
         assert_eq!(
             sources,
             [CandidateSource::PhotoPose].into_iter().chain([CandidateSource::PhotoPoseOther; PHOTO_OTHERS]).collect::<Vec<_>>()
         );
         assert_eq!(kept.iter().skip(1).map(|c| c.1).collect::<Vec<_>>(), vec![others[1], others[3], others[4], others[5]]);
+    }
+
+    #[test]
+    fn the_photo_pose_polished_on_the_clouds_joins_beside_it() {
+        // A corner of a room seen twice; the photo pose 7 cm off.
+        let mut pts = Vec::new();
+        for i in 0..40 {
+            for j in 0..40 {
+                let (a, b) = (i as f32 * 0.03, j as f32 * 0.03);
+                pts.extend([[a, b, 0.0], [a, 0.0, b], [0.0, a, b]]);
+            }
+        }
+        let p = PointCloud::new(pts);
+        let truth = rigid(axis_angle([0.0, 0.0, 1.0], 0.3), Vector3::new(0.2, -0.1, 0.05));
+        let q = PointCloud::new(truth.apply_all(&p.points));
+        let check = OverlapCheck::new(&p, &q, crate::geometry::sampling::GridShift::NONE);
+        let main = Rigid::translation(0.07, 0.0, 0.0) * truth;
+        // A pose at another field of view like the polished one, unlike the main one.
+        let other = Rigid::translation(-0.15, 0.0, 0.0) * truth;
+        let kept = photo_candidates(main, &[other], Some(&check.indexed()));
+        let sources: Vec<CandidateSource> = kept.iter().map(|c| c.0).collect();
+        assert_eq!(sources, [CandidateSource::PhotoPose, CandidateSource::PhotoPosePolished, CandidateSource::PhotoPoseOther]);
+        let (rre, rte) = crate::geometry::se3::isotropic_errors(&kept[1].1, &truth);
+        assert!(rre < 0.5 && rte < 0.01, "polished {rre} deg, {rte} m off");
+        // The others join as before: only the unpolished poses count as like them.
+        assert!(agree(&kept[1].1, &other) && !agree(&main, &other));
+        assert_eq!(kept[2].1, other);
+        // A polish that turns the pose by 10 degrees or more has left it.
+        let turned = |deg: f64| rigid(axis_angle([0.3, 1.0, 0.0], deg.to_radians()), Vector3::zeros()) * main;
+        assert!(polish_stays(&main, &turned(9.0)) && !polish_stays(&main, &turned(11.0)));
     }
 
     #[test]

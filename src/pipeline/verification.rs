@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
+use crate::geometry::icp::{point_to_plane, IcpOptions};
 use crate::geometry::neighbours::NeighbourIndex;
 use crate::geometry::normals::estimate_normals;
 use crate::geometry::sampling::{voxel_downsample_shifted, GridShift};
@@ -92,6 +93,15 @@ impl OverlapCounts {
     }
 }
 
+/// The correspondence distances (metres, coarse to fine) of [`OverlapCheck::polished`]: from 30
+/// cm it slid right kitchen poses 0.6-0.8 m along their walls, from 20 cm right poses of very low
+/// overlap 0.4 m (docs/results.md).
+const POLISH_DISTANCES: [f32; 2] = [0.1, 0.05];
+/// [`IndexedOverlap::polished`] leaves a candidate that makes less overlap than this as it is:
+/// where the clouds hardly overlap, ICP slid right photo poses onto larger wrong overlaps nearby
+/// (chosen on the validation splits' records, docs/results.md).
+const POLISH_MIN_OVERLAP: f64 = 0.08;
+
 /// The neighbours a voxel point's normal is estimated over.
 const NORMAL_NEIGHBOURS: usize = 10;
 
@@ -112,6 +122,18 @@ impl OverlapCheck {
 }
 
 impl IndexedOverlap<'_> {
+    /// `t` (P to Q) polished by point-to-plane ICP on these clouds, its correspondences within
+    /// [`POLISH_DISTANCES`], where `t` already makes an [`overlap`](Self::overlap) of at least
+    /// [`POLISH_MIN_OVERLAP`]; `None` where it makes less or did not move.
+    pub fn polished(&self, t: &Rigid) -> Option<Rigid> {
+        if self.overlap(t) < POLISH_MIN_OVERLAP {
+            return None;
+        }
+        let opts = IcpOptions { distances: POLISH_DISTANCES.to_vec(), ..IcpOptions::default() };
+        let r = point_to_plane(&self.check.p.points, &self.check.q.points, t, &opts);
+        (r.transform != *t).then_some(r.transform)
+    }
+
     /// The mean of P's fraction of points within `LOOSE` of Q under `t` and Q's of P.
     pub fn overlap(&self, t: &Rigid) -> f64 {
         self.measure(t).0
@@ -343,7 +365,7 @@ pub const LIKELY_WRONG_BELOW: f64 = 0.5;
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::se3::{axis_angle, rigid};
+    use crate::geometry::se3::{axis_angle, isotropic_errors, rigid};
 
     /// A corner of a room: floor and two walls, 2 cm apart.
     fn corner() -> PointCloud {
@@ -369,6 +391,27 @@ mod tests {
         let wrong = truth * rigid(axis_angle([0.0, 0.0, 1.0], 0.5), Vector3::new(0.2, 0.0, 0.0));
         let (ov_w, tight_w, _, _) = clouds.measure(&wrong);
         assert!(ov_w < 0.6 && tight_w < ov_w && tight_w < 0.5 * tight, "{ov_w} {tight_w}");
+    }
+
+    #[test]
+    fn a_candidate_a_few_centimetres_off_is_polished_onto_the_truth() {
+        // The photo pose is often right to a few degrees but centimetres to decimetres off.
+        let p = corner();
+        let truth = rigid(axis_angle([0.0, 0.0, 1.0], 0.4), Vector3::new(0.3, -0.2, 0.1));
+        let q = PointCloud::new(truth.apply_all(&p.points));
+        let check = OverlapCheck::new(&p, &q, GridShift::NONE);
+        let start = rigid(axis_angle([1.0, 2.0, 0.5], 3f64.to_radians()), Vector3::new(0.06, 0.04, -0.03)) * truth;
+        let (rre, rte) = isotropic_errors(&start, &truth);
+        assert!(rre > 2.0 && rte > 0.07, "{rre} {rte}");
+        let clouds = check.indexed();
+        let polished = clouds.polished(&start).expect("it moves");
+        let (rre, rte) = isotropic_errors(&polished, &truth);
+        assert!(rre < 0.5 && rte < 0.01, "{rre} deg, {rte} m");
+        // Already there: nothing to polish.
+        assert!(clouds.polished(&polished).is_none_or(|t| isotropic_errors(&t, &truth).1 < 0.01));
+        // Where the candidate makes hardly any overlap, it is left as it is.
+        let apart = Rigid::translation(3.0, 0.0, 0.0) * truth;
+        assert!(clouds.overlap(&apart) < POLISH_MIN_OVERLAP && clouds.polished(&apart).is_none());
     }
 
     #[test]
