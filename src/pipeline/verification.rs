@@ -93,7 +93,7 @@ impl OverlapCounts {
     }
 }
 
-/// The correspondence distances (metres, coarse to fine) of [`OverlapCheck::polished`]: from 30
+/// The correspondence distances (metres, coarse to fine) of [`IndexedOverlap::polished`]: from 30
 /// cm it slid right kitchen poses 0.6-0.8 m along their walls, from 20 cm right poses of very low
 /// overlap 0.4 m (docs/results.md).
 const POLISH_DISTANCES: [f32; 2] = [0.1, 0.05];
