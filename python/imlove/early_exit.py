@@ -25,7 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .verifier import Model, auroc, fit, probability, read_domain, success
+from .draws import right
+from .verifier import Model, auroc, fit, probability, read_domain
 
 #: Per match set, the sources of its candidates.
 SOURCES = {"fpfh": ("fpfh", "fpfh-prior"), "learned": ("learned", "learned-prior")}
@@ -50,10 +51,6 @@ def features(evidence: dict, cheap: str) -> list[float]:
 
 def cheap_candidates(record: dict, cheap: str) -> list[dict]:
     return [c for c in record.get("candidates") or [] if c["source"] in SOURCES[cheap]]
-
-
-def right(record_or_candidate: dict) -> bool:
-    return bool(record_or_candidate.get("errors")) and success(record_or_candidate["errors"])
 
 
 def fitted(records: list[dict], cheap: str) -> tuple[Model, np.ndarray, np.ndarray]:

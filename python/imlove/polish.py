@@ -16,14 +16,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .verifier import choice_row, read_domain, shipped, success
+from .draws import right
+from .verifier import choice_row, read_domain, shipped
 
 FLOORS = (0.0, 0.05, 0.08, 0.1, 0.12, 0.15, 0.2)
 SOURCE = "photo-pose-polished"
-
-
-def right(errors: dict | None) -> bool:
-    return bool(errors) and success(errors)
 
 
 def changes(records: list[dict], verifier) -> list[tuple[float, bool, bool]]:
@@ -37,7 +34,7 @@ def changes(records: list[dict], verifier) -> list[tuple[float, bool, bool]]:
         main = next(c for c in cands if c["source"] == "photo-pose")
         rest = [c for c in cands if c["source"] != SOURCE]
         _, k = choice_row(rest, verifier)
-        out.append((main["evidence"]["overlap"], right(rest[k]["errors"]), right(r.get("errors"))))
+        out.append((main["evidence"]["overlap"], right(rest[k]), right(r)))
     return out
 
 
