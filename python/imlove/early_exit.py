@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from .draws import right
-from .verifier import Model, auroc, fit, probability, read_domain
+from .verifier import Model, auroc, clouds_evidence, fit, probability, read_domain
 
 #: Per match set, the sources of its candidates.
 SOURCES = {"fpfh": ("fpfh", "fpfh-prior"), "learned": ("learned", "learned-prior")}
@@ -36,17 +36,7 @@ GATES = (0.95, 0.98, 0.99, 0.995, 0.999)
 
 def features(evidence: dict, cheap: str) -> list[float]:
     """What a candidate of the `cheap` set shows without the other set."""
-    ov = evidence["overlap"]
-    colour = evidence.get("colour_difference")
-    return [
-        evidence.get(cheap) or 0.0,
-        math.log1p(evidence.get(f"{cheap}_inliers") or 0),
-        ov,
-        evidence["tight_overlap"],
-        evidence["tight_overlap"] / ov if ov > 0 else 0.0,
-        evidence["normal_agreement"],
-        np.nan if colour is None else colour,
-    ]
+    return [evidence.get(cheap) or 0.0, math.log1p(evidence.get(f"{cheap}_inliers") or 0), *clouds_evidence(evidence)]
 
 
 def cheap_candidates(record: dict, cheap: str) -> list[dict]:

@@ -78,6 +78,19 @@ def agrees(a, b) -> bool:
     return angle < AGREE_DEG and distance < AGREE_M
 
 
+def clouds_evidence(e: dict) -> list[float]:
+    """What a candidate makes of the clouds themselves (FEATURES' overlap to colour_difference):
+    the loose and tight overlaps, their ratio, the normals' agreement and the colour difference."""
+    ov = e["overlap"]
+    return [
+        ov,
+        e["tight_overlap"],
+        e["tight_overlap"] / ov if ov > 0 else 0.0,
+        e["normal_agreement"],
+        np.nan if e.get("colour_difference") is None else e["colour_difference"],
+    ]
+
+
 def features(candidates: list[dict]) -> np.ndarray:
     """One row of FEATURES per candidate of a pair."""
     rows = []
@@ -88,17 +101,12 @@ def features(candidates: list[dict]) -> np.ndarray:
             for j, o in enumerate(candidates)
             if j != i and agrees(c["transform"], o["transform"])
         )
-        ov = e["overlap"]
         rows.append([
             e.get("learned") or 0.0,
             e.get("fpfh") or 0.0,
             math.log1p(e.get("learned_inliers") or 0),
             math.log1p(e.get("fpfh_inliers") or 0),
-            ov,
-            e["tight_overlap"],
-            e["tight_overlap"] / ov if ov > 0 else 0.0,
-            e["normal_agreement"],
-            np.nan if e.get("colour_difference") is None else e["colour_difference"],
+            *clouds_evidence(e),
             e["inlier_spread"],
             e["inlier_thickness"],
             float(agree),
