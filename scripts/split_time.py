@@ -54,9 +54,11 @@ def baseline_binary(spec: str) -> Path:
 
 def summary(records: list[dict]) -> dict:
     seconds = [r["seconds"] for r in records]
+    photo = [r["seconds"] for r in records if photo_computed(r)]
     return {
         "median": statistics.median(seconds),
         "mean": statistics.mean(seconds),
+        "photo_median": statistics.median(photo) if photo else None,
         "registered": sum(map(right, records)),
         "photo": sum(map(photo_computed, records)),
         "redraw": sum(1 for r in records if r.get("redraw")),
@@ -85,8 +87,8 @@ def main(argv=None) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         out = a.out or Path(tmp)
         table: dict[str, list[dict]] = {n: [] for n in names}
-        print("| run | round | median s/pair | mean s/pair | registered | photo pose computed | drawn again |")
-        print("|---|---|---|---|---|---|---|")
+        print("| run | round | median s/pair | mean s/pair | registered | photo pose computed | its pairs' median s | drawn again |")
+        print("|---|---|---|---|---|---|---|---|")
         for k in range(a.rounds):
             # Rotate the order each round so that no setting always runs first.
             for name in names[k % len(names) :] + names[: k % len(names)]:
@@ -99,14 +101,17 @@ def main(argv=None) -> None:
                     raise SystemExit(f"error: the {name} run failed (exit {done.returncode}): {last}")
                 s = summary(list(load(folder).values()))
                 table[name].append(s)
-                cells = f"{s['median']:.3f} | {s['mean']:.3f} | {s['registered']} / {s['pairs']} | {s['photo']} | {s['redraw']}"
+                photo = "-" if s["photo_median"] is None else f"{s['photo_median']:.3f}"
+                cells = f"{s['median']:.3f} | {s['mean']:.3f} | {s['registered']} / {s['pairs']} | {s['photo']} | {photo} | {s['redraw']}"
                 print(f"| {name} | {k} | {cells} |", flush=True)
     base = statistics.median(s["median"] for s in table["baseline"])
-    print("\n| run | median of the rounds' medians (s/pair) | ratio to the baseline |")
-    print("|---|---|---|")
+    base_mean = statistics.median(s["mean"] for s in table["baseline"])
+    print("\n| run | median of the rounds' medians (s/pair) | ratio to the baseline | median of their means | ratio |")
+    print("|---|---|---|---|---|")
     for name in names:
         m = statistics.median(s["median"] for s in table[name])
-        print(f"| {name} | {m:.3f} | {m / base:.2f} |")
+        mean = statistics.median(s["mean"] for s in table[name])
+        print(f"| {name} | {m:.3f} | {m / base:.2f} | {mean:.3f} | {mean / base_mean:.2f} |")
 
 
 if __name__ == "__main__":

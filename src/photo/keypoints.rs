@@ -89,8 +89,12 @@ fn detected(gray: &[u8], width: usize, height: usize, keep: impl Fn(f32, f32) ->
     out
 }
 
+/// The Hamming distance of two descriptors, eight bytes at a time (one population count each
+/// where the CPU has the instruction: [`nearest_two`]).
+#[inline(always)]
 fn hamming(a: &[u8; 64], b: &[u8; 64]) -> u32 {
-    a.iter().zip(b).map(|(x, y)| (x ^ y).count_ones()).sum()
+    let word = |d: &[u8], k: usize| u64::from_le_bytes(d[8 * k..8 * k + 8].try_into().expect("eight bytes"));
+    (0..8).map(|k| (word(a, k) ^ word(b, k)).count_ones()).sum()
 }
 
 /// Which descriptors [`ratio_matches`] compares.
@@ -160,6 +164,22 @@ fn nearest_passing(from: &[[u8; 64]], to: &[[u8; 64]]) -> Vec<(usize, usize)> {
 /// The smallest Hamming distance from `d` to the `candidates` (index, descriptor), the second
 /// smallest (`u32::MAX` with one candidate) and the index of the nearest; `None` with none.
 fn nearest_two<'a>(d: &[u8; 64], candidates: impl Iterator<Item = (usize, &'a [u8; 64])>) -> Option<(u32, u32, usize)> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("popcnt") {
+        // SAFETY: the CPU has POPCNT (checked above); the distances are the same integers.
+        return unsafe { nearest_two_popcnt(d, candidates) };
+    }
+    nearest_two_impl(d, candidates)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "popcnt")]
+unsafe fn nearest_two_popcnt<'a>(d: &[u8; 64], candidates: impl Iterator<Item = (usize, &'a [u8; 64])>) -> Option<(u32, u32, usize)> {
+    nearest_two_impl(d, candidates)
+}
+
+#[inline(always)]
+fn nearest_two_impl<'a>(d: &[u8; 64], candidates: impl Iterator<Item = (usize, &'a [u8; 64])>) -> Option<(u32, u32, usize)> {
     let (mut best, mut second, mut at) = (u32::MAX, u32::MAX, None);
     for (j, e) in candidates {
         let h = hamming(d, e);
@@ -175,6 +195,31 @@ fn nearest_two<'a>(d: &[u8; 64], candidates: impl Iterator<Item = (usize, &'a [u
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn hamming_distances_and_the_two_nearest_are_those_counted_bit_by_bit() {
+        let mut rng = crate::rng::Rng::new(5);
+        let mut descriptor = || {
+            let mut d = [0u8; 64];
+            d.iter_mut().for_each(|b| *b = rng.next_u64() as u8);
+            d
+        };
+        let by_bits =
+            |a: &[u8; 64], b: &[u8; 64]| (0..512).filter(|&i| (a[i / 8] >> (i % 8)) & 1 != (b[i / 8] >> (i % 8)) & 1).count() as u32;
+        let from = descriptor();
+        let mut to: Vec<[u8; 64]> = (0..40).map(|_| descriptor()).collect();
+        // One near copy of `from`: three bits flipped, in different words.
+        to[17] = from;
+        for bit in [3, 200, 511] {
+            to[17][bit / 8] ^= 1 << (bit % 8);
+        }
+        let mut counted: Vec<(u32, usize)> = to.iter().enumerate().map(|(j, d)| (by_bits(&from, d), j)).collect();
+        assert!(to.iter().all(|d| hamming(&from, d) == by_bits(&from, d)));
+        counted.sort_unstable();
+        let (best, second, at) = nearest_two(&from, to.iter().enumerate()).expect("candidates");
+        assert_eq!((best, at), (3, 17));
+        assert_eq!((best, second, at), (counted[0].0, counted[1].0, counted[0].1));
+    }
 
     #[test]
     fn a_picture_too_small_for_the_scale_space_has_no_keypoints() {
