@@ -222,6 +222,7 @@ impl From<&PipelineArgs> for PipelineOptions {
             half_turn_gate: a.half_turn_gate,
             draw: a.draw,
             redraw_gate: a.redraw_gate,
+            photo_on_one_thread: false,
             sensor: match a.sensor {
                 SensorArg::Auto => SensorChoice::Auto,
                 SensorArg::Found => SensorChoice::Found,

@@ -244,6 +244,14 @@ pub fn run_pairs<E: From<EvalError>>(
 ) -> Result<(), E> {
     let with_model = matches!(plan.method, Method::Imlove { .. });
     let jobs = if with_model { plan.jobs.clamp(1, todo.len().max(1)) } else { 1 };
+    // Pairs registered at once share the cores: each pair's photo pose on a thread of its own.
+    let shared;
+    let plan = if jobs > 1 {
+        shared = EvalPlan { options: PipelineOptions { photo_on_one_thread: true, ..plan.options.clone() }, ..plan.clone() };
+        &shared
+    } else {
+        plan
+    };
     let mut methods = vec![first];
     for _ in 1..jobs {
         methods.push(MethodRun::new(plan)?);

@@ -24,9 +24,9 @@ use crate::registration::dense::interpolate;
 use crate::registration::fpfh::{fpfh_cloud, fpfh_matches, FpfhCloud, FpfhOptions};
 use crate::registration::ransac::{ransac, ransac_with_prior, Ransac, RansacCriteria, RansacOutcome, Sampling};
 
-use crate::photo::{photo_candidate, PhotoCandidate, ViewUp};
+use crate::photo::{PhotoCandidate, ViewUp};
 
-use super::photo_path::{NoPhotoPose, PhotoPath};
+use super::photo_path::{photo_candidate_on, NoPhotoPose, PhotoPath};
 use super::sensor_frame::{FrameTrial, HalfTurnTrial, SensorFrames};
 use super::verification::{agree, confidence, features, Evidence, IndexedOverlap, MatchSets, OverlapCheck, LIKELY_WRONG_BELOW, VERIFIER};
 
@@ -135,6 +135,11 @@ pub struct PipelineOptions {
     /// with the next draw ([`PipelineOptions::draw`] + 1) and the more confident estimate kept
     /// (0 = never, 1 = always).
     pub redraw_gate: f64,
+    /// The photo pose runs on a one-thread pool of its own rather than on the pool every part of
+    /// the pipeline shares: where several pairs are registered at once on the same cores (`eval
+    /// --jobs` above 1, which sets it), so that one pair's photo pose does not hold up the other
+    /// pairs' work queued behind it (docs/speed.md). The same result either way.
+    pub photo_on_one_thread: bool,
 }
 
 /// Where a cloud's sensor is taken to be.
@@ -180,6 +185,7 @@ impl Default for PipelineOptions {
             sensor: SensorChoice::Auto,
             draw: 0,
             redraw_gate: REDRAW_GATE,
+            photo_on_one_thread: false,
         }
     }
 }
@@ -482,7 +488,9 @@ fn register_in_sensor_frames(
         let fpfh = fpfh_wanted.then(|| s.spawn(move || fpfh_side(p, q, grid, guided, keep_features)));
         let clouds = robust.then(|| s.spawn(|| OverlapCheck::new(p, q, grid)));
         let photo = match image {
-            Some(img) if photo_wanted && !gated => Some(s.spawn(move || photo_candidate(p, q, img, opts.voxel, grid, up))),
+            Some(img) if photo_wanted && !gated => {
+                Some(s.spawn(move || photo_candidate_on(opts.photo_on_one_thread, p, q, img, opts.voxel, grid, up)))
+            }
             _ => None,
         };
         let mut seconds_samples = 0.0;
@@ -507,7 +515,9 @@ fn register_in_sensor_frames(
         fpfh_sets(side.map(|s| s.work), &registration, &sp.points, &sq.points, opts);
     let mut photo = match (photo, image) {
         (Some(found), _) => PhotoPath::Ready(found.map_err(NoPhotoPose::from)),
-        (None, Some(image)) if photo_wanted => PhotoPath::Gated { p, q, image, voxel: opts.voxel, grid, up, gate: opts.photo_gate },
+        (None, Some(image)) if photo_wanted => {
+            PhotoPath::Gated { p, q, image, voxel: opts.voxel, grid, up, gate: opts.photo_gate, one_thread: opts.photo_on_one_thread }
+        }
         _ => PhotoPath::Off,
     };
     let kept = if robust {

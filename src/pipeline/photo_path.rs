@@ -18,6 +18,25 @@ pub enum NoPhotoPose {
     Sure { confidence: f64, gate: f64 },
 }
 
+/// [`photo_candidate`] on the pool every part of the pipeline shares or, with `one_thread`, on a
+/// one-thread pool of its own ([`PipelineOptions::photo_on_one_thread`](super::PipelineOptions::photo_on_one_thread);
+/// the shared pool where a pool cannot be made). The same candidate either way.
+pub(super) fn photo_candidate_on(
+    one_thread: bool,
+    p: &PointCloud,
+    q: &PointCloud,
+    image: &RgbImage,
+    voxel: f32,
+    grid: GridShift,
+    up: [ViewUp; 2],
+) -> Result<PhotoCandidate, PhotoSkip> {
+    let own = one_thread.then(|| rayon::ThreadPoolBuilder::new().num_threads(1).build().ok()).flatten();
+    match own {
+        Some(pool) => pool.install(|| photo_candidate(p, q, image, voxel, grid, up)),
+        None => photo_candidate(p, q, image, voxel, grid, up),
+    }
+}
+
 /// The photo-pose candidate: already computed, or computed when first asked for.
 // One per pair, never moved in a loop: the candidate is not boxed.
 #[allow(clippy::large_enum_variant)]
@@ -27,7 +46,17 @@ pub(super) enum PhotoPath<'a> {
     /// Computed beside the network.
     Ready(Result<PhotoCandidate, NoPhotoPose>),
     /// To compute when the estimate without it is unsure; then `Ready`.
-    Gated { p: &'a PointCloud, q: &'a PointCloud, image: &'a RgbImage, voxel: f32, grid: GridShift, up: [ViewUp; 2], gate: f64 },
+    Gated {
+        p: &'a PointCloud,
+        q: &'a PointCloud,
+        image: &'a RgbImage,
+        voxel: f32,
+        grid: GridShift,
+        up: [ViewUp; 2],
+        gate: f64,
+        /// [`PipelineOptions::photo_on_one_thread`](super::PipelineOptions::photo_on_one_thread).
+        one_thread: bool,
+    },
 }
 
 impl PhotoPath<'_> {
@@ -42,9 +71,9 @@ impl PhotoPath<'_> {
     /// A gated path's candidate, computed now if the estimate without it has the verified
     /// `confidence` under the gate (`None` when it has not, or there is no pose).
     pub fn when_unsure(&mut self, confidence: f64) -> Option<&PhotoCandidate> {
-        let PhotoPath::Gated { p, q, image, voxel, grid, up, gate } = *self else { return None };
+        let PhotoPath::Gated { p, q, image, voxel, grid, up, gate, one_thread } = *self else { return None };
         *self = PhotoPath::Ready(if confidence < gate {
-            photo_candidate(p, q, image, voxel, grid, up).map_err(NoPhotoPose::from)
+            photo_candidate_on(one_thread, p, q, image, voxel, grid, up).map_err(NoPhotoPose::from)
         } else {
             Err(NoPhotoPose::Sure { confidence, gate })
         });
@@ -66,6 +95,25 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_photo_pose_on_a_thread_of_its_own_is_the_same() {
+        use crate::geometry::se3::RigidExt;
+        let p = crate::io::ply::read_ply(std::path::Path::new("examples/synthetic-room/P.ply")).expect("the shipped example");
+        let colours = p.colors.as_ref().expect("colours");
+        let view = crate::photo::render::render_from_sensor(&p.points, colours, 0.025, 640, 480).expect("a single view");
+        let photo = RgbImage::from_fn(640, 480, |x, y| {
+            let g = view.gray[view.index(x as usize, y as usize)];
+            image::Rgb([g, g, g])
+        });
+        let turn = nalgebra::UnitQuaternion::from_euler_angles(0.0, 6f64.to_radians(), 0.0);
+        let m = crate::geometry::Rigid::from_parts(nalgebra::Translation3::new(0.1, 0.0, 0.05), turn);
+        let q = PointCloud { points: m.apply_all(&p.points), colors: p.colors.clone() };
+        let up = [ViewUp::Known, ViewUp::EitherWay];
+        let shared = photo_candidate_on(false, &p, &q, &photo, 0.025, GridShift::NONE, up).expect("a candidate");
+        let alone = photo_candidate_on(true, &p, &q, &photo, 0.025, GridShift::NONE, up).expect("a candidate");
+        assert_eq!((alone.transform, alone.summary, &alone.others), (shared.transform, shared.summary, &shared.others));
+    }
+
+    #[test]
     fn a_gated_photo_pose_is_computed_only_under_the_gate() {
         // Colourless clouds: computing the photo pose says so, so the outcome tells whether it ran.
         let cloud = PointCloud { points: vec![[0.0, 0.0, 1.0]; 10], colors: None };
@@ -78,6 +126,7 @@ mod tests {
             grid: GridShift::NONE,
             up: [ViewUp::Known; 2],
             gate: 0.9,
+            one_thread: false,
         };
         let mut sure = gated();
         assert!(sure.when_unsure(0.95).is_none());
