@@ -488,9 +488,7 @@ fn register_in_sensor_frames(
         let fpfh = fpfh_wanted.then(|| s.spawn(move || fpfh_side(p, q, grid, guided, keep_features)));
         let clouds = robust.then(|| s.spawn(|| OverlapCheck::new(p, q, grid)));
         let photo = match image {
-            Some(img) if photo_wanted && !gated => {
-                Some(s.spawn(move || photo_candidate_on(opts.photo_on_one_thread, p, q, img, opts.voxel, grid, up)))
-            }
+            Some(img) if photo_wanted && !gated => Some(s.spawn(move || photo_candidate_on(p, q, img, grid, up, opts))),
             _ => None,
         };
         let mut seconds_samples = 0.0;
@@ -515,9 +513,7 @@ fn register_in_sensor_frames(
         fpfh_sets(side.map(|s| s.work), &registration, &sp.points, &sq.points, opts);
     let mut photo = match (photo, image) {
         (Some(found), _) => PhotoPath::Ready(found.map_err(NoPhotoPose::from)),
-        (None, Some(image)) if photo_wanted => {
-            PhotoPath::Gated { p, q, image, voxel: opts.voxel, grid, up, gate: opts.photo_gate, one_thread: opts.photo_on_one_thread }
-        }
+        (None, Some(image)) if photo_wanted => PhotoPath::Gated { p, q, image, grid, up, opts },
         _ => PhotoPath::Off,
     };
     let kept = if robust {

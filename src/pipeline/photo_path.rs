@@ -4,6 +4,7 @@
 
 use image::RgbImage;
 
+use super::PipelineOptions;
 use crate::geometry::sampling::GridShift;
 use crate::geometry::PointCloud;
 use crate::photo::{photo_candidate, PhotoCandidate, PhotoSkip, ViewUp};
@@ -18,22 +19,21 @@ pub enum NoPhotoPose {
     Sure { confidence: f64, gate: f64 },
 }
 
-/// [`photo_candidate`] on the pool every part of the pipeline shares or, with `one_thread`, on a
-/// one-thread pool of its own ([`PipelineOptions::photo_on_one_thread`](super::PipelineOptions::photo_on_one_thread);
-/// the shared pool where a pool cannot be made). The same candidate either way.
+/// [`photo_candidate`] with the voxel size of `opts`, on the pool every part of the pipeline
+/// shares or, with [`PipelineOptions::photo_on_one_thread`], on a one-thread pool of its own (the
+/// shared pool where a pool cannot be made). The same candidate either way.
 pub(super) fn photo_candidate_on(
-    one_thread: bool,
     p: &PointCloud,
     q: &PointCloud,
     image: &RgbImage,
-    voxel: f32,
     grid: GridShift,
     up: [ViewUp; 2],
+    opts: &PipelineOptions,
 ) -> Result<PhotoCandidate, PhotoSkip> {
-    let own = one_thread.then(|| rayon::ThreadPoolBuilder::new().num_threads(1).build().ok()).flatten();
+    let own = opts.photo_on_one_thread.then(|| rayon::ThreadPoolBuilder::new().num_threads(1).build().ok()).flatten();
     match own {
-        Some(pool) => pool.install(|| photo_candidate(p, q, image, voxel, grid, up)),
-        None => photo_candidate(p, q, image, voxel, grid, up),
+        Some(pool) => pool.install(|| photo_candidate(p, q, image, opts.voxel, grid, up)),
+        None => photo_candidate(p, q, image, opts.voxel, grid, up),
     }
 }
 
@@ -45,18 +45,8 @@ pub(super) enum PhotoPath<'a> {
     Off,
     /// Computed beside the network.
     Ready(Result<PhotoCandidate, NoPhotoPose>),
-    /// To compute when the estimate without it is unsure; then `Ready`.
-    Gated {
-        p: &'a PointCloud,
-        q: &'a PointCloud,
-        image: &'a RgbImage,
-        voxel: f32,
-        grid: GridShift,
-        up: [ViewUp; 2],
-        gate: f64,
-        /// [`PipelineOptions::photo_on_one_thread`](super::PipelineOptions::photo_on_one_thread).
-        one_thread: bool,
-    },
+    /// To compute when the estimate without it is verified under `opts.photo_gate`; then `Ready`.
+    Gated { p: &'a PointCloud, q: &'a PointCloud, image: &'a RgbImage, grid: GridShift, up: [ViewUp; 2], opts: &'a PipelineOptions },
 }
 
 impl PhotoPath<'_> {
@@ -71,11 +61,11 @@ impl PhotoPath<'_> {
     /// A gated path's candidate, computed now if the estimate without it has the verified
     /// `confidence` under the gate (`None` when it has not, or there is no pose).
     pub fn when_unsure(&mut self, confidence: f64) -> Option<&PhotoCandidate> {
-        let PhotoPath::Gated { p, q, image, voxel, grid, up, gate, one_thread } = *self else { return None };
-        *self = PhotoPath::Ready(if confidence < gate {
-            photo_candidate_on(one_thread, p, q, image, voxel, grid, up).map_err(NoPhotoPose::from)
+        let PhotoPath::Gated { p, q, image, grid, up, opts } = *self else { return None };
+        *self = PhotoPath::Ready(if confidence < opts.photo_gate {
+            photo_candidate_on(p, q, image, grid, up, opts).map_err(NoPhotoPose::from)
         } else {
-            Err(NoPhotoPose::Sure { confidence, gate })
+            Err(NoPhotoPose::Sure { confidence, gate: opts.photo_gate })
         });
         self.ready()
     }
@@ -108,8 +98,11 @@ mod tests {
         let m = crate::geometry::Rigid::from_parts(nalgebra::Translation3::new(0.1, 0.0, 0.05), turn);
         let q = PointCloud { points: m.apply_all(&p.points), colors: p.colors.clone() };
         let up = [ViewUp::Known, ViewUp::EitherWay];
-        let shared = photo_candidate_on(false, &p, &q, &photo, 0.025, GridShift::NONE, up).expect("a candidate");
-        let alone = photo_candidate_on(true, &p, &q, &photo, 0.025, GridShift::NONE, up).expect("a candidate");
+        let on = |one_thread: bool| {
+            let opts = PipelineOptions { photo_on_one_thread: one_thread, ..PipelineOptions::default() };
+            photo_candidate_on(&p, &q, &photo, GridShift::NONE, up, &opts).expect("a candidate")
+        };
+        let (shared, alone) = (on(false), on(true));
         assert_eq!((alone.transform, alone.summary, &alone.others), (shared.transform, shared.summary, &shared.others));
     }
 
@@ -118,16 +111,8 @@ mod tests {
         // Colourless clouds: computing the photo pose says so, so the outcome tells whether it ran.
         let cloud = PointCloud { points: vec![[0.0, 0.0, 1.0]; 10], colors: None };
         let image = RgbImage::new(64, 48);
-        let gated = || PhotoPath::Gated {
-            p: &cloud,
-            q: &cloud,
-            image: &image,
-            voxel: 0.025,
-            grid: GridShift::NONE,
-            up: [ViewUp::Known; 2],
-            gate: 0.9,
-            one_thread: false,
-        };
+        let opts = PipelineOptions { photo_gate: 0.9, ..PipelineOptions::default() };
+        let gated = || PhotoPath::Gated { p: &cloud, q: &cloud, image: &image, grid: GridShift::NONE, up: [ViewUp::Known; 2], opts: &opts };
         let mut sure = gated();
         assert!(sure.when_unsure(0.95).is_none());
         let why = sure.outcome().expect("an outcome").unwrap_err();
