@@ -92,6 +92,9 @@ def register_many(registrar: "Registrar", pairs: List[Any], jobs: int, executor:
                        for i in todo]
             done = _collect(futures, bar, errors)
         else:
+            # Threads share this process's pool: each pair's photo pose on a thread of its own, so
+            # that it does not hold up the other pairs' work (the same results; `eval --jobs`).
+            options = {"photo_on_one_thread": True, **options}
             with cf.ThreadPoolExecutor(int(jobs)) as pool:
                 done = _collect([pool.submit(registrar.register, *ready[i], **options) for i in todo], bar, errors)
         for i, r in zip(todo, done):

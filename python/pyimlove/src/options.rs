@@ -1,6 +1,8 @@
 //! `register`'s keyword options: the CLI's register options in snake_case, their values spelled
 //! as the CLI spells them, defaulting to the library's (`PipelineOptions::default()`, which the
-//! CLI's flags default to). A bad name is a `TypeError`, a bad value an `ImloveError`.
+//! CLI's flags default to), and `photo_on_one_thread`, which `register_many` sets where several
+//! pairs run at once in one process (as `eval --jobs` does). A bad name is a `TypeError`, a bad
+//! value an `ImloveError`.
 
 use imlove::geometry::units::Unit;
 use imlove::pipeline::estimate::{Estimator, Features, Refine, Selection, SensorChoice};
@@ -51,6 +53,7 @@ pub const NAMES: &[&str] = &[
     "half_turn_gate",
     "draw",
     "redraw_gate",
+    "photo_on_one_thread",
     "units",
 ];
 
@@ -131,6 +134,7 @@ pub fn parse(options: Option<&Bound<'_, PyDict>>) -> PyResult<Options> {
             "half_turn_gate" => p.half_turn_gate = number(&key, v, |x| (0.0..=1.0).contains(&x), "a probability in [0, 1]")?,
             "redraw_gate" => p.redraw_gate = number(&key, v, |x| (0.0..=1.0).contains(&x), "a probability in [0, 1]")?,
             "draw" => p.draw = integer(&key, v, 0..=usize::MAX, "a whole number, 0 or more")? as u64,
+            "photo_on_one_thread" => p.photo_on_one_thread = boolean(&key, v)?,
             "units" => o.units = choice(&key, v, UNITS)?,
             _ => return Err(PyTypeError::new_err(format!("unknown option '{key}' (the options: {})", NAMES.join(", ")))),
         }
@@ -168,6 +172,7 @@ pub fn defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("half_turn_gate", p.half_turn_gate)?;
     d.set_item("draw", p.draw)?;
     d.set_item("redraw_gate", p.redraw_gate)?;
+    d.set_item("photo_on_one_thread", p.photo_on_one_thread)?;
     d.set_item("units", name_of(UNITS, o.units))?;
     Ok(d)
 }
