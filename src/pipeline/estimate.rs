@@ -137,8 +137,9 @@ pub struct PipelineOptions {
     pub redraw_gate: f64,
     /// The photo pose runs on a one-thread pool of its own rather than on the pool every part of
     /// the pipeline shares: where several pairs are registered at once on the same cores (`eval
-    /// --jobs` above 1, which sets it), so that one pair's photo pose does not hold up the other
-    /// pairs' work queued behind it (docs/speed.md). The same result either way.
+    /// --jobs` and pyimlove's `register_many(jobs=..)` above 1 set it), so that one pair's photo
+    /// pose does not hold up the other pairs' work queued behind it (docs/speed.md). The same
+    /// result either way.
     pub photo_on_one_thread: bool,
 }
 
