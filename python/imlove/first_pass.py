@@ -51,14 +51,14 @@ def main(argv=None) -> None:
     for s in splits:
         first, default = load(a.first / s), load(a.default / s)
         both = [n for n in first if n in default]
-        pairs += len(both)
-        base += sum(right(default[n]) for n in both)
+        registers = sum(right(default[n]) for n in both)
+        pairs, base = pairs + len(both), base + registers
         cells = []
         for k, g in enumerate(GATES):
             row = stopped(first, default, g)
             totals[k] = [t + x for t, x in zip(totals[k], row)]
             cells.append(" / ".join(map(str, row)))
-        print(f"| {s} | {len(both)} | {sum(right(default[n]) for n in both)} | " + " | ".join(cells) + " |")
+        print(f"| {s} | {len(both)} | {registers} | " + " | ".join(cells) + " |")
     print(f"| all | {pairs} | {base} | " + " | ".join(" / ".join(map(str, t)) for t in totals) + " |")
 
 

@@ -48,3 +48,17 @@ impl PointCloud {
         }
     }
 }
+
+/// A corner of a room for tests: floor and two walls meeting at the origin, each `n` x `n`
+/// points `step` metres apart.
+#[cfg(test)]
+pub fn room_corner(n: usize, step: f32) -> PointCloud {
+    let mut pts = Vec::with_capacity(3 * n * n);
+    for i in 0..n {
+        for j in 0..n {
+            let (a, b) = (i as f32 * step, j as f32 * step);
+            pts.extend([[a, b, 0.0], [a, 0.0, b], [0.0, a, b]]);
+        }
+    }
+    PointCloud::new(pts)
+}

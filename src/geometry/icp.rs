@@ -88,15 +88,7 @@ mod tests {
     #[test]
     fn recovers_a_small_offset_on_a_corner() {
         // Three orthogonal planes: a well-constrained point-to-plane problem.
-        let mut pts = Vec::new();
-        for i in 0..30 {
-            for j in 0..30 {
-                let (a, b) = (i as f32 * 0.03, j as f32 * 0.03);
-                pts.push([a, b, 0.0]);
-                pts.push([a, 0.0, b]);
-                pts.push([0.0, a, b]);
-            }
-        }
+        let pts = crate::geometry::cloud::room_corner(30, 0.03).points;
         let gt = rigid(axis_angle([0.2, 1.0, -0.4], 3f64.to_radians()), Vector3::new(0.03, -0.02, 0.04));
         let target: Vec<[f32; 3]> = gt.apply_all(&pts);
         let r = point_to_plane(&pts, &target, &Rigid::identity(), &IcpOptions::default());

@@ -922,14 +922,7 @@ mod tests {
     #[test]
     fn the_photo_pose_polished_on_the_clouds_joins_beside_it() {
         // A corner of a room seen twice; the photo pose 7 cm off.
-        let mut pts = Vec::new();
-        for i in 0..40 {
-            for j in 0..40 {
-                let (a, b) = (i as f32 * 0.03, j as f32 * 0.03);
-                pts.extend([[a, b, 0.0], [a, 0.0, b], [0.0, a, b]]);
-            }
-        }
-        let p = PointCloud::new(pts);
+        let p = crate::geometry::cloud::room_corner(40, 0.03);
         let truth = rigid(axis_angle([0.0, 0.0, 1.0], 0.3), Vector3::new(0.2, -0.1, 0.05));
         let q = PointCloud::new(truth.apply_all(&p.points));
         let check = OverlapCheck::new(&p, &q, crate::geometry::sampling::GridShift::NONE);

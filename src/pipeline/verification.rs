@@ -369,14 +369,7 @@ mod tests {
 
     /// A corner of a room: floor and two walls, 2 cm apart.
     fn corner() -> PointCloud {
-        let mut pts = Vec::new();
-        for i in 0..60 {
-            for j in 0..60 {
-                let (a, b) = (i as f32 * 0.02, j as f32 * 0.02);
-                pts.extend([[a, b, 0.0], [a, 0.0, b], [0.0, a, b]]);
-            }
-        }
-        PointCloud::new(pts)
+        crate::geometry::cloud::room_corner(60, 0.02)
     }
 
     #[test]
