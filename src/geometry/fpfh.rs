@@ -9,7 +9,8 @@
 //! 3. FPFH: the neighbours' SPFHs weighted by 1 / squared distance, each 11-bin block scaled to
 //!    sum 100, plus the point's own SPFH (so each block of a point with neighbours sums to 200).
 //!
-//! Everything is f64, as in Open3D; the result is stored as f32.
+//! Everything is f64, as in Open3D; the result is stored as f32. θ's bin is found without its
+//! arctangent where that cannot change it ([`ThetaBins`]).
 
 use std::f64::consts::PI;
 
@@ -39,18 +40,39 @@ pub enum FpfhError {
 /// The FPFH of every point of `points`, with unit `normals` (one per point). An empty cloud
 /// gives no features.
 pub fn compute_fpfh(points: &[[f64; 3]], normals: &[[f64; 3]], search: &HybridSearch) -> Result<Vec<Histogram>, FpfhError> {
+    check_inputs(points, normals)?;
+    check_search(search)?;
+    let neighbours = HybridIndex::new(points).search_all(search);
+    fpfh_over(points, normals, &neighbours)
+}
+
+/// One normal per point, all finite.
+fn check_inputs(points: &[[f64; 3]], normals: &[[f64; 3]]) -> Result<(), FpfhError> {
     if points.len() != normals.len() {
         return Err(FpfhError::Mismatch { points: points.len(), normals: normals.len() });
-    }
-    if !(search.radius > 0.0 && search.radius.is_finite()) || search.max_nn == 0 {
-        return Err(FpfhError::BadSearch { radius: search.radius, max_nn: search.max_nn });
     }
     if let Some(i) = (0..points.len()).find(|&i| !points[i].iter().chain(&normals[i]).all(|c| c.is_finite())) {
         return Err(FpfhError::NonFinite(i));
     }
-    let index = HybridIndex::new(points);
-    let neighbours: Vec<Vec<Neighbour>> = points.par_iter().map(|p| index.search(p, search)).collect();
-    let spfh: Vec<[f64; FPFH_BINS]> = (0..points.len()).into_par_iter().map(|i| spfh_of(i, &neighbours[i], points, normals)).collect();
+    Ok(())
+}
+
+/// The search rule's own error: a radius that is not positive, or `max_nn` 0.
+pub fn check_search(search: &HybridSearch) -> Result<(), FpfhError> {
+    if !(search.radius > 0.0 && search.radius.is_finite()) || search.max_nn == 0 {
+        return Err(FpfhError::BadSearch { radius: search.radius, max_nn: search.max_nn });
+    }
+    Ok(())
+}
+
+/// [`compute_fpfh`] over each point's hybrid `neighbours` already found (one list per point,
+/// itself first), as a caller that searched for them once for its normals too has them.
+pub fn fpfh_over(points: &[[f64; 3]], normals: &[[f64; 3]], neighbours: &[Vec<Neighbour>]) -> Result<Vec<Histogram>, FpfhError> {
+    check_inputs(points, normals)?;
+    assert_eq!(neighbours.len(), points.len(), "one neighbour list per point");
+    let theta = ThetaBins::new();
+    let spfh: Vec<[f64; FPFH_BINS]> =
+        (0..points.len()).into_par_iter().map(|i| spfh_of(i, &neighbours[i], points, normals, &theta)).collect();
     Ok((0..points.len()).into_par_iter().map(|i| fpfh_of(i, &neighbours[i], &spfh)).collect())
 }
 
@@ -60,10 +82,19 @@ pub fn compute_fpfh(points: &[[f64; 3]], normals: &[[f64; 3]], search: &HybridSe
 /// negated). With u = n_s, v = d × u / |d × u|, w = u × v: φ = u · d / |d|, α = v · n_t,
 /// θ = atan2(w · n_t, u · n_t). Coincident points, or a normal along the line, give all zeros.
 pub fn pair_features(p1: &[f64; 3], n1: &[f64; 3], p2: &[f64; 3], n2: &[f64; 3]) -> [f64; 4] {
+    match pair_frame(p1, n1, p2, n2) {
+        Some(([y, x], alpha, phi, len)) => [y.atan2(x), alpha, phi, len],
+        None => [0.0; 4],
+    }
+}
+
+/// [`pair_features`] before its arctangent: `([w · n_t, u · n_t], α, φ, |p2 − p1|)`; `None`
+/// where it gives all zeros.
+fn pair_frame(p1: &[f64; 3], n1: &[f64; 3], p2: &[f64; 3], n2: &[f64; 3]) -> Option<([f64; 2], f64, f64, f64)> {
     let mut d = sub(p2, p1);
     let len = norm(&d);
     if len == 0.0 {
-        return [0.0; 4];
+        return None;
     }
     let (angle1, angle2) = (dot(n1, &d) / len, dot(n2, &d) / len);
     // Open3D compares acos|angle1| > acos|angle2|; acos falls strictly, so the comparison of the
@@ -77,11 +108,57 @@ pub fn pair_features(p1: &[f64; 3], n1: &[f64; 3], p2: &[f64; 3], n2: &[f64; 3])
     let v = cross(&d, u);
     let v_norm = norm(&v);
     if v_norm == 0.0 {
-        return [0.0; 4];
+        return None;
     }
     let v = [v[0] / v_norm, v[1] / v_norm, v[2] / v_norm];
     let w = cross(u, &v);
-    [dot(&w, nt).atan2(dot(u, nt)), dot(&v, nt), phi, len]
+    Some(([dot(&w, nt), dot(u, nt)], dot(&v, nt), phi, len))
+}
+
+/// θ's bin without its arctangent. θ = atan2(y, x) lies above or below each of the ten edges
+/// between the bins (−π + 2πk/11) as (x, y) lies on one side or the other of the edge's
+/// direction, which one cross product tells; so the edges on θ's half of the circle count its
+/// bin. Where (x, y) lies within about 1e-9 rad of an edge, on the x axis, or is not finite, the
+/// arctangent decides, so the bin is always the one [`bin`] gives θ: 1e-9 rad is millions of
+/// times the arctangent's and the bin formula's rounding.
+struct ThetaBins {
+    /// (cos, sin) of the edges, k = 1..=10.
+    edges: [[f64; 2]; BINS_PER_ANGLE - 1],
+}
+
+impl ThetaBins {
+    /// Directions this close to an edge (the sine of the angle to it, over |x| + |y|) take the
+    /// arctangent.
+    const MARGIN: f64 = 1e-9;
+
+    fn new() -> ThetaBins {
+        ThetaBins {
+            edges: std::array::from_fn(|k| {
+                let edge = -PI + (k + 1) as f64 * (2.0 * PI / BINS_PER_ANGLE as f64);
+                [edge.cos(), edge.sin()]
+            }),
+        }
+    }
+
+    /// `bin(y.atan2(x), −π, π)`.
+    fn bin(&self, y: f64, x: f64) -> usize {
+        let scale = x.abs() + y.abs();
+        if y != 0.0 && scale.is_finite() {
+            // Above the x axis θ is in bins 5..=10 (edges 6..=10), below in bins 0..=5 (edges 1..=5).
+            let (edges, mut b) = if y > 0.0 { (&self.edges[5..], 5) } else { (&self.edges[..5], 0) };
+            let mut sure = true;
+            for [c, s] in edges {
+                // |(x, y)| sin(θ − edge).
+                let side = c * y - s * x;
+                sure &= side.abs() > Self::MARGIN * scale;
+                b += usize::from(side > 0.0);
+            }
+            if sure {
+                return b;
+            }
+        }
+        bin(y.atan2(x), -PI, PI)
+    }
 }
 
 /// The bin of `x` among 11 equal bins of [lo, hi], clamped to the end bins: Open3D's
@@ -93,17 +170,20 @@ fn bin(x: f64, lo: f64, hi: f64) -> usize {
 }
 
 /// The simplified point feature histogram of point `i` over its neighbours (itself first).
-fn spfh_of(i: usize, neighbours: &[Neighbour], points: &[[f64; 3]], normals: &[[f64; 3]]) -> [f64; FPFH_BINS] {
+fn spfh_of(i: usize, neighbours: &[Neighbour], points: &[[f64; 3]], normals: &[[f64; 3]], theta: &ThetaBins) -> [f64; FPFH_BINS] {
     let mut h = [0.0; FPFH_BINS];
     if neighbours.len() <= 1 {
         return h;
     }
     let incr = 100.0 / (neighbours.len() - 1) as f64;
     for n in &neighbours[1..] {
-        let f = pair_features(&points[i], &normals[i], &points[n.index], &normals[n.index]);
-        h[bin(f[0], -PI, PI)] += incr;
-        h[BINS_PER_ANGLE + bin(f[1], -1.0, 1.0)] += incr;
-        h[2 * BINS_PER_ANGLE + bin(f[2], -1.0, 1.0)] += incr;
+        let bins = match pair_frame(&points[i], &normals[i], &points[n.index], &normals[n.index]) {
+            Some(([y, x], alpha, phi, _)) => [theta.bin(y, x), bin(alpha, -1.0, 1.0), bin(phi, -1.0, 1.0)],
+            None => [bin(0.0, -PI, PI), bin(0.0, -1.0, 1.0), bin(0.0, -1.0, 1.0)],
+        };
+        for (block, b) in bins.into_iter().enumerate() {
+            h[block * BINS_PER_ANGLE + b] += incr;
+        }
     }
     h
 }
@@ -218,6 +298,34 @@ mod tests {
             / (a.len() * FPFH_BINS) as f64;
         // Only points at a bin edge or on the radius may move, by rounding.
         assert!(mad < 1e-2, "mean absolute difference {mad}");
+    }
+
+    #[test]
+    fn theta_bins_are_the_arctangents_bins() {
+        let theta = ThetaBins::new();
+        let same = |y: f64, x: f64| assert_eq!(theta.bin(y, x), bin(y.atan2(x), -PI, PI), "(x, y) = ({x:e}, {y:e})");
+        let mut rng = Rng::new(21);
+        for _ in 0..100_000 {
+            same(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
+        }
+        // On, and a hair either side of, every bin edge (where the arctangent decides), a little
+        // further (where the edges' sides do), at several lengths; the axes, and what is not finite.
+        for k in 0..=BINS_PER_ANGLE {
+            let edge = -PI + k as f64 * (2.0 * PI / BINS_PER_ANGLE as f64);
+            for off in [0.0, 1e-16, -1e-16, 1e-12, -1e-12, 1e-9, -1e-9, 2e-9, -2e-9, 1e-7, -1e-7] {
+                for r in [1e-3, 1.0, 7.0] {
+                    same(r * (edge + off).sin(), r * (edge + off).cos());
+                }
+            }
+        }
+        for (y, x) in
+            [(0.0, 1.0), (-0.0, 1.0), (0.0, -1.0), (-0.0, -1.0), (1.0, 0.0), (-1.0, 0.0), (0.0, 0.0), (1e-300, -1.0), (-1e-300, -1.0)]
+        {
+            same(y, x);
+        }
+        for (y, x) in [(f64::NAN, 1.0), (1.0, f64::NAN), (f64::INFINITY, 1.0), (1.0, f64::NEG_INFINITY)] {
+            same(y, x);
+        }
     }
 
     #[test]

@@ -5,6 +5,7 @@
 use std::num::NonZero;
 
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use rayon::prelude::*;
 
 /// The search rule: at most `max_nn` nearest neighbours, each at distance `< radius`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -12,6 +13,14 @@ pub struct HybridSearch {
     /// Metres.
     pub radius: f64,
     pub max_nn: usize,
+}
+
+impl HybridSearch {
+    /// Whether every neighbour under `self` is among those under `wider` (a radius and a count
+    /// no larger), so that [`narrowed`] reads them off a search under `wider`.
+    pub fn within(&self, wider: &HybridSearch) -> bool {
+        self.radius <= wider.radius && self.max_nn <= wider.max_nn
+    }
 }
 
 /// One neighbour found by [`HybridIndex::search`].
@@ -56,6 +65,18 @@ impl<'a> HybridIndex<'a> {
         out.retain(|n| n.distance2 < r2);
         out
     }
+
+    /// [`search`](Self::search) from every indexed point, in parallel.
+    pub fn search_all(&self, rule: &HybridSearch) -> Vec<Vec<Neighbour>> {
+        self.points.par_iter().map(|p| self.search(p, rule)).collect()
+    }
+}
+
+/// The neighbours under `rule` among `wider`, the neighbours a search found under a rule that
+/// `rule` is [`within`](HybridSearch::within): its first `max_nn`, strictly inside the radius.
+pub fn narrowed<'n>(wider: &'n [Neighbour], rule: &HybridSearch) -> impl Iterator<Item = &'n Neighbour> {
+    let r2 = rule.radius * rule.radius;
+    wider.iter().take(rule.max_nn).filter(move |n| n.distance2 < r2)
 }
 
 /// Squared Euclidean distance in f64, summed in x, y, z order.
@@ -80,6 +101,22 @@ mod tests {
         let rule = HybridSearch { radius: 10.0, max_nn: 4 };
         let got: Vec<usize> = idx.search(&pts[5], &rule).iter().map(|n| n.index).collect();
         assert_eq!(got, vec![5, 4, 6, 3], "max_nn nearest, ties to the lower index");
+    }
+
+    #[test]
+    fn a_narrower_rule_is_read_off_a_wider_search() {
+        let mut rng = crate::rng::Rng::new(5);
+        let pts: Vec<[f64; 3]> = (0..2000).map(|_| [rng.range(0.0, 1.0), rng.range(0.0, 1.0), rng.range(0.0, 0.1)]).collect();
+        let (wide, narrow) = (HybridSearch { radius: 0.25, max_nn: 100 }, HybridSearch { radius: 0.1, max_nn: 30 });
+        assert!(narrow.within(&wide) && !wide.within(&narrow));
+        let index = HybridIndex::new(&pts);
+        let mut capped = 0;
+        for (q, found) in pts.iter().zip(index.search_all(&wide)) {
+            let read: Vec<Neighbour> = narrowed(&found, &narrow).copied().collect();
+            assert_eq!(read, index.search(q, &narrow));
+            capped += usize::from(read.len() == narrow.max_nn);
+        }
+        assert!(capped > 100, "the narrow rule's count binds often ({capped} points), not only its radius");
     }
 
     #[test]

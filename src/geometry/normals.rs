@@ -44,13 +44,20 @@ pub fn sensor_facing_normals(points: &[[f32; 3]], k: usize) -> Vec<[f32; 3]> {
 /// `KDTreeSearchParamHybrid`; +z with fewer than three), facing the sensor at the origin as
 /// [`sensor_facing_normals`]; f64, for the FPFH.
 pub fn hybrid_sensor_facing_normals(points: &[[f32; 3]], search: &HybridSearch) -> Vec<[f64; 3]> {
-    use rayon::prelude::*;
     let wide: Vec<[f64; 3]> = points.iter().map(|p| p.map(|c| c as f64)).collect();
-    let index = HybridIndex::new(&wide);
-    wide.par_iter()
-        .map(|p| {
-            let neighbours: Vec<usize> = index.search(p, search).iter().map(|n| n.index).collect();
-            let n = pca_normal(points, &neighbours);
+    let found = HybridIndex::new(&wide).search_all(search);
+    sensor_facing_normals_over(points, |i| found[i].iter().map(|n| n.index).collect())
+}
+
+/// The normals of [`hybrid_sensor_facing_normals`] over the neighbours `neighbours(i)` gives
+/// each point (nearest first), as read off a wider search ([`crate::geometry::hybrid::narrowed`]).
+pub fn sensor_facing_normals_over(points: &[[f32; 3]], neighbours: impl Fn(usize) -> Vec<usize> + Sync) -> Vec<[f64; 3]> {
+    use rayon::prelude::*;
+    (0..points.len())
+        .into_par_iter()
+        .map(|i| {
+            let n = pca_normal(points, &neighbours(i));
+            let p = points[i].map(|c| c as f64);
             let n = if n.x * p[0] + n.y * p[1] + n.z * p[2] > 0.0 { -n } else { n };
             [n.x, n.y, n.z]
         })

@@ -6,9 +6,9 @@
 //! ([`checked_ransac`]). The matches are plain point pairs, ready to pool with learned ones.
 
 use crate::geometry::cloud::PointCloud;
-use crate::geometry::fpfh::{compute_fpfh, FpfhError, Histogram};
-use crate::geometry::hybrid::HybridSearch;
-use crate::geometry::normals::hybrid_sensor_facing_normals;
+use crate::geometry::fpfh::{check_search, fpfh_over, FpfhError, Histogram};
+use crate::geometry::hybrid::{narrowed, HybridIndex, HybridSearch};
+use crate::geometry::normals::{hybrid_sensor_facing_normals, sensor_facing_normals_over};
 use crate::geometry::sampling::{voxel_downsample_shifted, GridShift};
 use crate::geometry::Rigid;
 use crate::registration::checkers::EdgeLength;
@@ -87,9 +87,17 @@ pub fn fpfh_cloud(cloud: &PointCloud, opts: &FpfhOptions) -> Result<FpfhCloud, F
     let mut finite = PointCloud::new(cloud.points.clone());
     finite.retain_finite();
     let down = voxel_downsample_shifted(&finite, opts.voxel, opts.grid);
-    let normals = hybrid_sensor_facing_normals(&down.points, &opts.normal_search);
     let points: Vec<[f64; 3]> = down.points.iter().map(|p| p.map(|c| c as f64)).collect();
-    let features = compute_fpfh(&points, &normals, &opts.feature_search)?;
+    check_search(&opts.feature_search)?;
+    let neighbours = HybridIndex::new(&points).search_all(&opts.feature_search);
+    // The normals' neighbours are the first of the features' where their rule is the narrower
+    // (Open3D's pipeline: 2 voxels / 30 within 5 voxels / 100), else a search of their own.
+    let normals = if opts.normal_search.within(&opts.feature_search) {
+        sensor_facing_normals_over(&down.points, |i| narrowed(&neighbours[i], &opts.normal_search).map(|n| n.index).collect())
+    } else {
+        hybrid_sensor_facing_normals(&down.points, &opts.normal_search)
+    };
+    let features = fpfh_over(&points, &normals, &neighbours)?;
     Ok(FpfhCloud { points, features })
 }
 
