@@ -62,6 +62,7 @@ def summary(records: list[dict]) -> dict:
         "registered": sum(map(right, records)),
         "photo": sum(map(photo_computed, records)),
         "redraw": sum(1 for r in records if r.get("redraw")),
+        "first_pass": sum(1 for r in records if r.get("first_pass_stopped")),
         "pairs": len(records),
     }
 
@@ -87,8 +88,11 @@ def main(argv=None) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         out = a.out or Path(tmp)
         table: dict[str, list[dict]] = {n: [] for n in names}
-        print("| run | round | median s/pair | mean s/pair | registered | photo pose computed | its pairs' median s | drawn again |")
-        print("|---|---|---|---|---|---|---|---|")
+        print(
+            "| run | round | median s/pair | mean s/pair | registered | photo pose computed | its pairs' median s | drawn again "
+            "| stopped after the first pass |"
+        )
+        print("|---|---|---|---|---|---|---|---|---|")
         for k in range(a.rounds):
             # Rotate the order each round so that no setting always runs first.
             for name in names[k % len(names) :] + names[: k % len(names)]:
@@ -102,7 +106,7 @@ def main(argv=None) -> None:
                 s = summary(list(load(folder).values()))
                 table[name].append(s)
                 photo = "-" if s["photo_median"] is None else f"{s['photo_median']:.3f}"
-                cells = f"{s['median']:.3f} | {s['mean']:.3f} | {s['registered']} / {s['pairs']} | {s['photo']} | {photo} | {s['redraw']}"
+                cells = f"{s['median']:.3f} | {s['mean']:.3f} | {s['registered']} / {s['pairs']} | {s['photo']} | {photo} | {s['redraw']} | {s['first_pass']}"
                 print(f"| {name} | {k} | {cells} |", flush=True)
     base = statistics.median(s["median"] for s in table["baseline"])
     base_mean = statistics.median(s["mean"] for s in table["baseline"])

@@ -6,27 +6,11 @@
 mod common;
 
 use common::*;
-use imlove::geometry::se3::{isotropic_errors, rigid_from_matrix};
-use imlove::io::matrix::{parse_matrix4, read_rigid};
+use imlove::geometry::se3::isotropic_errors;
+use imlove::io::matrix::read_rigid;
 
 fn register_json(draw: &str, redraw_gate: &str) -> serde_json::Value {
-    let e = example();
-    let (p, q, img) = (e.join("P.ply"), e.join("Q.ply"), e.join("I.png"));
-    let (p, q, img) = (p.to_str().unwrap(), q.to_str().unwrap(), img.to_str().unwrap());
-    let o = imlove(&["register", p, q, img, "--json", "--draw", draw, "--redraw-gate", redraw_gate]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    serde_json::from_slice(&o.stdout).unwrap()
-}
-
-/// A JSON 4 x 4 array of rows as a rigid transform.
-fn rigid_of(rows: &serde_json::Value) -> imlove::geometry::Rigid {
-    let text: String = rows
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|r| format!("{}\n", r.as_array().unwrap().iter().map(|x| x.to_string()).collect::<Vec<_>>().join(" ")))
-        .collect();
-    rigid_from_matrix(&parse_matrix4(&text).unwrap(), 1e-4).unwrap()
+    register_example_json(&["--draw", draw, "--redraw-gate", redraw_gate])
 }
 
 #[test]

@@ -141,6 +141,11 @@ pub struct PipelineArgs {
     /// next draw and the more confident estimate kept (0 = never, 1 = always).
     #[arg(long, default_value_t = imlove::pipeline::estimate::REDRAW_GATE, value_parser = parse_probability, value_name = "C")]
     pub redraw_gate: f64,
+    /// The network's own sample is matched and verified first; where its estimate's confidence
+    /// is at least this, it is kept and the further samples and the photo pose skipped (1 =
+    /// never, as with `--photo-gate 1`)
+    #[arg(long, default_value_t = imlove::pipeline::estimate::FIRST_PASS_GATE, value_parser = parse_probability, value_name = "C")]
+    pub first_pass_gate: f64,
     /// The clouds' length unit: detected from each cloud's extent and point spacing (`auto`), or
     /// given. The pipeline works in metres; T is given in the clouds' own unit.
     #[arg(long, value_enum, default_value_t = UnitsArg::Auto)]
@@ -222,6 +227,7 @@ impl From<&PipelineArgs> for PipelineOptions {
             half_turn_gate: a.half_turn_gate,
             draw: a.draw,
             redraw_gate: a.redraw_gate,
+            first_pass_gate: a.first_pass_gate,
             photo_on_one_thread: false,
             sensor: match a.sensor {
                 SensorArg::Auto => SensorChoice::Auto,

@@ -160,7 +160,7 @@ pub fn run(a: Args, log: &Log) -> anyhow::Result<()> {
                 }
             ));
         }
-        Some(Err(why @ NoPhotoPose::Sure { .. })) => log.info(format!("photo pose: {why}")),
+        Some(Err(why @ (NoPhotoPose::Sure { .. } | NoPhotoPose::FirstPass { .. }))) => log.info(format!("photo pose: {why}")),
         Some(Err(why)) => log.info(format!("photo pose: none ({why}); the other candidates only")),
         None => {}
     }

@@ -56,6 +56,9 @@ pub struct PairRecord {
     /// whether it was kept.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub redraw: Option<(f64, bool)>,
+    /// Where the first pass ran (`--first-pass-gate`): whether it stopped the pair.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub first_pass_stopped: Option<bool>,
 }
 
 /// The sensor frames of a pair whose P or Q was not in its sensor's frame.
@@ -323,6 +326,7 @@ mod tests {
             photo: None,
             sensors: None,
             redraw: None,
+            first_pass_stopped: None,
         }
     }
 

@@ -119,6 +119,7 @@ impl MethodRun {
             photo: None,
             sensors: None,
             redraw: None,
+            first_pass_stopped: None,
         };
         let mut extra_seconds = None;
         let outcome = self.estimate(plan, dataset, i, &mut rec, &mut extra_seconds);
@@ -198,6 +199,7 @@ impl MethodRun {
                 rec.overlap_masks = Some(counts);
                 rec.calibrated = r.calibrated;
                 rec.redraw = r.redraw.map(|d| (d.confidence, d.kept));
+                rec.first_pass_stopped = r.first_pass.map(|f| f.stopped);
                 let candidate = |c: &Candidate| CandidateRecord {
                     source: c.source,
                     transform: c.transform.to_rows(),

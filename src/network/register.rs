@@ -2,7 +2,7 @@
 //! package's `imlove.infer.register`), stage by stage; each stage lives in its own file.
 
 use crate::geometry::se3::Rigid;
-use crate::model::graphs::{Features, Graphs};
+use crate::model::graphs::{Features, Graphs, ImageFeatures};
 use crate::model::inputs::EncoderInputs;
 use crate::model::ModelError;
 use crate::network::direction::{choose_direction, Chosen};
@@ -49,6 +49,9 @@ pub struct Registration {
     /// whole clouds), which the after-registration head reads.
     pub head_p: Features,
     pub head_q: Features,
+    /// The image encoder's maps (`None` for an image-less model), which further samples are
+    /// fused with ([`add_sample_matches`]).
+    pub image_features: Option<ImageFeatures>,
     pub timings: Timings,
 }
 
@@ -77,6 +80,31 @@ pub fn register(
     inputs: Option<(EncoderInputs, EncoderInputs)>,
     match_samples: impl FnOnce() -> Vec<SamplePair>,
 ) -> Result<Registration, ModelError> {
+    let mut registration = register_network_sample(graphs, p, q, colors, image, inputs)?;
+    add_sample_matches(graphs, &mut registration, &match_samples())?;
+    Ok(registration)
+}
+
+/// Appends the mutual matches of each further sample pair to [`Registration::matches`], after
+/// those of the network's own sample ([`register`] with these samples gives the same
+/// registration).
+pub fn add_sample_matches(graphs: &mut Graphs, registration: &mut Registration, samples: &[SamplePair]) -> Result<(), ModelError> {
+    let extra = sample_matches(graphs, samples, registration.image_features.as_ref(), &mut registration.timings)?;
+    if !extra.is_empty() {
+        registration.matches = registration.matches.joined(&Correspondences::from_pairs(&extra));
+    }
+    Ok(())
+}
+
+/// [`register`] without further samples: the network's own sample's registration and matches.
+pub fn register_network_sample(
+    graphs: &mut Graphs,
+    p: &[[f32; 3]],
+    q: &[[f32; 3]],
+    colors: (PointColors, PointColors),
+    image: Option<&[f32]>,
+    inputs: Option<(EncoderInputs, EncoderInputs)>,
+) -> Result<Registration, ModelError> {
     let mut tm = Timings::default();
     let inf = graphs.manifest.inference.clone();
     // 1. The point encoder's inputs (PointNet++ index tensors, normals, colours) and the image features.
@@ -96,15 +124,14 @@ pub fn register(
     // 4. Stage 2's overlap graph on both stage-1 sets: the first iteration of both directions
     // sees the same two sets, so one call serves both (its outputs swapped for Q→P).
     let first = timed(&mut tm.overlap, || graphs.overlap(&cp.fused.select(&cp.stage1), &cq.fused.select(&cq.stage1)))?;
-    // 5. The pooled descriptor matches: all network points (the overlap graph on the whole
-    // clouds), the stage-1 points (the first overlap call) and each further sample pair.
+    // 5. The network sample's descriptor matches: all network points (the overlap graph on the
+    // whole clouds) and the stage-1 points (the first overlap call).
     let whole = timed(&mut tm.overlap, || graphs.overlap(&cp.fused, &cq.fused))?;
-    let mut matches = timed(&mut tm.correspondence_kabsch, || {
+    let matches = timed(&mut tm.correspondence_kabsch, || {
         let mut m = point_matches(&whole.nearest, |i| p[i], |j| q[j]);
         m.extend(point_matches(&first.nearest, |i| p[cp.stage1[i]], |j| q[cq.stage1[j]]));
         m
     });
-    matches.extend(sample_matches(graphs, &match_samples(), img.as_ref(), &mut tm)?);
     // 6. Soft correspondences and weighted Kabsch, iterated, in each direction.
     let p_to_q = register_direction(graphs, Direction::PToQ, (cp, cq), img.as_ref(), &inf, first.clone(), &mut tm)?;
     let q_to_p = register_direction(graphs, Direction::QToP, (cq, cp), img.as_ref(), &inf, first.swapped(), &mut tm)?;
@@ -131,6 +158,7 @@ pub fn register(
         overlap_score_q,
         head_p: whole.head_p,
         head_q: whole.head_q,
+        image_features: img,
         timings: tm,
     })
 }

@@ -16,8 +16,8 @@ use crate::geometry::{PointCloud, Rigid};
 use crate::model::{Graphs, ModelError};
 use crate::network::aligned_overlap::{aligned_overlap, AlignedOverlap};
 use crate::network::learned_matches::further_samples;
-use crate::network::prepare::{draw_grid, image_tensor, resize_image, sample_cloud_drawn};
-use crate::network::register::{register, Direction, Registration, INLIER_DISTANCE};
+use crate::network::prepare::{draw_grid, image_tensor, resize_image, sample_cloud_drawn, Sampled};
+use crate::network::register::{add_sample_matches, register, Direction, Registration, INLIER_DISTANCE};
 use crate::registration::checkers::{EdgeLength, MaxRotation, RotationMeasure};
 use crate::registration::correspondences::{Correspondences, RegistrationResult};
 use crate::registration::dense::interpolate;
@@ -141,6 +141,27 @@ pub struct PipelineOptions {
     /// pose does not hold up the other pairs' work queued behind it (docs/speed.md). The same
     /// result either way.
     pub photo_on_one_thread: bool,
+    /// With the verified selection and further match samples: the network's own sample is
+    /// matched and its estimate verified first; where that confidence is at least this, it is
+    /// kept and the further samples, the photo pose and the rest are skipped (1 = never; nor
+    /// where the photo pose is always computed). A pair that goes on gets what it gets without
+    /// the first pass.
+    pub first_pass_gate: f64,
+}
+
+impl PipelineOptions {
+    /// Whether a pair (with an image or not) is registered with a first pass: the robust
+    /// estimator, the verified selection and learned matches with further samples to skip, a
+    /// gate under 1, and a photo pose that is gated (or off, or without a photo).
+    pub fn first_pass_applies(&self, image: bool) -> bool {
+        let photo_always = self.photo_pose && image && self.photo_gate >= 1.0;
+        self.estimator == Estimator::Robust
+            && self.selection == Selection::Verified
+            && self.first_pass_gate < 1.0
+            && self.match_samples > 1
+            && self.features != Features::Fpfh
+            && !photo_always
+    }
 }
 
 /// Where a cloud's sensor is taken to be.
@@ -162,6 +183,11 @@ pub enum SensorChoice {
 /// many validation pairs as 0.95 did before; on draw 0's records (`python -m imlove.draws refit`)
 /// it registers as many as 0.95 as they are and 2 fewer of 561 moved (docs/results.md).
 pub const PHOTO_GATE: f64 = 0.9;
+
+/// The default [`PipelineOptions::first_pass_gate`]: on every validation split, as they are and
+/// moved, the first pass verified at least 0.98 was right wherever it stopped (0.95 stopped 3
+/// moved pairs wrongly; docs/results.md).
+pub const FIRST_PASS_GATE: f64 = 0.98;
 
 impl Default for PipelineOptions {
     /// The defaults of `register` and `eval` (the CLI's flags default to these; a test checks).
@@ -187,6 +213,7 @@ impl Default for PipelineOptions {
             draw: 0,
             redraw_gate: REDRAW_GATE,
             photo_on_one_thread: false,
+            first_pass_gate: FIRST_PASS_GATE,
         }
     }
 }
@@ -239,6 +266,15 @@ pub struct PairResult {
     pub seconds_sensors: f64,
     /// Where the first draw was unsure: the next draw's confidence, and whether it was kept.
     pub redraw: Option<Redraw>,
+    /// With [`PipelineOptions::first_pass_gate`] in play: whether the first pass stopped the pair.
+    pub first_pass: Option<FirstPass>,
+}
+
+/// The first pass's outcome ([`PipelineOptions::first_pass_gate`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FirstPass {
+    /// The network's own sample was verified at least the gate, and the rest skipped.
+    pub stopped: bool,
 }
 
 /// The pair registered again with the next draw ([`PipelineOptions::redraw_gate`]).
@@ -445,6 +481,58 @@ fn register_in_found_frames(
     Ok(r)
 }
 
+/// `t` refined on the clouds as `opts.refine` says: (the transform, ICP's result where it ran).
+fn refined(p: &PointCloud, q: &PointCloud, t: Rigid, opts: &PipelineOptions, grid: GridShift) -> (Rigid, Option<IcpResult>) {
+    match opts.refine {
+        Refine::None => (t, None),
+        Refine::Icp => {
+            let (ps, qs) = (voxel_downsample_shifted(p, opts.icp_voxel, grid), voxel_downsample_shifted(q, opts.icp_voxel, grid));
+            let r = point_to_plane(&ps.points, &qs.points, &t, &IcpOptions::default());
+            (r.transform, Some(r))
+        }
+    }
+}
+
+/// The further samples of `sampled` (P's and Q's) drawn and their matches added to
+/// `registration` (the seconds the drawing took in `seconds`).
+fn add_further_samples(
+    graphs: &mut Graphs,
+    registration: &mut Registration,
+    (sp, sq): (&Sampled, &Sampled),
+    n: usize,
+    opts: &PipelineOptions,
+    seconds: &mut f64,
+) -> Result<(), ModelError> {
+    let t = Instant::now();
+    let samples = further_samples(sp, sq, n, opts.match_samples);
+    *seconds = t.elapsed().as_secs_f64();
+    add_sample_matches(graphs, registration, &samples)
+}
+
+/// The first pass ([`PipelineOptions::first_pass_gate`]): the estimate `choose` makes of the
+/// network sample's `registration` without the photo pose, kept where it is verified at least
+/// the gate (the photo path then says why it was skipped); otherwise `more` adds the further
+/// samples' matches to the registration and `choose` makes the pipeline's estimate as without a
+/// first pass.
+fn first_pass_then_the_rest(
+    graphs: &mut Graphs,
+    registration: &mut Registration,
+    photo: &mut PhotoPath,
+    opts: &PipelineOptions,
+    choose: impl Fn(&Registration, &mut PhotoPath) -> Option<Choice>,
+    more: impl FnOnce(&mut Graphs, &mut Registration) -> Result<(), ModelError>,
+) -> Result<(Option<Choice>, FirstPass), ModelError> {
+    let sure = choose(registration, &mut PhotoPath::Off).filter(|c| c.confidence >= opts.first_pass_gate);
+    let Some(choice) = sure else {
+        more(graphs, registration)?;
+        return Ok((choose(registration, photo), FirstPass { stopped: false }));
+    };
+    if !matches!(photo, PhotoPath::Off) {
+        *photo = PhotoPath::Ready(Err(NoPhotoPose::FirstPass { confidence: choice.confidence, gate: opts.first_pass_gate }));
+    }
+    Ok((Some(choice), FirstPass { stopped: true }))
+}
+
 /// Registers one pair whose clouds are in their sensors' frames; `t0` is when the pair began.
 /// `up` says which views are known to be the same way up as the photo (a found sensor's only up
 /// to a half turn); where one is not, the rotation limit and prior are measured on the view axes,
@@ -475,18 +563,18 @@ fn register_in_sensor_frames(
     // clouds with, unless the network's overlap guides them, their matches, and the clouds the
     // candidates are verified on.
     let fpfh_wanted = robust && matches!(opts.features, Features::Fpfh | Features::Both);
-    let guided = opts.overlap_guide < 1.0;
-    let keep_features = guided || opts.frustum_cut > 0.0;
     let photo_wanted = robust && opts.photo_pose;
     let gated = opts.photo_gate < 1.0 && opts.selection == Selection::Verified;
-    let (registration, side, seconds_samples) = std::thread::scope(|s| {
-        let samples = robust.then(|| {
+    // With a first pass the further samples are drawn only for a pair that goes on.
+    let first_pass = opts.first_pass_applies(image.is_some());
+    let (registration, side, mut seconds_samples) = std::thread::scope(|s| {
+        let samples = (robust && !first_pass).then(|| {
             s.spawn(|| {
                 let t = Instant::now();
                 (further_samples(&sp, &sq, n, opts.match_samples), t.elapsed().as_secs_f64())
             })
         });
-        let fpfh = fpfh_wanted.then(|| s.spawn(move || fpfh_side(p, q, grid, guided, keep_features)));
+        let fpfh = fpfh_wanted.then(|| s.spawn(move || fpfh_side(p, q, grid, opts)));
         let clouds = robust.then(|| s.spawn(|| OverlapCheck::new(p, q, grid)));
         let photo = match image {
             Some(img) if photo_wanted && !gated => Some(s.spawn(move || photo_candidate_on(p, q, img, grid, up, opts))),
@@ -506,7 +594,7 @@ fn register_in_sensor_frames(
         (registration, (fpfh, clouds.map(|h| h.join().expect("the overlap check's thread does not panic")), photo), seconds_samples)
     });
     let (side, clouds, photo) = side;
-    let registration = registration?;
+    let mut registration = registration?;
     // 3. The kept estimate among the candidates.
     let t1 = Instant::now();
     let seconds_fpfh = side.as_ref().map_or(0.0, |s| s.seconds);
@@ -517,10 +605,17 @@ fn register_in_sensor_frames(
         (None, Some(image)) if photo_wanted => PhotoPath::Gated { p, q, image, grid, up, opts },
         _ => PhotoPath::Off,
     };
-    let kept = if robust {
-        choose_estimate(&registration, fpfh.as_ref(), frustum_matches.as_ref(), &mut photo, clouds.as_ref(), opts, measure)
+    let choose = |registration: &Registration, photo: &mut PhotoPath| {
+        choose_estimate(registration, fpfh.as_ref(), frustum_matches.as_ref(), photo, clouds.as_ref(), opts, measure)
+    };
+    // (A first pass is made only with the robust estimator.)
+    let (kept, first) = if first_pass {
+        let t = &mut seconds_samples;
+        let more = |graphs: &mut Graphs, registration: &mut Registration| add_further_samples(graphs, registration, (&sp, &sq), n, opts, t);
+        let (kept, first) = first_pass_then_the_rest(graphs, &mut registration, &mut photo, opts, choose, more)?;
+        (kept, Some(first))
     } else {
-        None
+        (robust.then(|| choose(&registration, &mut photo)).flatten(), None)
     };
     let calibrated = kept.is_some() && opts.selection == Selection::Verified;
     let (network_t, confidence, robust_kept, candidates) = match kept {
@@ -530,14 +625,7 @@ fn register_in_sensor_frames(
     let seconds_robust = t1.elapsed().as_secs_f64();
     // 4. ICP on the clouds.
     let t1 = Instant::now();
-    let (transform, refined) = match opts.refine {
-        Refine::None => (network_t, None),
-        Refine::Icp => {
-            let (ps, qs) = (voxel_downsample_shifted(p, opts.icp_voxel, grid), voxel_downsample_shifted(q, opts.icp_voxel, grid));
-            let r = point_to_plane(&ps.points, &qs.points, &network_t, &IcpOptions::default());
-            (r.transform, Some(r))
-        }
-    };
+    let (transform, refined) = refined(p, q, network_t, opts, grid);
     let seconds_icp = t1.elapsed().as_secs_f64();
     // 5. The overlap after registration.
     let t1 = Instant::now();
@@ -566,6 +654,7 @@ fn register_in_sensor_frames(
         sensors: SensorFrames::given(),
         seconds_sensors: 0.0,
         redraw: None,
+        first_pass: first,
     })
 }
 
@@ -833,9 +922,11 @@ struct FpfhSide {
 }
 
 /// The FPFH features of both clouds with [`FpfhOptions::default`] on the voxel `grid` and, unless
-/// `guided`, their mutual matches (and the features too when `keep_features`).
-fn fpfh_side(p: &PointCloud, q: &PointCloud, grid: GridShift, guided: bool, keep_features: bool) -> FpfhSide {
+/// the network's overlap guides them, their mutual matches (and the features too where the
+/// frustum cut needs them).
+fn fpfh_side(p: &PointCloud, q: &PointCloud, grid: GridShift, pipeline: &PipelineOptions) -> FpfhSide {
     let t0 = Instant::now();
+    let (guided, keep_features) = (pipeline.overlap_guide < 1.0, pipeline.overlap_guide < 1.0 || pipeline.frustum_cut > 0.0);
     let opts = FpfhOptions { grid, ..FpfhOptions::default() };
     let (fp, fq) = rayon::join(|| fpfh_cloud(p, &opts), || fpfh_cloud(q, &opts));
     let work = match (fp, fq) {

@@ -17,6 +17,9 @@ pub enum NoPhotoPose {
     /// The estimate without it was verified at `confidence`, at least the gate.
     #[error("not needed: the estimate without it was verified at {confidence:.2}, at least --photo-gate {gate}")]
     Sure { confidence: f64, gate: f64 },
+    /// The first pass (the network's own sample) was verified at `confidence`, at least its gate.
+    #[error("not needed: the first pass was verified at {confidence:.2}, at least --first-pass-gate {gate}")]
+    FirstPass { confidence: f64, gate: f64 },
 }
 
 /// [`photo_candidate`] with the voxel size of `opts`, on the pool every part of the pipeline

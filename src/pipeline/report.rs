@@ -50,6 +50,7 @@ pub fn report_json(r: &PairResult, units: &UnitsUsed, opts: &PipelineOptions) ->
         "selection": opts.selection.name(),
         "draw": opts.draw,
         "redraw": r.redraw.map(|d| json!({"draw": opts.draw.wrapping_add(1), "confidence": d.confidence, "kept": d.kept})),
+        "first_pass": r.first_pass.map(|f| json!({"gate": opts.first_pass_gate, "stopped": f.stopped})),
         "network_T": units.to_own_unit(&reg.transform).to_rows(),
         "direction": reg.chosen,
         "estimator_kept": if r.robust_kept { "robust" } else { "soft" },

@@ -101,3 +101,27 @@ pub fn small_synth_with(dir: &Path, seed: u64, extra: &[&str]) {
     let o = imlove(&args);
     assert!(o.status.success(), "synth failed: {}", stderr(&o));
 }
+
+/// A JSON 4 x 4 array of rows as a rigid transform.
+pub fn rigid_of(rows: &serde_json::Value) -> imlove::geometry::Rigid {
+    use imlove::geometry::se3::rigid_from_matrix;
+    use imlove::io::matrix::parse_matrix4;
+    let text: String = rows
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| format!("{}\n", r.as_array().unwrap().iter().map(|x| x.to_string()).collect::<Vec<_>>().join(" ")))
+        .collect();
+    rigid_from_matrix(&parse_matrix4(&text).unwrap(), 1e-4).unwrap()
+}
+
+/// `imlove register --json` of the shipped example with `flags`, its report.
+pub fn register_example_json(flags: &[&str]) -> serde_json::Value {
+    let e = example();
+    let (p, q, img) = (e.join("P.ply"), e.join("Q.ply"), e.join("I.png"));
+    let mut args = vec!["register", p.to_str().unwrap(), q.to_str().unwrap(), img.to_str().unwrap(), "--json"];
+    args.extend_from_slice(flags);
+    let o = imlove(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    serde_json::from_slice(&o.stdout).unwrap()
+}

@@ -52,6 +52,7 @@ class Options(TypedDict, total=False):
     half_turn_gate: float
     draw: int
     redraw_gate: float
+    first_pass_gate: float
     photo_on_one_thread: bool
     units: Literal["auto", "m", "cm", "mm"]
 

@@ -53,6 +53,7 @@ pub const NAMES: &[&str] = &[
     "half_turn_gate",
     "draw",
     "redraw_gate",
+    "first_pass_gate",
     "photo_on_one_thread",
     "units",
 ];
@@ -134,6 +135,7 @@ pub fn parse(options: Option<&Bound<'_, PyDict>>) -> PyResult<Options> {
             "half_turn_gate" => p.half_turn_gate = number(&key, v, |x| (0.0..=1.0).contains(&x), "a probability in [0, 1]")?,
             "redraw_gate" => p.redraw_gate = number(&key, v, |x| (0.0..=1.0).contains(&x), "a probability in [0, 1]")?,
             "draw" => p.draw = integer(&key, v, 0..=usize::MAX, "a whole number, 0 or more")? as u64,
+            "first_pass_gate" => p.first_pass_gate = number(&key, v, |x| (0.0..=1.0).contains(&x), "a probability in [0, 1]")?,
             "photo_on_one_thread" => p.photo_on_one_thread = boolean(&key, v)?,
             "units" => o.units = choice(&key, v, UNITS)?,
             _ => return Err(PyTypeError::new_err(format!("unknown option '{key}' (the options: {})", NAMES.join(", ")))),
@@ -172,6 +174,7 @@ pub fn defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("half_turn_gate", p.half_turn_gate)?;
     d.set_item("draw", p.draw)?;
     d.set_item("redraw_gate", p.redraw_gate)?;
+    d.set_item("first_pass_gate", p.first_pass_gate)?;
     d.set_item("photo_on_one_thread", p.photo_on_one_thread)?;
     d.set_item("units", name_of(UNITS, o.units))?;
     Ok(d)
