@@ -106,7 +106,10 @@ def main(argv=None) -> None:
                 s = summary(list(load(folder).values()))
                 table[name].append(s)
                 photo = "-" if s["photo_median"] is None else f"{s['photo_median']:.3f}"
-                cells = f"{s['median']:.3f} | {s['mean']:.3f} | {s['registered']} / {s['pairs']} | {s['photo']} | {photo} | {s['redraw']} | {s['first_pass']}"
+                cells = (
+                    f"{s['median']:.3f} | {s['mean']:.3f} | {s['registered']} / {s['pairs']} | {s['photo']} | {photo} "
+                    f"| {s['redraw']} | {s['first_pass']}"
+                )
                 print(f"| {name} | {k} | {cells} |", flush=True)
     base = statistics.median(s["median"] for s in table["baseline"])
     base_mean = statistics.median(s["mean"] for s in table["baseline"])

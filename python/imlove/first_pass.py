@@ -11,6 +11,13 @@ and in total.
 
 FIRST and DEFAULT hold one eval output (pairs.jsonl) per split, under the same names; pairs in
 both are counted.
+
+With --built, NOW holds the records of the first pass as built (the default, `--first-pass-gate`)
+and BEFORE those of the pipeline without it: per split, the pairs registered before and now, the
+pairs the first pass stopped and how many of them wrongly, the photo poses computed before and
+now; and the confidence's AUROC now over all of them.
+
+  python -m imlove.first_pass --built NOW BEFORE
 """
 
 from __future__ import annotations
@@ -18,7 +25,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .draws import confidence, load, right
+from .draws import confidence, load, photo_computed, right
+from .verifier import auroc
 
 #: The gates tabled.
 GATES = (0.9, 0.95, 0.98, 0.99, 0.999)
@@ -34,8 +42,45 @@ def stopped(first: dict, default: dict, gate: float) -> tuple[int, int, int]:
     return len(stop), wrong, registered
 
 
+def built(now: dict, before: dict) -> tuple[int, int, int, int, int, int, int]:
+    """(pairs, registered before, registered now, stopped by the first pass, of them wrongly,
+    photo poses computed before, now) over the pairs of both record sets."""
+    names = [n for n in now if n in before]
+    stop = [n for n in names if now[n].get("first_pass_stopped")]
+    return (
+        len(names),
+        sum(right(before[n]) for n in names),
+        sum(right(now[n]) for n in names),
+        len(stop),
+        sum(not right(now[n]) for n in stop),
+        sum(photo_computed(before[n]) for n in names),
+        sum(photo_computed(now[n]) for n in names),
+    )
+
+
+def built_table(now_root: Path, before_root: Path, splits: list[str]) -> None:
+    print(
+        "| split | pairs | registered before / now | stopped by the first pass | of them wrongly "
+        "| photo pose before / now |"
+    )
+    print("|---|---|---|---|---|---|")
+    total = [0] * 7
+    right_conf, wrong_conf = [], []
+    for s in splits:
+        now, before = load(now_root / s), load(before_root / s)
+        row = built(now, before)
+        total = [t + x for t, x in zip(total, row)]
+        for n in (n for n in now if n in before):
+            (right_conf if right(now[n]) else wrong_conf).append(confidence(now[n]))
+        print(f"| {s} | {row[0]} | {row[1]} / {row[2]} | {row[3]} | {row[4]} | {row[5]} / {row[6]} |")
+    print(f"| all | {total[0]} | {total[1]} / {total[2]} | {total[3]} | {total[4]} | {total[5]} / {total[6]} |")
+    au = auroc(right_conf, wrong_conf)
+    print(f"\nconfidence AUROC now: {'-' if au is None else f'{au:.3f}'}")
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--built", action="store_true", help="FIRST: the built first pass's records; DEFAULT: before it")
     ap.add_argument("first", type=Path)
     ap.add_argument("default", type=Path)
     a = ap.parse_args(argv)
@@ -43,6 +88,9 @@ def main(argv=None) -> None:
     splits = [s for s in splits if (a.default / s / "pairs.jsonl").is_file()]
     if not splits:
         raise SystemExit(f"error: no split has records in both {a.first} and {a.default}")
+    if a.built:
+        built_table(a.first, a.default, splits)
+        return
     gates = " | ".join(f"at {g}: stop / wrong / registered" for g in GATES)
     print(f"| split | pairs | default registers | {gates} |")
     print("|---" * (3 + len(GATES)) + "|")

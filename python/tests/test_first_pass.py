@@ -32,3 +32,17 @@ def test_the_table_has_a_row_per_split_in_both_and_the_total(tmp_path, capsys):
     assert [r.split(" | ")[0] for r in rows] == ["| s1", "| s2", "| all"]
     # At 0.9 and 0.95 both pairs stop, rightly: 2 registered against the default's 0.
     assert rows[-1].startswith("| all | 2 | 0 | 2 / 0 / 2 | 2 / 0 / 2 |")
+
+
+def test_the_built_first_pass_is_counted_against_the_records_before_it():
+    from imlove.first_pass import built
+
+    photo = {"skipped": "not needed: the first pass was verified at 0.99, at least --first-pass-gate 0.98"}
+    now = {
+        "a": {"errors": RIGHT, "first_pass_stopped": True, "photo": photo},  # stopped, right
+        "b": {"errors": WRONG, "first_pass_stopped": True, "photo": photo},  # stopped wrongly
+        "c": {"errors": RIGHT, "first_pass_stopped": False, "photo": {"found": {"inliers_p": 9}}},  # went on
+        "d": {"errors": RIGHT},  # not in the records before: not counted
+    }
+    before = {"a": {"errors": RIGHT}, "b": {"errors": RIGHT}, "c": {"errors": WRONG, "photo": {"found": {}}}}
+    assert built(now, before) == (3, 2, 2, 2, 1, 1, 1)
