@@ -28,6 +28,8 @@ use crate::photo::{PhotoCandidate, ViewUp};
 
 use super::photo_path::{photo_candidate_on, NoPhotoPose, PhotoPath};
 use super::sensor_frame::{FrameTrial, HalfTurnTrial, SensorFrames};
+use std::cell::OnceCell;
+
 use super::verification::{agree, confidence, features, Evidence, IndexedOverlap, MatchSets, OverlapCheck, LIKELY_WRONG_BELOW, VERIFIER};
 
 /// How the final transform is estimated from the network's correspondences.
@@ -605,8 +607,9 @@ fn register_in_sensor_frames(
         (None, Some(image)) if photo_wanted => PhotoPath::Gated { p, q, image, grid, up, opts },
         _ => PhotoPath::Off,
     };
+    let (indexed, shared) = (clouds.as_ref().map(OverlapCheck::indexed), OnceCell::new());
     let choose = |registration: &Registration, photo: &mut PhotoPath| {
-        choose_estimate(registration, fpfh.as_ref(), frustum_matches.as_ref(), photo, clouds.as_ref(), opts, measure)
+        choose_estimate(registration, (fpfh.as_ref(), frustum_matches.as_ref()), photo, indexed.as_ref(), opts, measure, &shared)
     };
     // (A first pass is made only with the robust estimator.)
     let (kept, first) = if first_pass {
@@ -704,15 +707,17 @@ struct Choice {
 /// fitness than the network's soft-SVD estimate replaces it (a network estimate outside the
 /// allowed rotations gives way to any candidate). The photo-pose candidate joins them when it is
 /// ready, or (gated) when the verified choice without it is unsure. `None` when there are fewer
-/// than 3 matches.
+/// than 3 matches. The FPFH matches come as all of them and those in the frustum; `indexed` holds
+/// the clouds the candidates are verified on, and `shared` the RANSAC runs a first pass and the
+/// pass after it share.
 fn choose_estimate(
     reg: &Registration,
-    fpfh: Option<&Correspondences>,
-    frustum: Option<&Correspondences>,
+    (fpfh, frustum): (Option<&Correspondences>, Option<&Correspondences>),
     photo: &mut PhotoPath,
-    clouds: Option<&OverlapCheck>,
+    indexed: Option<&IndexedOverlap>,
     opts: &PipelineOptions,
     measure: RotationMeasure,
+    shared: &OnceCell<SampleFree>,
 ) -> Option<Choice> {
     let learned = opts.features != Features::Fpfh;
     let joined;
@@ -737,23 +742,28 @@ fn choose_estimate(
     };
     // RANSAC over the chosen direction's final soft correspondences (source to target), and
     // over the pooled matches (P to Q).
-    let last = reg.chosen_result().iterations.last().expect("an iteration");
-    let soft = ransac(&last.correspondences, &on_soft).map(|r| match reg.chosen {
-        Direction::PToQ => r.transform,
-        Direction::QToP => r.transform.inverse(),
-    });
     let prior = (opts.rotation_prior < opts.max_rotation).then_some(MaxRotation { degrees: opts.rotation_prior, measure });
     let on_matches = Ransac { prior, ..on_matches };
     let hard = if learned { ransac_with_prior(&reg.matches, &on_matches) } else { RansacOutcome::default() };
     let on_fpfh = Ransac { criteria: RansacCriteria { max_iterations: FPFH_RANSAC_ITERATIONS, ..on_matches.criteria }, ..on_matches };
-    let classical = fpfh.map_or_else(RansacOutcome::default, |f| ransac_with_prior(f, &on_fpfh));
-    let cut = frustum.map_or_else(RansacOutcome::default, |f| ransac_with_prior(f, &on_fpfh));
+    // Those that do not depend on the further samples' matches, made once for both passes.
+    let SampleFree { soft, classical, cut } = shared.get_or_init(|| {
+        let last = reg.chosen_result().iterations.last().expect("an iteration");
+        SampleFree {
+            soft: ransac(&last.correspondences, &on_soft).map(|r| match reg.chosen {
+                Direction::PToQ => r.transform,
+                Direction::QToP => r.transform.inverse(),
+            }),
+            classical: fpfh.map_or_else(RansacOutcome::default, |f| ransac_with_prior(f, &on_fpfh)),
+            cut: frustum.map_or_else(RansacOutcome::default, |f| ransac_with_prior(f, &on_fpfh)),
+        }
+    });
+    let soft = *soft;
     // The match sets on their own, for the rules that weigh each set apart from its size.
     let mut sets: Vec<&Correspondences> = [learned.then_some(&reg.matches), fpfh].into_iter().flatten().filter(|m| m.len() >= 3).collect();
     if sets.is_empty() {
         sets.push(yardstick);
     }
-    let indexed = clouds.map(OverlapCheck::indexed);
     let measure = |t: Rigid| match opts.selection {
         Selection::Pooled => yardstick.evaluate(t, INLIER_DISTANCE),
         Selection::PerSet => sets
@@ -763,7 +773,7 @@ fn choose_estimate(
             .expect("at least the pooled matches"),
         Selection::Overlap => {
             let mut r = yardstick.evaluate(t, INLIER_DISTANCE);
-            r.fitness = indexed.as_ref().expect("the clouds for the overlap check").overlap(&t);
+            r.fitness = indexed.expect("the clouds for the overlap check").overlap(&t);
             r
         }
         Selection::Balanced => {
@@ -778,26 +788,35 @@ fn choose_estimate(
         (CandidateSource::Learned, hard.best.as_ref().map(|r| r.transform)),
         (CandidateSource::Fpfh, classical.best.as_ref().map(|r| r.transform)),
         (CandidateSource::LearnedPrior, prior_candidate(&hard)),
-        (CandidateSource::FpfhPrior, prior_candidate(&classical)),
+        (CandidateSource::FpfhPrior, prior_candidate(classical)),
         (CandidateSource::FpfhFrustum, cut.best.as_ref().map(|r| r.transform)),
-        (CandidateSource::FpfhFrustumPrior, prior_candidate(&cut)),
+        (CandidateSource::FpfhFrustumPrior, prior_candidate(cut)),
     ];
     let mut all = vec![(CandidateSource::Network, reg.transform)];
     all.extend(proposed.into_iter().filter_map(|(s, t)| t.map(|t| (s, t))));
     let sets = MatchSets { pooled: yardstick, learned: learned.then_some(&reg.matches), fpfh, inlier_distance: INLIER_DISTANCE };
     let judge = |all: &[(CandidateSource, Rigid)], photo: Option<&PhotoCandidate>| {
-        verdict(all, photo, &sets, indexed.as_ref(), opts.selection, max_rotation, &measure)
+        verdict(all, photo, &sets, indexed, opts.selection, max_rotation, &measure)
     };
     if let Some(c) = photo.ready() {
-        all.extend(photo_candidates(c.transform, &c.others, indexed.as_ref()));
+        all.extend(photo_candidates(c.transform, &c.others, indexed));
     }
     let choice = judge(&all, photo.ready());
     // Gated paths exist only with the verified selection, whose confidence is calibrated.
     if let Some(c) = photo.when_unsure(choice.confidence) {
-        all.extend(photo_candidates(c.transform, &c.others, indexed.as_ref()));
+        all.extend(photo_candidates(c.transform, &c.others, indexed));
         return Some(judge(&all, Some(c)));
     }
     Some(choice)
+}
+
+/// The RANSAC runs of [`choose_estimate`] that need nothing of the further samples' matches (over
+/// the network's soft correspondences, the FPFH matches and those in the frustum): a first pass
+/// and the pass after it share them.
+struct SampleFree {
+    soft: Option<Rigid>,
+    classical: RansacOutcome,
+    cut: RansacOutcome,
 }
 
 /// At most this many of the photo-pose candidates at other fields of view join the candidates.
