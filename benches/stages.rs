@@ -2,15 +2,17 @@
 //! procedural room corner sized like one real depth frame (about 60k points; `sizes_of_the_room`
 //! prints its voxel counts), so the numbers track a real pair's: voxelising, farthest point
 //! sampling (1024 of the 2.5 cm voxel cloud), k-nearest neighbours, weighted Kabsch, RANSAC over 1500
-//! matches with 5% inliers, point-to-plane ICP, and FPFH features and matching on 5 cm voxels.
+//! matches with 5% inliers, point-to-plane ICP, FPFH features and matching on 5 cm voxels, and the
+//! verifier's overlap measure of a candidate.
 
 use divan::{black_box, Bencher};
 use imlove::geometry::cloud::PointCloud;
 use imlove::geometry::icp::{point_to_plane, IcpOptions};
 use imlove::geometry::kabsch::weighted_kabsch;
 use imlove::geometry::neighbours::NeighbourIndex;
-use imlove::geometry::sampling::{farthest_point_sampling, voxel_downsample};
+use imlove::geometry::sampling::{farthest_point_sampling, voxel_downsample, GridShift};
 use imlove::geometry::se3::{axis_angle, rigid, transform_point, Rigid};
+use imlove::pipeline::verification::OverlapCheck;
 use imlove::registration::checkers::EdgeLength;
 use imlove::registration::correspondences::Correspondences;
 use imlove::registration::fpfh::{fpfh_cloud, fpfh_matches, FpfhOptions};
@@ -138,6 +140,26 @@ fn fpfh_mutual_matches_5cm(b: Bencher) {
     let opts = FpfhOptions::default();
     let (p, q) = (fpfh_cloud(&room(1), &opts).unwrap(), fpfh_cloud(&room(3), &opts).unwrap());
     b.bench(|| fpfh_matches(black_box(&p), &q).len());
+}
+
+#[divan::bench(sample_count = 20)]
+fn overlap_of_a_candidate_5cm(b: Bencher) {
+    // The verifier's overlap measure of one candidate (both ways, on 5 cm voxels), as it judges a
+    // pair's candidates: Q is the room moved, so about half of P lies near it under the motion.
+    let (p, t) = (room(1), motion());
+    let q = PointCloud::new(
+        room(3).points.iter().filter(|x| x[0] > 0.0).map(|x| transform_point(&t, &x.map(|c| c as f64)).map(|c| c as f32)).collect(),
+    );
+    let check = OverlapCheck::new(&p, &q, GridShift::NONE);
+    let clouds = check.indexed();
+    let wrong = rigid(axis_angle([0.0, 1.0, 0.0], 0.8), Vector3::new(0.5, 0.0, -0.3));
+    let mut k = 0u64;
+    b.bench_local(|| {
+        // A new transform each time (the measure remembers the ones it has seen).
+        k += 1;
+        let nudge = rigid(axis_angle([0.0, 0.0, 1.0], k as f64 * 1e-9), Vector3::zeros());
+        (clouds.overlap(&(nudge * t)), clouds.overlap(&(nudge * wrong)))
+    });
 }
 
 #[divan::bench]

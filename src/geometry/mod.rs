@@ -11,6 +11,7 @@ pub mod icp;
 pub mod kabsch;
 pub mod neighbours;
 pub mod normals;
+pub mod radius_grid;
 pub mod sampling;
 pub mod se3;
 pub mod units;

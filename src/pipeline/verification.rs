@@ -3,6 +3,9 @@
 //! outvote a small right one), and the clouds themselves are measured: how much of each lies
 //! near the other under the candidate, at a loose and a tight distance.
 
+use std::collections::HashMap;
+use std::sync::Mutex;
+
 use serde::{Deserialize, Serialize};
 
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
@@ -10,6 +13,7 @@ use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use crate::geometry::icp::{point_to_plane, IcpOptions};
 use crate::geometry::neighbours::NeighbourIndex;
 use crate::geometry::normals::estimate_normals;
+use crate::geometry::radius_grid::NearestWithin;
 use crate::geometry::sampling::{voxel_downsample_shifted, GridShift};
 use crate::geometry::se3::{rotation_angle_deg, RigidExt};
 use crate::geometry::{PointCloud, Rigid};
@@ -66,12 +70,18 @@ pub struct OverlapCheck {
     normals_q: Vec<Vector3<f64>>,
 }
 
-/// [`OverlapCheck`]'s clouds with their neighbour indices, built once for all candidates.
+/// [`OverlapCheck`]'s clouds with their neighbour indices, built once for all candidates, and
+/// what each transform measured (a pair's passes judge many of the same candidates again).
 pub struct IndexedOverlap<'a> {
     check: &'a OverlapCheck,
-    p: NeighbourIndex<'a>,
-    q: NeighbourIndex<'a>,
+    p: NearestWithin<'a>,
+    q: NearestWithin<'a>,
+    measured: Mutex<HashMap<[u64; 7], Measured>>,
 }
+
+/// [`IndexedOverlap::measure`]'s result: the loose and tight overlaps, the normal agreement and
+/// the colour difference.
+type Measured = (f64, f64, f64, Option<f64>);
 
 /// What one direction of the overlap measure counts.
 #[derive(Default)]
@@ -117,7 +127,8 @@ impl OverlapCheck {
     }
 
     pub fn indexed(&self) -> IndexedOverlap<'_> {
-        IndexedOverlap { check: self, p: NeighbourIndex::new(&self.p.points), q: NeighbourIndex::new(&self.q.points) }
+        let (p, q) = (NearestWithin::new(&self.p.points, LOOSE), NearestWithin::new(&self.q.points, LOOSE));
+        IndexedOverlap { check: self, p, q, measured: Mutex::default() }
     }
 }
 
@@ -140,8 +151,19 @@ impl IndexedOverlap<'_> {
     }
 
     /// Under `t`: the loose and tight overlaps, the normal agreement and the colour difference
-    /// ([`Evidence`]'s fields).
-    fn measure(&self, t: &Rigid) -> (f64, f64, f64, Option<f64>) {
+    /// ([`Evidence`]'s fields); measured once per transform.
+    fn measure(&self, t: &Rigid) -> Measured {
+        let (r, v) = (t.rotation.coords, t.translation.vector);
+        let key = [r[0], r[1], r[2], r[3], v[0], v[1], v[2]].map(f64::to_bits);
+        if let Some(m) = self.measured.lock().expect("no measure panics").get(&key) {
+            return *m;
+        }
+        let m = self.measure_anew(t);
+        self.measured.lock().expect("no measure panics").insert(key, m);
+        m
+    }
+
+    fn measure_anew(&self, t: &Rigid) -> Measured {
         let (p, q) = (&self.check.p, &self.check.q);
         let (np, nq) = (&self.check.normals_p, &self.check.normals_q);
         let mut c = self.counts(p, np, q, &self.q, nq, t);
@@ -160,14 +182,15 @@ impl IndexedOverlap<'_> {
         src: &PointCloud,
         src_normals: &[Vector3<f64>],
         dst: &PointCloud,
-        dst_index: &NeighbourIndex,
+        dst_index: &NearestWithin,
         dst_normals: &[Vector3<f64>],
         t: &Rigid,
     ) -> OverlapCounts {
         let mut c = OverlapCounts { points: src.points.len(), ..OverlapCounts::default() };
         for (i, x) in t.apply_all(&src.points).iter().enumerate() {
+            // Nothing within LOOSE: neither loosely nor tightly in the overlap.
             let Some((j, d2)) = dst_index.nearest(x) else { continue };
-            c.loose += usize::from(d2 <= LOOSE * LOOSE);
+            c.loose += 1;
             if d2 > TIGHT * TIGHT {
                 continue;
             }
