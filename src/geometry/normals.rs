@@ -1,6 +1,8 @@
 //! Surface normals by principal component analysis of each point's nearest neighbours, and the
 //! sensor-facing orientation the point-pair-feature encoder relies on (`imlove.indices.point_normals`).
 
+use std::sync::OnceLock;
+
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
 use crate::geometry::hybrid::{HybridIndex, HybridSearch};
@@ -23,6 +25,26 @@ pub fn pca_normal(points: &[[f32; 3]], neighbours: &[usize]) -> Vector3<f64> {
 /// Unoriented unit normals of `points` over their `k` nearest neighbours in `index` (built on `points`).
 pub fn estimate_normals(points: &[[f32; 3]], index: &NeighbourIndex, k: usize) -> Vec<Vector3<f64>> {
     points.iter().map(|p| pca_normal(points, &index.knn(p, k))).collect()
+}
+
+/// Unoriented unit normals as [`estimate_normals`] gives them, each estimated the first time it is
+/// asked for (where only some points' normals are ever read).
+pub struct NormalsOnDemand<'a> {
+    points: &'a [[f32; 3]],
+    index: NeighbourIndex<'a>,
+    k: usize,
+    normals: Vec<OnceLock<Vector3<f64>>>,
+}
+
+impl<'a> NormalsOnDemand<'a> {
+    pub fn new(points: &'a [[f32; 3]], k: usize) -> NormalsOnDemand<'a> {
+        NormalsOnDemand { points, index: NeighbourIndex::new(points), k, normals: (0..points.len()).map(|_| OnceLock::new()).collect() }
+    }
+
+    /// Point `i`'s normal over its `k` nearest neighbours.
+    pub fn get(&self, i: usize) -> Vector3<f64> {
+        *self.normals[i].get_or_init(|| pca_normal(self.points, &self.index.knn(&self.points[i], self.k)))
+    }
 }
 
 /// Normals over the `k` nearest neighbours (the point itself included), each negated when it points
@@ -67,6 +89,18 @@ pub fn sensor_facing_normals_over(points: &[[f32; 3]], neighbours: impl Fn(usize
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn normals_on_demand_are_the_estimated_normals_in_any_order() {
+        let mut rng = crate::rng::Rng::new(5);
+        let pts: Vec<[f32; 3]> =
+            (0..500).map(|i| [rng.range(0.0, 1.0) as f32, rng.range(0.0, 1.0) as f32, (i % 7) as f32 * 0.01]).collect();
+        let all = estimate_normals(&pts, &NeighbourIndex::new(&pts), 10);
+        let lazy = NormalsOnDemand::new(&pts, 10);
+        for i in (0..pts.len()).rev().step_by(3).chain(0..pts.len()) {
+            assert_eq!(lazy.get(i), all[i]);
+        }
+    }
 
     #[test]
     fn plane_normals_face_the_sensor() {

@@ -11,8 +11,7 @@ use serde::{Deserialize, Serialize};
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
 use crate::geometry::icp::{point_to_plane, IcpOptions};
-use crate::geometry::neighbours::NeighbourIndex;
-use crate::geometry::normals::estimate_normals;
+use crate::geometry::normals::NormalsOnDemand;
 use crate::geometry::radius_grid::NearestWithin;
 use crate::geometry::sampling::{voxel_downsample_shifted, GridShift};
 use crate::geometry::se3::{rotation_angle_deg, RigidExt};
@@ -61,21 +60,23 @@ pub struct Evidence {
     pub photo_support: Option<usize>,
 }
 
-/// The clouds on 5 cm voxels (on a draw's grid) with their unoriented normals, for measuring the
-/// overlap a candidate makes (built while the network runs).
+/// The clouds on 5 cm voxels (on a draw's grid), for measuring the overlap a candidate makes
+/// (built while the network runs).
 pub struct OverlapCheck {
     p: PointCloud,
     q: PointCloud,
-    normals_p: Vec<Vector3<f64>>,
-    normals_q: Vec<Vector3<f64>>,
 }
 
-/// [`OverlapCheck`]'s clouds with their neighbour indices, built once for all candidates, and
-/// what each transform measured (a pair's passes judge many of the same candidates again).
+/// [`OverlapCheck`]'s clouds with their neighbour indices and unoriented normals (estimated for
+/// the points some candidate puts in the tight overlap: only those are read), built once for all
+/// candidates, and what each transform measured (a pair's passes judge many of the same
+/// candidates again).
 pub struct IndexedOverlap<'a> {
     check: &'a OverlapCheck,
     p: NearestWithin<'a>,
     q: NearestWithin<'a>,
+    normals_p: NormalsOnDemand<'a>,
+    normals_q: NormalsOnDemand<'a>,
     measured: Mutex<HashMap<[u64; 7], Measured>>,
 }
 
@@ -117,18 +118,15 @@ const NORMAL_NEIGHBOURS: usize = 10;
 
 impl OverlapCheck {
     pub fn new(p: &PointCloud, q: &PointCloud, grid: GridShift) -> OverlapCheck {
-        let with_normals = |c: &PointCloud| {
-            let c = voxel_downsample_shifted(c, CHECK_VOXEL, grid);
-            let normals = estimate_normals(&c.points, &NeighbourIndex::new(&c.points), NORMAL_NEIGHBOURS);
-            (c, normals)
-        };
-        let ((p, normals_p), (q, normals_q)) = rayon::join(|| with_normals(p), || with_normals(q));
-        OverlapCheck { p, q, normals_p, normals_q }
+        let (p, q) = rayon::join(|| voxel_downsample_shifted(p, CHECK_VOXEL, grid), || voxel_downsample_shifted(q, CHECK_VOXEL, grid));
+        OverlapCheck { p, q }
     }
 
     pub fn indexed(&self) -> IndexedOverlap<'_> {
         let (p, q) = (NearestWithin::new(&self.p.points, LOOSE), NearestWithin::new(&self.q.points, LOOSE));
-        IndexedOverlap { check: self, p, q, measured: Mutex::default() }
+        let (normals_p, normals_q) =
+            (NormalsOnDemand::new(&self.p.points, NORMAL_NEIGHBOURS), NormalsOnDemand::new(&self.q.points, NORMAL_NEIGHBOURS));
+        IndexedOverlap { check: self, p, q, normals_p, normals_q, measured: Mutex::default() }
     }
 }
 
@@ -165,7 +163,7 @@ impl IndexedOverlap<'_> {
 
     fn measure_anew(&self, t: &Rigid) -> Measured {
         let (p, q) = (&self.check.p, &self.check.q);
-        let (np, nq) = (&self.check.normals_p, &self.check.normals_q);
+        let (np, nq) = (&self.normals_p, &self.normals_q);
         let mut c = self.counts(p, np, q, &self.q, nq, t);
         let (lp, tp) = (c.loose as f64 / c.points.max(1) as f64, c.tight as f64 / c.points.max(1) as f64);
         let back = self.counts(q, nq, p, &self.p, np, &t.inverse());
@@ -180,10 +178,10 @@ impl IndexedOverlap<'_> {
     fn counts(
         &self,
         src: &PointCloud,
-        src_normals: &[Vector3<f64>],
+        src_normals: &NormalsOnDemand,
         dst: &PointCloud,
         dst_index: &NearestWithin,
-        dst_normals: &[Vector3<f64>],
+        dst_normals: &NormalsOnDemand,
         t: &Rigid,
     ) -> OverlapCounts {
         let mut c = OverlapCounts { points: src.points.len(), ..OverlapCounts::default() };
@@ -195,7 +193,7 @@ impl IndexedOverlap<'_> {
                 continue;
             }
             c.tight += 1;
-            c.normal_cos += (t.rotation * src_normals[i]).dot(&dst_normals[j]).abs();
+            c.normal_cos += (t.rotation * src_normals.get(i)).dot(&dst_normals.get(j)).abs();
             if let (Some(a), Some(b)) = (&src.colors, &dst.colors) {
                 c.colour += (0..3).map(|k| (a[i][k] as f64 - b[j][k] as f64).abs()).sum::<f64>() / (3.0 * 255.0);
             }
