@@ -3,7 +3,7 @@
 //! prints its voxel counts), so the numbers track a real pair's: voxelising, farthest point
 //! sampling (1024 of the 2.5 cm voxel cloud), k-nearest neighbours, weighted Kabsch, RANSAC over 1500
 //! matches with 5% inliers, point-to-plane ICP, FPFH features and matching on 5 cm voxels, and the
-//! verifier's overlap measure of a candidate.
+//! verifier's overlap measure of a candidate, and the soft correspondences' targets.
 
 use divan::{black_box, Bencher};
 use imlove::geometry::cloud::PointCloud;
@@ -160,6 +160,18 @@ fn overlap_of_a_candidate_5cm(b: Bencher) {
         let nudge = rigid(axis_angle([0.0, 0.0, 1.0], k as f64 * 1e-9), Vector3::zeros());
         (clouds.overlap(&(nudge * t)), clouds.overlap(&(nudge * wrong)))
     });
+}
+
+#[divan::bench(sample_count = 20)]
+fn soft_targets_400_of_400(b: Bencher) {
+    // One direction's soft targets: 400 stage-2 source points against 400 target points, the
+    // 128-value descriptors random (the work does not depend on their values).
+    let mut rng = Rng::new(5);
+    let mut desc =
+        |n: usize| imlove::model::graphs::Features { data: (0..n * 128).map(|_| rng.range(-0.1, 0.1) as f32).collect(), n, c: 128 };
+    let (src, tgt) = (desc(400), desc(400));
+    let pts: Vec<[f64; 3]> = (0..400).map(|i| [i as f64, 0.5, 2.0]).collect();
+    b.bench(|| imlove::network::soft_correspondences::soft_targets(black_box(&src), &tgt, &pts, 0.07));
 }
 
 #[divan::bench]

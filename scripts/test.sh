@@ -10,6 +10,8 @@ cargo fmt --check
 cargo clippy --workspace --all-targets --release --locked -- -D warnings -W clippy::too_many_lines
 .venv/bin/python -m ruff check python
 cargo test --release --locked
+# the patched akaze's own unit tests (third_party/akaze/PATCHED.md)
+cargo test --release --locked -p akaze --lib
 # parity of every other shipped model with a fixture (the default model's ran above; `imlove
 # doctor` names it)
 DEFAULT=$(./target/release/imlove doctor 2>/dev/null | sed -n 's/^model: \([^ ]*\) .*/\1/p')

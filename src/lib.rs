@@ -23,7 +23,9 @@
 //!   ICP, FPFH features)
 //! - `error`: the library's error type (one line each)
 //! - `rng`: the small deterministic generator every seeded choice uses
+//! - `cpu` (private): hot loops compiled for AVX2 where the CPU has it, to the same bits
 
+mod cpu;
 pub mod data;
 pub mod error;
 pub mod eval;

@@ -16,6 +16,7 @@ use std::f64::consts::PI;
 
 use rayon::prelude::*;
 
+use crate::cpu::avx2_where_present;
 use crate::geometry::hybrid::{HybridIndex, HybridSearch, Neighbour};
 
 /// Bins per feature: 11 for each of α, φ, θ.
@@ -72,8 +73,22 @@ pub fn fpfh_over(points: &[[f64; 3]], normals: &[[f64; 3]], neighbours: &[Vec<Ne
     assert_eq!(neighbours.len(), points.len(), "one neighbour list per point");
     let theta = ThetaBins::new();
     let spfh: Vec<[f64; FPFH_BINS]> =
-        (0..points.len()).into_par_iter().map(|i| spfh_of(i, &neighbours[i], points, normals, &theta)).collect();
-    Ok((0..points.len()).into_par_iter().map(|i| fpfh_of(i, &neighbours[i], &spfh)).collect())
+        (0..points.len()).into_par_iter().map(|i| spfh_wide(i, &neighbours[i], points, normals, &theta)).collect();
+    Ok((0..points.len()).into_par_iter().map(|i| fpfh_wide(i, &neighbours[i], &spfh)).collect())
+}
+
+avx2_where_present! {
+    /// [`spfh_of`], wide where the CPU allows (the same bits).
+    fn spfh_wide(i: usize, neighbours: &[Neighbour], points: &[[f64; 3]], normals: &[[f64; 3]], theta: &ThetaBins) -> [f64; FPFH_BINS] {
+        spfh_of(i, neighbours, points, normals, theta)
+    }
+}
+
+avx2_where_present! {
+    /// [`fpfh_of`], wide where the CPU allows (the same bits).
+    fn fpfh_wide(i: usize, neighbours: &[Neighbour], spfh: &[[f64; FPFH_BINS]]) -> Histogram {
+        fpfh_of(i, neighbours, spfh)
+    }
 }
 
 /// The pair feature of (p1, n1) and (p2, n2) in Open3D's order: `[θ, α, φ, |p2 − p1|]`.
@@ -90,6 +105,7 @@ pub fn pair_features(p1: &[f64; 3], n1: &[f64; 3], p2: &[f64; 3], n2: &[f64; 3])
 
 /// [`pair_features`] before its arctangent: `([w · n_t, u · n_t], α, φ, |p2 − p1|)`; `None`
 /// where it gives all zeros.
+#[inline(always)]
 fn pair_frame(p1: &[f64; 3], n1: &[f64; 3], p2: &[f64; 3], n2: &[f64; 3]) -> Option<([f64; 2], f64, f64, f64)> {
     let mut d = sub(p2, p1);
     let len = norm(&d);
@@ -141,6 +157,7 @@ impl ThetaBins {
     }
 
     /// `bin(y.atan2(x), −π, π)`.
+    #[inline(always)]
     fn bin(&self, y: f64, x: f64) -> usize {
         let scale = x.abs() + y.abs();
         if y != 0.0 && scale.is_finite() {
@@ -170,6 +187,7 @@ fn bin(x: f64, lo: f64, hi: f64) -> usize {
 }
 
 /// The simplified point feature histogram of point `i` over its neighbours (itself first).
+#[inline(always)]
 fn spfh_of(i: usize, neighbours: &[Neighbour], points: &[[f64; 3]], normals: &[[f64; 3]], theta: &ThetaBins) -> [f64; FPFH_BINS] {
     let mut h = [0.0; FPFH_BINS];
     if neighbours.len() <= 1 {
@@ -192,6 +210,7 @@ fn spfh_of(i: usize, neighbours: &[Neighbour], points: &[[f64; 3]], normals: &[[
 /// distance 0 skipped), each 11-bin block normalised to sum 100, plus its own SPFH. (Open3D
 /// divides each bin by the squared distance and sums the blocks as it goes; one reciprocal per
 /// neighbour and the block sums at the end differ from that by rounding only, and vectorise.)
+#[inline(always)]
 fn fpfh_of(i: usize, neighbours: &[Neighbour], spfh: &[[f64; FPFH_BINS]]) -> Histogram {
     let mut out = [0f32; FPFH_BINS];
     if neighbours.len() <= 1 {

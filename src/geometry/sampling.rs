@@ -4,8 +4,9 @@
 //! keep each point's smallest squared f32 distance to the chosen set, pick the largest next,
 //! ties to the lowest index.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap;
 
+use crate::cpu::avx2_where_present;
 use crate::geometry::cloud::PointCloud;
 
 /// Where a voxel grid's cubes lie: their corners at (k − shift) sides along x, y and z for every
@@ -33,7 +34,9 @@ pub fn voxel_downsample_shifted(cloud: &PointCloud, voxel: f32, shift: GridShift
     }
     let inv = 1.0 / voxel as f64;
     let off = shift.0;
-    let mut slot: HashMap<(i64, i64, i64), usize> = HashMap::with_capacity(cloud.len() / 4 + 1);
+    // The map only finds each voxel's slot (the slots are in first-point order), so a fast
+    // hash that no adversary chooses the keys of serves.
+    let mut slot: FxHashMap<(i64, i64, i64), usize> = FxHashMap::with_capacity_and_hasher(cloud.len() / 4 + 1, Default::default());
     let mut sums: Vec<([f64; 3], [u32; 3], u32)> = Vec::new();
     for (i, p) in cloud.points.iter().enumerate() {
         let key = (
@@ -143,24 +146,38 @@ impl FpsBlocks {
 
     /// Adds the point `c` to the chosen set; returns the (original) index of the farthest point.
     fn add(&mut self, c: &[f32; 3]) -> usize {
+        add_to_blocks(&self.pts, &self.index, &mut self.best, &self.boxes, &mut self.far, c)
+    }
+}
+
+avx2_where_present! {
+    /// [`FpsBlocks::add`] on its parts (wide where the CPU allows, the same picks).
+    fn add_to_blocks(
+        pts: &[[f32; 3]],
+        index: &[u32],
+        best: &mut [f32],
+        boxes: &[([f32; 3], [f32; 3])],
+        far: &mut [(f32, u32)],
+        c: &[f32; 3],
+    ) -> usize {
         let mut next = (-1.0f32, u32::MAX);
-        for (b, (lo, hi)) in self.boxes.iter().enumerate() {
+        for (b, (lo, hi)) in boxes.iter().enumerate() {
             // The nearest the box can be to c (a lower bound of every distance in it, kept below
             // the computed distances with a margin for rounding); no distance there can shrink
             // when even that is larger than the block's largest.
             let gap = [0, 1, 2].map(|k| (lo[k] - c[k]).max(c[k] - hi[k]).max(0.0));
             let near = gap[0] * gap[0] + gap[1] * gap[1] + gap[2] * gap[2];
-            if near <= self.far[b].0 * (1.0 + 1e-5) {
-                let (start, end) = (b * BLOCK, ((b + 1) * BLOCK).min(self.pts.len()));
-                let mut far = (-1.0f32, u32::MAX);
+            if near <= far[b].0 * (1.0 + 1e-5) {
+                let (start, end) = (b * BLOCK, ((b + 1) * BLOCK).min(pts.len()));
+                let mut block_far = (-1.0f32, u32::MAX);
                 for k in start..end {
-                    let d = self.best[k].min(dist_sq(&self.pts[k], c));
-                    self.best[k] = d;
-                    far = farther(far, (d, self.index[k]));
+                    let d = best[k].min(dist_sq(&pts[k], c));
+                    best[k] = d;
+                    block_far = farther(block_far, (d, index[k]));
                 }
-                self.far[b] = far;
+                far[b] = block_far;
             }
-            next = farther(next, self.far[b]);
+            next = farther(next, far[b]);
         }
         next.1 as usize
     }

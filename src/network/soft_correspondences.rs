@@ -7,6 +7,7 @@
 
 use serde::Serialize;
 
+use crate::cpu::avx2_where_present;
 use crate::geometry::se3::{transform_point, Rigid, RigidExt};
 use crate::model::graphs::{Features, Graphs, ImageFeatures, OverlapOutput};
 use crate::model::manifest::InferenceSpec;
@@ -67,7 +68,8 @@ pub struct DirectionResult {
 }
 
 /// Descriptor similarity: Σ a_k b_k in f64, in four interleaved partial sums (which the
-/// compiler vectorises).
+/// compiler vectorises). [`soft_targets`] computes the same sums four targets at a time.
+#[cfg(test)]
 fn dot(a: &[f32], b: &[f32]) -> f64 {
     let mut acc = [0f64; 4];
     let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
@@ -80,34 +82,91 @@ fn dot(a: &[f32], b: &[f32]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
+/// Source rows whose similarities are summed side by side.
+const ROWS_AT_ONCE: usize = 4;
+
+/// `a_r · b` for the `ROWS_AT_ONCE` rows `a` and one row `b` (f64 rows of one length), each
+/// summed exactly as [`dot`] sums it: four interleaved partial sums over the whole groups of four
+/// values, added pairwise, then the remainder's products in order. (Products of f32 values are
+/// exact in f64, so the rows can be widened beforehand.) The rows' sums are independent, so they
+/// overlap in the pipeline instead of each waiting on its own additions, and each value of `b`
+/// is loaded once for all of them.
+#[inline(always)]
+fn dots(a: [&[f64]; ROWS_AT_ONCE], b: &[f64]) -> [f64; ROWS_AT_ONCE] {
+    let whole = b.len() / 4 * 4;
+    let mut acc = [[0f64; 4]; ROWS_AT_ONCE];
+    for v in (0..whole).step_by(4) {
+        let y = &b[v..v + 4];
+        for (acc, row) in acc.iter_mut().zip(&a) {
+            let x = &row[v..v + 4];
+            for k in 0..4 {
+                acc[k] += x[k] * y[k];
+            }
+        }
+    }
+    std::array::from_fn(|r| {
+        let tail: f64 = a[r][whole..].iter().zip(&b[whole..]).map(|(x, y)| x * y).sum();
+        let s = &acc[r];
+        (s[0] + s[1]) + (s[2] + s[3]) + tail
+    })
+}
+
+avx2_where_present! {
+    /// The similarities `a_r · b_j / temperature` of up to `ROWS_AT_ONCE` widened source rows `a`
+    /// (`c` values each, row after row) to every widened target row of `tgt`, into `sim` (row
+    /// after row, `tgt.len() / c` each).
+    fn similarities(a: &[f64], tgt: &[f64], c: usize, temperature: f64, sim: &mut [f64]) {
+        let rows = a.len() / c;
+        let n = tgt.len() / c;
+        // Fewer rows than ROWS_AT_ONCE repeat the last; only the real ones are kept.
+        let x: [&[f64]; ROWS_AT_ONCE] = std::array::from_fn(|r| &a[r.min(rows - 1) * c..(r.min(rows - 1) + 1) * c]);
+        for (j, b) in tgt.chunks_exact(c).enumerate() {
+            for (r, d) in dots(x, b).into_iter().take(rows).enumerate() {
+                sim[r * n + j] = d / temperature;
+            }
+        }
+    }
+}
+
+/// Σ_j softmax_j(s_j) tgt_j of one row of similarities (max-subtracted for stability).
+fn soft_target(sim: &[f64], tgt: &[[f64; 3]]) -> [f64; 3] {
+    let max = sim.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let mut total = 0.0;
+    let mut acc = [0f64; 3];
+    for (j, s) in sim.iter().enumerate() {
+        let e = (s - max).exp();
+        total += e;
+        for k in 0..3 {
+            acc[k] += e * tgt[j][k];
+        }
+    }
+    [acc[0] / total, acc[1] / total, acc[2] / total]
+}
+
 /// For each row of `desc_src`: Σ_j softmax_j(d_i · d_j / τ) tgt_j over the rows of `desc_tgt`
 /// (f64, max-subtracted for stability; the rows in parallel).
 pub fn soft_targets(desc_src: &Features, desc_tgt: &Features, tgt: &[[f64; 3]], temperature: f64) -> Vec<[f64; 3]> {
     use rayon::prelude::*;
     assert_eq!(desc_tgt.n, tgt.len());
-    (0..desc_src.n)
-        .into_par_iter()
+    assert_eq!(desc_src.c, desc_tgt.c, "descriptors of one length");
+    let (c, n) = (desc_tgt.c, desc_tgt.n);
+    if desc_src.n == 0 || c == 0 {
+        return vec![[f64::NAN; 3]; desc_src.n];
+    }
+    let widen = |v: &[f32]| v.iter().map(|&x| x as f64).collect::<Vec<f64>>();
+    let wide = widen(&desc_tgt.data);
+    let per_chunk: Vec<Vec<[f64; 3]>> = desc_src.data[..desc_src.n * c]
+        .par_chunks(ROWS_AT_ONCE * c)
         .map_init(
-            || vec![0f64; desc_tgt.n],
-            |sim, i| {
-                let a = desc_src.row(i);
-                for (j, s) in sim.iter_mut().enumerate() {
-                    *s = dot(a, desc_tgt.row(j)) / temperature;
-                }
-                let max = sim.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-                let mut total = 0.0;
-                let mut acc = [0f64; 3];
-                for (j, s) in sim.iter().enumerate() {
-                    let e = (s - max).exp();
-                    total += e;
-                    for k in 0..3 {
-                        acc[k] += e * tgt[j][k];
-                    }
-                }
-                [acc[0] / total, acc[1] / total, acc[2] / total]
+            || vec![0f64; ROWS_AT_ONCE * n],
+            |sim, rows| {
+                let count = rows.len() / c;
+                similarities(&widen(rows), &wide, c, temperature, sim);
+                sim.chunks_exact(n.max(1)).take(count).map(|s| soft_target(&s[..n], tgt)).collect()
             },
         )
-        .collect()
+        .collect();
+    per_chunk.concat()
 }
 
 /// One iteration's soft correspondences (in the current frame of the source) from an overlap
@@ -205,6 +264,25 @@ mod tests {
         let plain: f64 = a.iter().zip(&b).map(|(x, y)| *x as f64 * *y as f64).sum();
         assert!((dot(&a, &b) - plain).abs() <= 1e-12 * plain.abs().max(1.0), "{} against {plain}", dot(&a, &b));
         assert_eq!(dot(&a[..3], &b[..3]), a[..3].iter().zip(&b[..3]).map(|(x, y)| *x as f64 * *y as f64).sum::<f64>());
+    }
+
+    #[test]
+    fn similarities_four_rows_at_a_time_are_the_dot_products_bit_for_bit() {
+        // Lengths with and without a remainder, whole and partial groups of rows.
+        for (c, rows, n) in [(128, 4, 11), (130, 3, 9), (3, 1, 5), (4, 4, 4), (128, 2, 1)] {
+            let mut rng = crate::rng::Rng::new(c as u64 + rows as u64);
+            let values: Vec<f32> = (0..(rows + n) * c).map(|_| rng.range(-1.0, 1.0) as f32).collect();
+            let (a, tgt) = values.split_at(rows * c);
+            let wide = |v: &[f32]| v.iter().map(|&x| x as f64).collect::<Vec<f64>>();
+            let mut sim = vec![0.0; ROWS_AT_ONCE * n];
+            similarities(&wide(a), &wide(tgt), c, 0.07, &mut sim);
+            for r in 0..rows {
+                for j in 0..n {
+                    let want = dot(&a[r * c..(r + 1) * c], &tgt[j * c..(j + 1) * c]) / 0.07;
+                    assert_eq!(sim[r * n + j].to_bits(), want.to_bits(), "c {c}, row {r}, target {j}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -4,6 +4,7 @@
 //! works on this one type, so a new source of correspondences (e.g. FPFH matches) only has to
 //! produce one.
 
+use crate::cpu::avx2_where_present;
 use crate::geometry::kabsch::{weighted_kabsch, KabschError};
 use crate::geometry::sampling::dist_sq64;
 use crate::geometry::se3::transform_point;
@@ -192,14 +193,22 @@ impl InlierScorer {
         }
         let m = t.rotation.to_rotation_matrix();
         let r = m.matrix();
-        let [r00, r01, r02, r10, r11, r12, r20, r21, r22] =
-            [(0, 0), (0, 1), (0, 2), (1, 0), (1, 1), (1, 2), (2, 0), (2, 1), (2, 2)].map(|ij| r[ij] as f32);
-        let [t0, t1, t2] = [0, 1, 2].map(|k| t.translation.vector[k] as f32);
-        let th2 = (threshold * threshold) as f32;
+        // R row-major, then t.
+        let rt = std::array::from_fn(|k| if k < 9 { r[(k / 3, k % 3)] as f32 } else { t.translation.vector[k - 9] as f32 });
+        let acc = inlier_weights(&self.src, &self.dst, &self.weight, rt, (threshold * threshold) as f32);
+        acc.iter().map(|&a| a as f64).sum::<f64>() / self.total
+    }
+}
+
+avx2_where_present! {
+    /// Per lane, the weight of the correspondences that `[r | t]` (row-major, then t) brings within
+    /// √`th2` (f32; wide where the CPU allows, the same bits).
+    fn inlier_weights(src: &[Vec<f32>; 3], dst: &[Vec<f32>; 3], weight: &[f32], rt: [f32; 12], th2: f32) -> [f32; SCORE_LANES] {
+        let [r00, r01, r02, r10, r11, r12, r20, r21, r22, t0, t1, t2] = rt;
         let mut acc = [0f32; SCORE_LANES];
-        let [sx, sy, sz] = &self.src;
-        let [dx, dy, dz] = &self.dst;
-        let groups = lanes(sx).zip(lanes(sy)).zip(lanes(sz)).zip(lanes(dx)).zip(lanes(dy)).zip(lanes(dz)).zip(lanes(&self.weight));
+        let [sx, sy, sz] = src;
+        let [dx, dy, dz] = dst;
+        let groups = lanes(sx).zip(lanes(sy)).zip(lanes(sz)).zip(lanes(dx)).zip(lanes(dy)).zip(lanes(dz)).zip(lanes(weight));
         for ((((((sx, sy), sz), dx), dy), dz), w) in groups {
             for l in 0..SCORE_LANES {
                 let ex = r00 * sx[l] + r01 * sy[l] + r02 * sz[l] + t0 - dx[l];
@@ -209,7 +218,7 @@ impl InlierScorer {
                 acc[l] += f32::from(u8::from(ex * ex + ey * ey + ez * ez < th2)) * w[l];
             }
         }
-        acc.iter().map(|&a| a as f64).sum::<f64>() / self.total
+        acc
     }
 }
 

@@ -8,6 +8,8 @@
 
 use rayon::prelude::*;
 
+use crate::cpu::avx2_where_present;
+
 /// How two rows compare; the lower the score, the nearer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Metric {
@@ -104,20 +106,12 @@ fn first_minimum(scores: &[f32]) -> (usize, f32) {
     (j, scores[j])
 }
 
-fn block(first: usize, rows: &[f32], groups: &[Vec<f32>], dim: usize, n: usize, metric: Metric) -> Block {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2 (checked above). Without FMA the scores are the same
-        // operations in the same order as in the baseline build, so the results are too.
-        return unsafe { block_avx2(first, rows, groups, dim, n, metric) };
+avx2_where_present! {
+    /// [`block_impl`], wide where the CPU allows: without fused multiply-add the scores are the
+    /// same operations in the same order, so the results are the same bits.
+    fn block(first: usize, rows: &[f32], groups: &[Vec<f32>], dim: usize, n: usize, metric: Metric) -> Block {
+        block_impl(first, rows, groups, dim, n, metric)
     }
-    block_impl(first, rows, groups, dim, n, metric)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn block_avx2(first: usize, rows: &[f32], groups: &[Vec<f32>], dim: usize, n: usize, metric: Metric) -> Block {
-    block_impl(first, rows, groups, dim, n, metric)
 }
 
 /// Source rows scored at once against each group of eight targets: four independent sums per
