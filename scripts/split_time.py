@@ -7,7 +7,9 @@ median, and per setting the median of its rounds and its ratio to the baseline's
 
 SPLIT is a folder under data/ (scripts/make_splits.sh, make_domains.sh). BASELINE is a binary or
 a commit, built once into target/baseline/imlove-COMMIT. Each run is `imlove -q eval --dataset
-triplets --root data/SPLIT --jobs 2 --threads 1` and its records stay in --out.
+triplets --root data/SPLIT --jobs 2 --threads 1` and its records stay in --out. The last table
+also compares pair by pair: the median of each pair's seconds (its median over the rounds) against
+the baseline's, over the pairs the setting computes the photo pose of and over the others.
 """
 
 from __future__ import annotations
@@ -88,6 +90,7 @@ def main(argv=None) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         out = a.out or Path(tmp)
         table: dict[str, list[dict]] = {n: [] for n in names}
+        records: dict[str, list[dict]] = {n: [] for n in names}
         print(
             "| run | round | median s/pair | mean s/pair | registered | photo pose computed | its pairs' median s | drawn again "
             "| stopped after the first pass |"
@@ -103,7 +106,8 @@ def main(argv=None) -> None:
                 if done.returncode != 0:
                     last = (done.stderr.strip().splitlines() or ["no message"])[-1]
                     raise SystemExit(f"error: the {name} run failed (exit {done.returncode}): {last}")
-                s = summary(list(load(folder).values()))
+                records[name].append(load(folder))
+                s = summary(list(records[name][-1].values()))
                 table[name].append(s)
                 photo = "-" if s["photo_median"] is None else f"{s['photo_median']:.3f}"
                 cells = (
@@ -113,12 +117,30 @@ def main(argv=None) -> None:
                 print(f"| {name} | {k} | {cells} |", flush=True)
     base = statistics.median(s["median"] for s in table["baseline"])
     base_mean = statistics.median(s["mean"] for s in table["baseline"])
-    print("\n| run | median of the rounds' medians (s/pair) | ratio to the baseline | median of their means | ratio |")
-    print("|---|---|---|---|---|")
+    print(
+        "\n| run | median of the rounds' medians (s/pair) | ratio to the baseline | median of their means | ratio "
+        "| pair by pair, without the photo pose | with it |"
+    )
+    print("|---|---|---|---|---|---|---|")
     for name in names:
         m = statistics.median(s["median"] for s in table[name])
         mean = statistics.median(s["mean"] for s in table[name])
-        print(f"| {name} | {m:.3f} | {m / base:.2f} | {mean:.3f} | {mean / base_mean:.2f} |")
+        without, with_photo = pair_ratios(records[name], records["baseline"])
+        print(f"| {name} | {m:.3f} | {m / base:.2f} | {mean:.3f} | {mean / base_mean:.2f} | {without} | {with_photo} |")
+
+
+def pair_ratios(runs: list[dict], baseline: list[dict]) -> tuple[str, str]:
+    """The median over pairs of each pair's median seconds (over the rounds) against the
+    baseline's: of the pairs whose photo pose this setting did not compute (in its first round),
+    and of those whose it did ("-" where none)."""
+
+    def seconds(rounds: list[dict], name: str) -> float:
+        return statistics.median(r[name]["seconds"] for r in rounds)
+
+    groups: tuple[list[float], list[float]] = ([], [])
+    for name, rec in runs[0].items():
+        groups[bool(photo_computed(rec))].append(seconds(runs, name) / seconds(baseline, name))
+    return tuple(f"{statistics.median(g):.2f} ({len(g)})" if g else "-" for g in groups)  # type: ignore[return-value]
 
 
 if __name__ == "__main__":
