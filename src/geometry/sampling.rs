@@ -34,8 +34,8 @@ pub fn voxel_downsample_shifted(cloud: &PointCloud, voxel: f32, shift: GridShift
     }
     let inv = 1.0 / voxel as f64;
     let off = shift.0;
-    // The map only finds each voxel's slot (the slots are in first-point order), so a fast
-    // hash that no adversary chooses the keys of serves.
+    // The map only finds each voxel's slot (the slots are in first-point order), so a fast hash
+    // serves: the keys are voxel coordinates, not an adversary's.
     let mut slot: FxHashMap<(i64, i64, i64), usize> = FxHashMap::with_capacity_and_hasher(cloud.len() / 4 + 1, Default::default());
     let mut sums: Vec<([f64; 3], [u32; 3], u32)> = Vec::new();
     for (i, p) in cloud.points.iter().enumerate() {

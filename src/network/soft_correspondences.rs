@@ -68,7 +68,7 @@ pub struct DirectionResult {
 }
 
 /// Descriptor similarity: Σ a_k b_k in f64, in four interleaved partial sums (which the
-/// compiler vectorises). [`soft_targets`] computes the same sums four targets at a time.
+/// compiler vectorises). [`soft_targets`] computes the same sums four source rows at a time.
 #[cfg(test)]
 fn dot(a: &[f32], b: &[f32]) -> f64 {
     let mut acc = [0f64; 4];
@@ -150,8 +150,10 @@ pub fn soft_targets(desc_src: &Features, desc_tgt: &Features, tgt: &[[f64; 3]], 
     assert_eq!(desc_tgt.n, tgt.len());
     assert_eq!(desc_src.c, desc_tgt.c, "descriptors of one length");
     let (c, n) = (desc_tgt.c, desc_tgt.n);
-    if desc_src.n == 0 || c == 0 {
-        return vec![[f64::NAN; 3]; desc_src.n];
+    if c == 0 || n == 0 {
+        // Nothing to compare (every similarity 0: the targets' mean) or no targets (NaN), as the
+        // plain sums give.
+        return vec![soft_target(&vec![0.0; n], tgt); desc_src.n];
     }
     let widen = |v: &[f32]| v.iter().map(|&x| x as f64).collect::<Vec<f64>>();
     let wide = widen(&desc_tgt.data);
@@ -296,5 +298,10 @@ mod tests {
         // A flat softmax averages.
         let t = soft_targets(&src, &tgt, &pts, 1e9);
         assert!((t[0][1] - 1.0).abs() < 1e-6);
+        // Descriptors of no values average too; no targets give NaN, one row per source row.
+        let empty = |n: usize| Features { data: Vec::new(), n, c: 0 };
+        assert_eq!(soft_targets(&empty(2), &empty(2), &pts, 0.07), vec![[0.5, 1.0, 4.0]; 2]);
+        let none = soft_targets(&src, &d(&[]), &[], 0.07);
+        assert!(none.len() == 2 && none.iter().flatten().all(|x| x.is_nan()));
     }
 }
