@@ -9,7 +9,7 @@
 //! [`NeighbourIndex::nearest`]: crate::geometry::neighbours::NeighbourIndex::nearest
 
 use crate::geometry::neighbours::NeighbourIndex;
-use crate::geometry::sampling::dist_sq;
+use crate::geometry::sampling::{bounding_box, dist_sq};
 
 /// The nearest point within a radius: on a [`RadiusGrid`] where one fits the points, else by
 /// their k-d tree.
@@ -61,8 +61,7 @@ impl<'a> RadiusGrid<'a> {
         if points.is_empty() || radius.is_nan() || radius <= 0.0 || points.len() >= u32::MAX as usize {
             return None;
         }
-        let lo = [0, 1, 2].map(|k| points.iter().map(|p| p[k]).fold(f32::INFINITY, f32::min));
-        let hi = [0, 1, 2].map(|k| points.iter().map(|p| p[k]).fold(f32::NEG_INFINITY, f32::max));
+        let (lo, hi) = bounding_box(points);
         // A side a little longer than the radius, so that rounding cannot put a point within the
         // radius two cubes away.
         let inv_side = 1.0 / (radius * (1.0 + 1e-4));

@@ -146,38 +146,31 @@ impl FpsBlocks {
 
     /// Adds the point `c` to the chosen set; returns the (original) index of the farthest point.
     fn add(&mut self, c: &[f32; 3]) -> usize {
-        add_to_blocks(&self.pts, &self.index, &mut self.best, &self.boxes, &mut self.far, c)
+        add_to_blocks(self, c)
     }
 }
 
 avx2_where_present! {
     /// [`FpsBlocks::add`] on its parts (wide where the CPU allows, the same picks).
-    fn add_to_blocks(
-        pts: &[[f32; 3]],
-        index: &[u32],
-        best: &mut [f32],
-        boxes: &[([f32; 3], [f32; 3])],
-        far: &mut [(f32, u32)],
-        c: &[f32; 3],
-    ) -> usize {
+    fn add_to_blocks(s: &mut FpsBlocks, c: &[f32; 3]) -> usize {
         let mut next = (-1.0f32, u32::MAX);
-        for (b, (lo, hi)) in boxes.iter().enumerate() {
+        for (b, (lo, hi)) in s.boxes.iter().enumerate() {
             // The nearest the box can be to c (a lower bound of every distance in it, kept below
             // the computed distances with a margin for rounding); no distance there can shrink
             // when even that is larger than the block's largest.
             let gap = [0, 1, 2].map(|k| (lo[k] - c[k]).max(c[k] - hi[k]).max(0.0));
             let near = gap[0] * gap[0] + gap[1] * gap[1] + gap[2] * gap[2];
-            if near <= far[b].0 * (1.0 + 1e-5) {
-                let (start, end) = (b * BLOCK, ((b + 1) * BLOCK).min(pts.len()));
+            if near <= s.far[b].0 * (1.0 + 1e-5) {
+                let (start, end) = (b * BLOCK, ((b + 1) * BLOCK).min(s.pts.len()));
                 let mut block_far = (-1.0f32, u32::MAX);
                 for k in start..end {
-                    let d = best[k].min(dist_sq(&pts[k], c));
-                    best[k] = d;
-                    block_far = farther(block_far, (d, index[k]));
+                    let d = s.best[k].min(dist_sq(&s.pts[k], c));
+                    s.best[k] = d;
+                    block_far = farther(block_far, (d, s.index[k]));
                 }
-                far[b] = block_far;
+                s.far[b] = block_far;
             }
-            next = farther(next, far[b]);
+            next = farther(next, s.far[b]);
         }
         next.1 as usize
     }
@@ -193,7 +186,7 @@ fn farther(a: (f32, u32), b: (f32, u32)) -> (f32, u32) {
 }
 
 /// The smallest and largest coordinate on each axis.
-fn bounding_box(points: &[[f32; 3]]) -> ([f32; 3], [f32; 3]) {
+pub(crate) fn bounding_box(points: &[[f32; 3]]) -> ([f32; 3], [f32; 3]) {
     let lo = [0, 1, 2].map(|k| points.iter().map(|p| p[k]).fold(f32::INFINITY, f32::min));
     let hi = [0, 1, 2].map(|k| points.iter().map(|p| p[k]).fold(f32::NEG_INFINITY, f32::max));
     (lo, hi)

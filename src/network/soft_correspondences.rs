@@ -164,7 +164,7 @@ pub fn soft_targets(desc_src: &Features, desc_tgt: &Features, tgt: &[[f64; 3]], 
             |sim, rows| {
                 let count = rows.len() / c;
                 similarities(&widen(rows), &wide, c, temperature, sim);
-                sim.chunks_exact(n.max(1)).take(count).map(|s| soft_target(&s[..n], tgt)).collect()
+                sim.chunks_exact(n).take(count).map(|s| soft_target(s, tgt)).collect()
             },
         )
         .collect();
